@@ -1,0 +1,8 @@
+"""NAMR-RRT planner plugin: numpy + onnxruntime (+ opencv for map files and pictures), never torch.
+
+Downstream planners install and import only this package.
+"""
+
+from plugin.features import FEATURE_SCHEMA_VERSION, featurise, sample_points
+
+__all__ = ["FEATURE_SCHEMA_VERSION", "featurise", "sample_points"]

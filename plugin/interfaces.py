@@ -1,0 +1,101 @@
+"""Contracts shared by the plugin's parts: planner status, step result, heuristic region, sampler.
+
+Frames: world coordinates are metres (ROS ``map_server`` convention, see
+:class:`plugin.occupancy.OccupancyMap`); poses are ``(x, y, theta)`` with theta in radians.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+class Status(enum.Enum):
+    """Outcome of one planning cycle (``Planner.step``) or of ``Planner.reset``."""
+
+    RUNNING = "running"  #: a safe trajectory was found; follow ``StepResult.command``
+    REACHED = "reached"  #: the robot is inside the goal region; command is (0, 0)
+    STOPPED_NO_SAFE_TRAJECTORY = "stopped_no_safe_trajectory"  #: no safe branch: robot stops
+    INVALID_START = "invalid_start"  #: the start pose is inside an obstacle or off the map
+    INVALID_GOAL = "invalid_goal"  #: the goal is inside an obstacle or off the map
+    GOAL_UNREACHABLE = "goal_unreachable"  #: no collision-free path exists in the static map
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one planning cycle returns.
+
+    Attributes:
+        status: see :class:`Status`.
+        command: ``(v, w)`` in m/s and rad/s, within the robot's limits; ``(0, 0)`` when stopped.
+        trajectory: ``(K, 3)`` float64 planned poses ``(x, y, theta)`` in metres/radians, from the
+            current root (first row) along the selected branch; empty ``(0, 3)`` when stopped.
+        times: ``(K,)`` float64 timestamps of ``trajectory`` in seconds (``now + n * dt``).
+        info: diagnostics for benchmarks and pictures (tree sizes, compute time, inference count).
+    """
+
+    status: Status
+    command: tuple[float, float]
+    trajectory: np.ndarray
+    times: np.ndarray
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RegionResult:
+    """A heuristic region inferred by ``netInfer`` (or a stand-in), in world metres.
+
+    Attributes:
+        region: ``(P, 2)`` float64 ``(x, y)`` metres of the points classified as guidance region.
+        waypoints: ``(W, 2)`` float64 metres from near ``from_xy`` to the goal (last row = goal);
+            just the goal when BFS did not connect.
+        connected: True when BFS over the region connected ``from_xy`` to the goal.
+        iterations: number of network inferences used (iterative re-inference).
+        from_xy, goal_xy: ``(2,)`` metres, the query.
+        probabilities: ``(P,)`` float32 region-class probability of each region point, if known.
+    """
+
+    region: np.ndarray
+    waypoints: np.ndarray
+    connected: bool
+    iterations: int
+    from_xy: np.ndarray
+    goal_xy: np.ndarray
+    probabilities: np.ndarray | None = None
+
+
+@runtime_checkable
+class RegionHeuristic(Protocol):
+    """The neural part as planners see it: a source of guidance regions.
+
+    ``request`` returns at once; the result appears through ``poll`` when ready. In deterministic
+    mode ``poll`` waits for a pending request, so results apply at the next planning cycle.
+    """
+
+    def infer(self, from_xy: np.ndarray, goal_xy: np.ndarray) -> RegionResult:
+        """Synchronous inference from ``from_xy`` to ``goal_xy`` (both ``(2,)`` metres)."""
+        ...
+
+    def request(self, from_xy: np.ndarray, goal_xy: np.ndarray) -> None:
+        """Start an inference in the background; a newer request supersedes a pending one."""
+        ...
+
+    def poll(self) -> RegionResult | None:
+        """The newest completed result not yet returned, or None."""
+        ...
+
+    def close(self) -> None:
+        """Stop background work; later calls raise ``RuntimeError``."""
+        ...
+
+
+@runtime_checkable
+class PositionSampler(Protocol):
+    """The planner's sampling slot (as OMPL's ``sampler_->sampleUniform``)."""
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One ``(2,)`` float64 ``(x, y)`` sample in metres."""
+        ...
