@@ -1,0 +1,188 @@
+"""Crowd tracking: observed pedestrian positions -> velocities -> predictions with uncertainty.
+
+Observations are ``(M, 3)`` float arrays ``[id, x_m, y_m]`` in world metres at a time ``now`` in
+seconds. Each pedestrian is predicted at constant velocity; the prediction is an isotropic
+Gaussian whose standard deviation grows linearly with the look-ahead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def check_pedestrians(pedestrians: np.ndarray, name: str = "pedestrians") -> np.ndarray:
+    """Validate an observation array and return it as ``(M, 3)`` float64.
+
+    Raises:
+        ValueError: wrong shape, non-finite values, non-integer or repeated ids (naming ``name``).
+    """
+    arr = np.asarray(pedestrians, dtype=np.float64)
+    if arr.size == 0:
+        return np.zeros((0, 3))
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (M, 3) [id, x_m, y_m], got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite (row {int(np.flatnonzero(~np.isfinite(arr).all(1))[0])})")
+    ids = arr[:, 0]
+    if (ids != np.round(ids)).any():
+        raise ValueError(f"{name}: ids (column 0) must be integers")
+    if np.unique(ids).size != ids.size:
+        raise ValueError(f"{name}: ids (column 0) must be unique within one observation")
+    return arr
+
+
+@dataclass(frozen=True)
+class CrowdConfig:
+    """Parameters of :class:`CrowdTracker`.
+
+    Attributes:
+        pedestrian_radius: disc radius of a person, m.
+        sigma0: standard deviation of a prediction at zero look-ahead (observation noise), m.
+        sigma_growth: growth of the standard deviation per second of look-ahead, m/s.
+        window: velocity is the least-squares slope over the observations of the last
+            ``window`` seconds (a smoothed finite difference), s.
+        history: most observations kept per pedestrian, >= 2.
+        forget_after: a pedestrian unseen for longer than this is dropped, s.
+        max_speed: velocity estimates are clipped to this speed (outlier guard), m/s.
+    """
+
+    pedestrian_radius: float = 0.3
+    sigma0: float = 0.1
+    sigma_growth: float = 0.2
+    window: float = 0.8
+    history: int = 10
+    forget_after: float = 1.0
+    max_speed: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("pedestrian_radius", "sigma0", "sigma_growth", "window", "forget_after", "max_speed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"CrowdConfig.{name} must be a finite number, got {value!r}")
+            if value < 0:
+                raise ValueError(f"CrowdConfig.{name} must be >= 0, got {value}")
+        if self.sigma0 <= 0:
+            raise ValueError(f"CrowdConfig.sigma0 must be > 0, got {self.sigma0}")
+        if isinstance(self.history, bool) or not isinstance(self.history, int) or self.history < 2:
+            raise ValueError(f"CrowdConfig.history must be an integer >= 2, got {self.history!r}")
+
+
+class CrowdTracker:
+    """Keeps a short history per pedestrian id and predicts everyone at constant velocity.
+
+    Tracked pedestrians are ordered by id in every array this class returns. A pedestrian missing
+    from an observation is still predicted from its last sighting until ``forget_after`` passes.
+
+    Args:
+        config: see :class:`CrowdConfig`.
+    """
+
+    def __init__(self, config: CrowdConfig | None = None) -> None:
+        self.config = config or CrowdConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everyone (and the last update time)."""
+        self._now: float | None = None
+        self._tracks: dict[int, np.ndarray] = {}  # id -> (n, 3) [t, x, y], oldest first
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._last = np.zeros((0, 3))  # [t, x, y] of the last sighting
+        self._velocity = np.zeros((0, 2))
+
+    def update(self, now: float, pedestrians: np.ndarray) -> None:
+        """Add one observation.
+
+        Args:
+            now: observation time, s; not earlier than the previous update.
+            pedestrians: ``(M, 3)`` float ``[id, x_m, y_m]`` (``M`` may be 0).
+
+        Raises:
+            ValueError: ``now`` not finite or earlier than the last update; bad ``pedestrians``.
+                Nothing is changed in that case.
+        """
+        t = float(now)
+        if not math.isfinite(t):
+            raise ValueError(f"now must be finite, got {now}")
+        if self._now is not None and t < self._now:
+            raise ValueError(f"now={t} is earlier than the previous update ({self._now})")
+        obs = check_pedestrians(pedestrians)
+        cfg = self.config
+        for pid, x, y in obs:
+            key = int(pid)
+            row = np.array([[t, x, y]])
+            track = self._tracks.get(key)
+            if track is None:
+                track = row
+            elif track[-1, 0] == t:
+                track = np.concatenate([track[:-1], row])  # same instant: replace
+            else:
+                track = np.concatenate([track, row])[-cfg.history :]
+            self._tracks[key] = track
+        self._tracks = {k: v for k, v in self._tracks.items() if t - v[-1, 0] <= cfg.forget_after}
+        self._now = t
+        ids = sorted(self._tracks)
+        self._ids = np.array(ids, dtype=np.int64)
+        self._last = np.array([self._tracks[k][-1] for k in ids]).reshape(-1, 3)
+        self._velocity = np.array([self._estimate_velocity(self._tracks[k]) for k in ids]).reshape(-1, 2)
+
+    def _estimate_velocity(self, track: np.ndarray) -> np.ndarray:
+        recent = track[track[:, 0] >= track[-1, 0] - self.config.window]
+        if recent.shape[0] < 2:
+            return np.zeros(2)  # new pedestrian: no motion known yet
+        dt = recent[:, 0] - recent[:, 0].mean()
+        vel = (dt[:, None] * (recent[:, 1:] - recent[:, 1:].mean(axis=0))).sum(axis=0) / (dt @ dt)
+        speed = float(np.hypot(*vel))
+        if speed > self.config.max_speed:
+            vel *= self.config.max_speed / speed
+        return vel
+
+    @property
+    def now(self) -> float | None:
+        """Time of the last update, s (None before the first)."""
+        return self._now
+
+    @property
+    def ids(self) -> np.ndarray:
+        """``(M,)`` int64 ids of the tracked pedestrians, ascending."""
+        return self._ids.copy()
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``(M, 2)`` metres of each pedestrian's last sighting."""
+        return self._last[:, 1:].copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """``(M, 2)`` m/s estimated velocities (zero for pedestrians seen once)."""
+        return self._velocity.copy()
+
+    @property
+    def radius(self) -> float:
+        """Pedestrian disc radius, m."""
+        return self.config.pedestrian_radius
+
+    def __len__(self) -> int:
+        return int(self._ids.size)
+
+    def predict(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Constant-velocity prediction with growing uncertainty.
+
+        For pedestrian ``i`` last seen at ``t_i`` (``t_i = now`` when in the latest observation):
+        ``mean = p_i + v_i (t - t_i)`` and ``sigma = sigma0 + sigma_growth * max(t - t_i, 0)``.
+
+        Args:
+            times: ``(T,)`` seconds (usually ``now + n * dt``).
+
+        Returns:
+            ``means (M, T, 2)`` metres and ``sigmas (M, T)`` metres.
+        """
+        ts = np.asarray(times, dtype=np.float64)
+        if ts.ndim != 1 or not np.isfinite(ts).all():
+            raise ValueError(f"times must be a finite (T,) array, got shape {ts.shape}")
+        ahead = ts[None, :] - self._last[:, :1]  # (M, T)
+        means = self._last[:, None, 1:] + self._velocity[:, None, :] * ahead[..., None]
+        sigmas = self.config.sigma0 + self.config.sigma_growth * np.maximum(ahead, 0.0)
+        return means, sigmas
