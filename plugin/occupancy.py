@@ -115,7 +115,8 @@ class OccupancyMap:
         img = cv2.imread(str(file), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise ValueError(f"cannot read map image {file} (not an image format OpenCV reads)")
-        top = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
+        integer = np.issubdtype(img.dtype, np.integer)
+        top = float(np.iinfo(img.dtype).max) if integer else 1.0  # type: ignore[type-var]
         value = img.astype(np.float64)
         if value.ndim == 3:
             value = value[..., :3].mean(axis=2)  # alpha ignored
@@ -423,7 +424,7 @@ class OccupancyMap:
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 3 or pts.shape[-1] < 2:
             raise ValueError(f"points must have shape (K, n, 2) or (K, n, 3), got {pts.shape}")
-        return self.is_free_m(pts[..., :2], radius).all(axis=1)
+        return np.asarray(self.is_free_m(pts[..., :2], radius).all(axis=1))
 
     def segment_free_m(
         self,

@@ -86,7 +86,8 @@ class RiskConfig:
 
     def __post_init__(self) -> None:
         value = self.static_decay
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number and math.isfinite(value) and value > 0):
             raise ValueError(f"RiskConfig.static_decay must be a finite number > 0 metres, got {value!r}")
 
 

@@ -105,8 +105,10 @@ class RobotModel:
         vv, ww = np.broadcast_arrays(np.asarray(v, dtype=np.float64), np.asarray(w, dtype=np.float64))
         if not (np.isfinite(vv).all() and np.isfinite(ww).all()):
             raise ValueError("v and w must be finite")
-        vs = _window(np.clip(vv, self.v_min, self.v_max), self.a_max * step, self.v_min, self.v_max, self.nv)
-        ws = _window(np.clip(ww, -self.w_max, self.w_max), self.alpha_max * step, -self.w_max, self.w_max, self.nw)
+        vc = np.clip(vv, self.v_min, self.v_max)
+        wc = np.clip(ww, -self.w_max, self.w_max)
+        vs = _window(vc, self.a_max * step, self.v_min, self.v_max, self.nv)
+        ws = _window(wc, self.alpha_max * step, -self.w_max, self.w_max, self.nw)
         out = np.empty(vv.shape + (self.nv, self.nw, 2))
         out[..., 0] = vs[..., :, None]
         out[..., 1] = ws[..., None, :]
