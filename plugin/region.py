@@ -30,7 +30,8 @@ SEGMENT_STEP_PX = 0.5
 Predictor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 _PAIR_CHUNK = 512  # rows of the pairwise-distance matrix computed at once (bounds memory)
-_SEGMENT_CHUNK = 1 << 20  # segment samples tested at once
+_SEGMENT_CHUNK = 1 << 18  # segment samples tested at once
+_SQRT2 = float(np.sqrt(2.0))
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,13 @@ class GridRegion:
         return self.points[self.mask]
 
 
-def segments_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = SEGMENT_STEP_PX) -> np.ndarray:
+def segments_free(
+    free: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    step: float = SEGMENT_STEP_PX,
+    clearance: np.ndarray | None = None,
+) -> np.ndarray:
     """Whether each straight segment ``a[i] -> b[i]`` crosses only free cells.
 
     Args:
@@ -95,9 +102,12 @@ def segments_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = 
         a, b: ``(E, 2)`` float ``(x, y)`` px endpoints.
         step: spacing of the tested points along a segment, px (> 0); also the width of the
             swept segment (see :data:`SEGMENT_STEP_PX`).
+        clearance: optional :func:`plugin.features.clearance_map` of ``free``; a segment shorter
+            than the clearance of one of its endpoints (less a cell's half-diagonal and the swept
+            half-width) is free without sampling it.
 
     Returns:
-        ``(E,)`` bool; a segment leaving the map is not free.
+        ``(E,)`` bool; a segment with an endpoint off the map is not free.
     """
     if step <= 0:
         raise ValueError(f"step must be > 0, got {step}")
@@ -106,41 +116,56 @@ def segments_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = 
     if a.shape != b.shape:
         raise ValueError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
     height, width = free.shape
-    out = np.ones(a.shape[0], dtype=bool)
-    if a.shape[0] == 0:
-        return out
-    samples = int(np.ceil(np.max(np.hypot(*(b - a).T)) / step)) + 1
-    t = np.linspace(0.0, 1.0, max(samples, 2))
+    lo_xy, hi_xy = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
+    out: np.ndarray = np.all((a >= lo_xy) & (a < hi_xy) & (b >= lo_xy) & (b < hi_xy), axis=1)
+    length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+    todo = np.flatnonzero(out)
     half = 0.5 * step
+    if clearance is not None and todo.size:
+        ia = np.rint(a[todo]).astype(np.int64)
+        ib = np.rint(b[todo]).astype(np.int64)
+        room = np.maximum(
+            clearance[ia[:, 1], ia[:, 0]] - np.hypot(*(a[todo] - ia).T),
+            clearance[ib[:, 1], ib[:, 0]] - np.hypot(*(b[todo] - ib).T),
+        )
+        # a swept point lies within length + half * sqrt(2) of the endpoint; an obstacle cell
+        # reaches sqrt(0.5) px from its centre
+        todo = todo[room <= length[todo] + (half + 0.5) * _SQRT2 + 1e-6]
+    if todo.size == 0:
+        return out
+    flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
+    samples = int(np.ceil(length[todo].max() / step)) + 1
+    t = np.linspace(0.0, 1.0, max(samples, 2), dtype=np.float64)
     rows_per_chunk = max(1, _SEGMENT_CHUNK // t.size)
-    for lo in range(0, a.shape[0], rows_per_chunk):
-        sa, sb = a[lo : lo + rows_per_chunk], b[lo : lo + rows_per_chunk]
-        x = sa[:, None, 0] + t[None, :] * (sb[:, None, 0] - sa[:, None, 0])
-        y = sa[:, None, 1] + t[None, :] * (sb[:, None, 1] - sa[:, None, 1])
-        ok = np.ones(x.shape, dtype=bool)
-        for dx, dy in ((-half, -half), (-half, half), (half, -half), (half, half)):
-            xs = np.rint(x + dx).astype(np.int64)
-            ys = np.rint(y + dy).astype(np.int64)
-            inside = (xs >= 0) & (xs < width) & (ys >= 0) & (ys < height)
-            ok &= inside
-            ok[inside] &= free[ys[inside], xs[inside]]
-        out[lo : lo + rows_per_chunk] = ok.all(axis=1)
+    for lo in range(0, todo.size, rows_per_chunk):
+        sel = todo[lo : lo + rows_per_chunk]
+        sa, d = a[sel], b[sel] - a[sel]
+        x = sa[:, None, 0] + t[None, :] * d[:, None, 0]
+        y = sa[:, None, 1] + t[None, :] * d[:, None, 1]
+        # cells overlapped by the step-wide square around each sample: columns x0..x1, rows y0..y1
+        x0 = np.clip(np.rint(x - half), 0, width - 1).astype(np.int64)
+        x1 = np.clip(np.rint(x + half), 0, width - 1).astype(np.int64)
+        y0 = np.clip(np.rint(y - half), 0, height - 1).astype(np.int64) * width
+        y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
+        ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
+        out[sel] = ok.all(axis=1)
     return out
 
 
 def _close_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """All index pairs ``i < j`` of ``xy (P, 2)`` at most ``radius`` apart."""
     r2 = radius * radius
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
     src: list[np.ndarray] = []
     dst: list[np.ndarray] = []
     for lo in range(0, xy.shape[0], _PAIR_CHUNK):
-        block = xy[lo : lo + _PAIR_CHUNK]
-        d2 = ((block[:, None, :] - xy[None, :, :]) ** 2).sum(axis=-1)
-        i, j = np.nonzero(d2 <= r2)
-        i = i + lo
-        keep = j > i
-        src.append(i[keep])
-        dst.append(j[keep])
+        dx = x[lo : lo + _PAIR_CHUNK, None] - x[None, lo:]
+        dy = y[lo : lo + _PAIR_CHUNK, None] - y[None, lo:]
+        i, j = np.nonzero(dx * dx + dy * dy <= r2)
+        keep = j > i  # columns start at lo: j indexes xy[lo:]
+        src.append(i[keep] + lo)
+        dst.append(j[keep] + lo)
     return np.concatenate(src), np.concatenate(dst)
 
 
@@ -150,24 +175,27 @@ def _bfs_parents(num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, ta
     The root is its own parent. Stops once ``target`` is reached.
     """
     both_src = np.concatenate([src, dst])
-    both_dst = np.concatenate([dst, src])
     order = np.argsort(both_src, kind="stable")
-    nbr = both_dst[order]
-    indptr = np.searchsorted(both_src[order], np.arange(num_nodes + 1))
+    nbr = np.concatenate([dst, src])[order]
+    indptr = np.zeros(num_nodes + 1, dtype=np.int64)
+    np.cumsum(np.bincount(both_src, minlength=num_nodes), out=indptr[1:])
     parent = np.full(num_nodes, -1, dtype=np.int64)
     parent[root] = root
     frontier = np.array([root], dtype=np.int64)
     while frontier.size and parent[target] < 0:
-        starts, counts = indptr[frontier], indptr[frontier + 1] - indptr[frontier]
+        starts = indptr[frontier]
+        counts = indptr[frontier + 1] - starts
         total = int(counts.sum())
         if total == 0:
             break
-        offsets = np.repeat(starts - np.cumsum(counts) + counts, counts) + np.arange(total)
-        cand, from_node = nbr[offsets], np.repeat(frontier, counts)
+        ends = np.cumsum(counts)
+        offsets = np.arange(total) + np.repeat(starts - ends + counts, counts)
+        cand = nbr[offsets]
         fresh = parent[cand] < 0
-        cand, from_node = cand[fresh], from_node[fresh]
-        frontier, first = np.unique(cand, return_index=True)
-        parent[frontier] = from_node[first]
+        cand = cand[fresh]
+        # any frontier node is a shortest-path parent; with repeated candidates the last one wins
+        parent[cand] = np.repeat(frontier, counts)[fresh]
+        frontier = np.flatnonzero(np.bincount(cand, minlength=num_nodes))
     return parent
 
 
@@ -178,6 +206,7 @@ def region_bfs(
     goal_xy: np.ndarray | tuple[float, float],
     free: np.ndarray,
     link_radius_px: float,
+    clearance: np.ndarray | None = None,
 ) -> BfsResult:
     """BFS over the region points from ``points[start_idx]`` to the goal.
 
@@ -188,6 +217,8 @@ def region_bfs(
         goal_xy: ``(2,)`` px of the goal (a node of its own).
         free: ``(H, W)`` bool map, True = passable.
         link_radius_px: longest link between two nodes, px (> 0).
+        clearance: optional :func:`plugin.features.clearance_map` of ``free`` (a speed-up only:
+            the result is the same).
 
     Returns:
         A :class:`BfsResult`.
@@ -214,7 +245,9 @@ def region_bfs(
     xy = np.vstack([pts[nodes], goal[None, :]])  # node k < len(nodes) is points[nodes[k]]; last = goal
     goal_node = xy.shape[0] - 1
     src, dst = _close_pairs(xy, float(link_radius_px))
-    ok = segments_free(free, xy[src], xy[dst])
+    if clearance is not None and clearance.shape != free.shape:
+        raise ValueError(f"clearance must have the map's shape {free.shape}, got {clearance.shape}")
+    ok = segments_free(free, xy[src], xy[dst], clearance=clearance)
     parent = _bfs_parents(xy.shape[0], src[ok], dst[ok], 0, goal_node)
 
     connected = bool(parent[goal_node] >= 0)
@@ -326,7 +359,7 @@ def net_infer(
         iterations += 1
         points = np.concatenate(clouds) if len(clouds) > 1 else cloud
         union = np.concatenate(masks) if len(masks) > 1 else mask
-        result = region_bfs(points, union, START_INDEX, cloud[GOAL_INDEX], free, link_radius_px)
+        result = region_bfs(points, union, START_INDEX, cloud[GOAL_INDEX], free, link_radius_px, clearance)
         timings["featurise"] += t1 - t0
         timings["predict"] += t2 - t1
         timings["bfs"] += time.perf_counter() - t2

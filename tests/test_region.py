@@ -7,7 +7,7 @@ from collections import deque
 import numpy as np
 import pytest
 
-from plugin.features import NUM_FEATURES
+from plugin.features import NUM_FEATURES, clearance_map
 from plugin.region import net_infer, region_bfs, segments_free
 
 
@@ -36,6 +36,21 @@ def test_segments_free_thin_diagonal_wall() -> None:
     idx = np.arange(20)
     free[idx, idx] = False  # one-pixel diagonal wall
     assert not segments_free(free, np.array([[15.0, 2.0]]), np.array([[2.0, 15.0]]))[0]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_segments_free_clearance_shortcut_changes_nothing(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    free = np.ones((80, 80), bool)
+    for x, y, w, h in rng.integers(0, 70, size=(12, 4)):
+        free[y : y + h % 9 + 1, x : x + w % 9 + 1] = False
+    a = rng.uniform(-1, 80, size=(4000, 2))
+    b = a + rng.normal(0, 12, size=a.shape)
+    if seed % 2:  # integer endpoints, as cloud points are
+        a, b = np.rint(a), np.rint(b)
+    plain = segments_free(free, a, b)
+    np.testing.assert_array_equal(segments_free(free, a, b, clearance=clearance_map(free)), plain)
+    assert 0.1 < plain.mean() < 0.9
 
 
 def line_cloud(xs: np.ndarray, y: int) -> np.ndarray:
