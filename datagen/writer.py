@@ -1,0 +1,211 @@
+"""Write shard files atomically and merge them into ``dataset.h5`` (HDF5 virtual datasets).
+
+HDF5 is not crash-safe, so every file is written under ``<name>.tmp`` and renamed into place
+(``os.replace``, after ``fsync``) only when complete: a killed run leaves complete shards and at
+most one stale ``.tmp``, which a rerun discards.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from datagen.config import DatagenConfig
+from datagen.schema import (
+    DTYPES,
+    FIELDS,
+    FORMAT,
+    FORMAT_VERSION,
+    MERGED_NAME,
+    PATH_PAD,
+    UNITS,
+    shard_bounds,
+    shard_name,
+    split_of,
+)
+from plugin.features import FEATURE_SCHEMA_VERSION
+
+TMP_SUFFIX = ".tmp"
+
+
+def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, Any]:
+    """The file attributes of a shard (``shard`` >= 0) or of the merged file (``shard`` = -1)."""
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "feature_schema_version": FEATURE_SCHEMA_VERSION,
+        "config": json.dumps(cfg.to_dict(), sort_keys=True),
+        "units": json.dumps(UNITS, sort_keys=True),
+        "num_samples": num_samples,
+        "shard": shard,
+        "num_shards": cfg.num_shards,
+    }
+
+
+class ShardWriter:
+    """Collects the samples of one shard, in index order, into ``<out_dir>/<shard name>.tmp``.
+
+    Rows are buffered in blocks and written per block; ``path`` (padded to the shard's longest
+    path) is written at :meth:`commit`, which renames the file into place. Use as a context
+    manager: leaving it without :meth:`commit` deletes the temporary file.
+    """
+
+    def __init__(self, out_dir: Path, cfg: DatagenConfig, shard: int, block: int = 64) -> None:
+        self.cfg = cfg
+        self.shard = shard
+        self.begin, self.end = shard_bounds(shard, cfg.num_shards, cfg.num_maps)
+        self.final = out_dir / shard_name(shard, cfg.num_shards)
+        self.tmp = self.final.with_name(self.final.name + TMP_SUFFIX)
+        self.block = block
+        self._paths: list[np.ndarray] = []
+        self._buffer: dict[str, list[np.ndarray]] = {name: [] for name in FIELDS if name != "path"}
+        self._rows = 0
+        self._flushed = 0
+        self.tmp.unlink(missing_ok=True)
+        self._file = h5py.File(self.tmp, "w")
+        n = self.end - self.begin
+        size, points = cfg.map_size, cfg.num_points
+        shapes = {
+            "maps": (size, size),
+            "points": (points, 2),
+            "labels": (points,),
+            "start": (2,),
+            "goal": (2,),
+            "path_len": (),
+            "cost": (),
+            "split": (),
+            "seed": (),
+            "index": (),
+        }
+        compression: dict[str, Any] = {}
+        if cfg.compression == "gzip":
+            compression = {"compression": "gzip", "compression_opts": cfg.compression_level, "shuffle": False}
+        elif cfg.compression == "lzf":
+            compression = {"compression": "lzf"}
+        for name, shape in shapes.items():
+            extra = dict(compression, chunks=(1, *shape)) if name == "maps" else {}
+            self._file.create_dataset(name, shape=(n, *shape), dtype=DTYPES[name], track_times=False, **extra)
+        for key, value in file_attrs(cfg, n, shard).items():
+            self._file.attrs[key] = value
+
+    def add(self, sample: dict[str, np.ndarray]) -> None:
+        """Append the next sample (global index ``begin + rows so far``)."""
+        expected = self.begin + self._rows
+        if int(sample["index"]) != expected:
+            raise ValueError(f"shard {self.shard} expects sample {expected}, got {int(sample['index'])}")
+        for name, rows in self._buffer.items():
+            if name != "split":
+                rows.append(sample[name])
+        self._paths.append(sample["path"])
+        self._rows += 1
+        if self._rows - self._flushed >= self.block:
+            self._flush()
+
+    @property
+    def complete(self) -> bool:
+        """True once every sample of the shard was added."""
+        return self.begin + self._rows == self.end
+
+    def _flush(self) -> None:
+        lo, hi = self._flushed, self._rows
+        if hi == lo:
+            return
+        index = np.arange(self.begin + lo, self.begin + hi)
+        self._buffer["split"] = [split_of(index, self.cfg.num_maps, self.cfg.splits.as_tuple())]
+        for name, rows in self._buffer.items():
+            self._file[name][lo:hi] = np.concatenate(rows) if name == "split" else np.stack(rows)
+            rows.clear()
+        self._flushed = hi
+
+    def commit(self) -> Path:
+        """Write the paths, close, fsync and rename the file into place; returns its path."""
+        if not self.complete:
+            raise RuntimeError(f"shard {self.shard} has {self._rows} of {self.end - self.begin} samples")
+        self._flush()
+        longest = max(p.shape[0] for p in self._paths)
+        path = np.full((len(self._paths), longest, 2), PATH_PAD, dtype=DTYPES["path"])
+        for row, p in enumerate(self._paths):
+            path[row, : p.shape[0]] = p
+        self._file.create_dataset("path", data=path, track_times=False)
+        self._file.close()
+        _replace_durably(self.tmp, self.final)
+        return self.final
+
+    def __enter__(self) -> ShardWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._file.id.valid:
+            self._file.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def merge_shards(out_dir: Path, cfg: DatagenConfig) -> Path:
+    """Write ``<out_dir>/dataset.h5``: one virtual dataset per field over all shards, in order.
+
+    Source file names are stored relative (``shard-...h5``), so the directory can be moved.
+    ``path`` is as wide as the longest shard path; narrower shards read as -1 past their width.
+
+    Raises:
+        FileNotFoundError: naming the missing shards.
+    """
+    names = [shard_name(k, cfg.num_shards) for k in range(cfg.num_shards)]
+    missing = [n for n in names if not (out_dir / n).is_file()]
+    if missing:
+        raise FileNotFoundError(
+            f"cannot merge {out_dir}: {len(missing)} of {cfg.num_shards} shards missing ({', '.join(missing[:5])}"
+            f"{', ...' if len(missing) > 5 else ''}); produce them first (python -m datagen shard=... )"
+        )
+    shapes: list[dict[str, tuple[int, ...]]] = []
+    for name in names:
+        with h5py.File(out_dir / name, "r") as f:
+            shapes.append({field: f[field].shape for field in FIELDS})
+    total = sum(s["index"][0] for s in shapes)
+    longest = max(s["path"][1] for s in shapes)
+    final = out_dir / MERGED_NAME
+    tmp = final.with_name(final.name + TMP_SUFFIX)
+    tmp.unlink(missing_ok=True)
+    try:
+        with h5py.File(tmp, "w") as f:
+            for field in FIELDS:
+                inner = shapes[0][field][1:]
+                if field == "path":
+                    inner = (longest, 2)
+                layout = h5py.VirtualLayout(shape=(total, *inner), dtype=DTYPES[field])
+                row = 0
+                for name, shape in zip(names, shapes):
+                    n = shape[field][0]
+                    source = h5py.VirtualSource(name, field, shape=shape[field], dtype=DTYPES[field])
+                    if field == "path":
+                        layout[row : row + n, : shape[field][1]] = source
+                    else:
+                        layout[row : row + n] = source
+                    row += n
+                fill = PATH_PAD if field == "path" else 0
+                f.create_virtual_dataset(field, layout, fillvalue=fill)
+            for key, value in file_attrs(cfg, total, -1).items():
+                f.attrs[key] = value
+            f.attrs["shard_files"] = json.dumps(names)
+        _replace_durably(tmp, final)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return final
+
+
+def _replace_durably(tmp: Path, final: Path) -> None:
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, final)
+    dir_fd = os.open(final.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
