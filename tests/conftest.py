@@ -20,3 +20,20 @@ def repo_root() -> Path:
 def conf_dir() -> Path:
     """The Hydra config directory ``conf/``."""
     return CONF_DIR
+
+
+def write_tiny_dataset(out_dir: Path, num_maps: int = 48, map_size: int = 64, num_points: int = 256, seed: int = 0) -> Path:
+    """A small real dataset written by ``datagen.generate``, for model-stage tests."""
+    from datagen.generate import generate
+
+    generate(
+        {"seed": seed, "num_maps": num_maps, "map_size": map_size, "num_points": num_points,
+         "num_shards": 2, "out_dir": str(out_dir), "compression": "none", "workers": 1, "progress": False}
+    )
+    return out_dir
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Directory of a 48-map, 64 px, 256-point dataset (train 38 / val 5 / test 5)."""
+    return write_tiny_dataset(tmp_path_factory.mktemp("tiny_dataset") / "data")
