@@ -102,9 +102,9 @@ def segments_free(
         a, b: ``(E, 2)`` float ``(x, y)`` px endpoints.
         step: spacing of the tested points along a segment, px (> 0); also the width of the
             swept segment (see :data:`SEGMENT_STEP_PX`).
-        clearance: optional :func:`plugin.features.clearance_map` of ``free``; a segment shorter
-            than the clearance of one of its endpoints (less a cell's half-diagonal and the swept
-            half-width) is free without sampling it.
+        clearance: optional :func:`plugin.features.clearance_map` of ``free``; a segment covered
+            by the two obstacle-free discs around its endpoints is free without sampling it (the
+            result is the same).
 
     Returns:
         ``(E,)`` bool; a segment with an endpoint off the map is not free.
@@ -116,56 +116,82 @@ def segments_free(
     if a.shape != b.shape:
         raise ValueError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
     height, width = free.shape
-    lo_xy, hi_xy = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
-    out: np.ndarray = np.all((a >= lo_xy) & (a < hi_xy) & (b >= lo_xy) & (b < hi_xy), axis=1)
-    length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+    ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
+    dx, dy = b[:, 0] - ax, b[:, 1] - ay
+    bx, by = ax + dx, ay + dy
+    out: np.ndarray = (
+        (ax >= -0.5) & (ax < width - 0.5) & (ay >= -0.5) & (ay < height - 0.5)
+        & (bx >= -0.5) & (bx < width - 0.5) & (by >= -0.5) & (by < height - 0.5)
+    )
+    length = np.sqrt(dx * dx + dy * dy)
     todo = np.flatnonzero(out)
     half = 0.5 * step
     if clearance is not None and todo.size:
-        ia = np.rint(a[todo]).astype(np.int64)
-        ib = np.rint(b[todo]).astype(np.int64)
-        room = np.maximum(
-            clearance[ia[:, 1], ia[:, 0]] - np.hypot(*(a[todo] - ia).T),
-            clearance[ib[:, 1], ib[:, 0]] - np.hypot(*(b[todo] - ib).T),
-        )
-        # a swept point lies within length + half * sqrt(2) of the endpoint; an obstacle cell
-        # reaches sqrt(0.5) px from its centre
-        todo = todo[room <= length[todo] + (half + 0.5) * _SQRT2 + 1e-6]
+        # the tested squares within s of endpoint a miss every obstacle cell when
+        # s < clearance_a - |a - cell_a| - (half + 0.5) * sqrt(2) (an obstacle cell reaches
+        # sqrt(0.5) px from its centre): the two discs cover the segment when their radii add up
+        margin = (half + 0.5) * _SQRT2 + 1e-6
+        reach = np.zeros(todo.size)
+        for px, py in ((ax[todo], ay[todo]), (bx[todo], by[todo])):
+            cx, cy = np.rint(px), np.rint(py)
+            off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+            reach += np.maximum(clearance[cy.astype(np.int64), cx.astype(np.int64)] - off - margin, 0.0)
+        todo = todo[reach <= length[todo]]
     if todo.size == 0:
         return out
     flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
     samples = int(np.ceil(length[todo].max() / step)) + 1
-    t = np.linspace(0.0, 1.0, max(samples, 2), dtype=np.float64)
-    rows_per_chunk = max(1, _SEGMENT_CHUNK // t.size)
-    for lo in range(0, todo.size, rows_per_chunk):
-        sel = todo[lo : lo + rows_per_chunk]
-        sa, d = a[sel], b[sel] - a[sel]
-        x = sa[:, None, 0] + t[None, :] * d[:, None, 0]
-        y = sa[:, None, 1] + t[None, :] * d[:, None, 1]
+    t = np.linspace(0.0, 1.0, max(samples, 2))[:, None]
+    cols_per_chunk = max(1, _SEGMENT_CHUNK // t.size)
+    for lo in range(0, todo.size, cols_per_chunk):
+        sel = todo[lo : lo + cols_per_chunk]
+        x = ax[sel] + t * dx[sel]  # (samples, E): reductions run over the long axis
+        y = ay[sel] + t * dy[sel]
         # cells overlapped by the step-wide square around each sample: columns x0..x1, rows y0..y1
         x0 = np.clip(np.rint(x - half), 0, width - 1).astype(np.int64)
         x1 = np.clip(np.rint(x + half), 0, width - 1).astype(np.int64)
         y0 = np.clip(np.rint(y - half), 0, height - 1).astype(np.int64) * width
         y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
         ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
-        out[sel] = ok.all(axis=1)
+        out[sel] = np.logical_and.reduce(ok, axis=0)
     return out
 
 
 def _close_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """All index pairs ``i < j`` of ``xy (P, 2)`` at most ``radius`` apart."""
+    """All unordered index pairs of ``xy (P, 2)`` at most ``radius`` apart (``i < j`` in a cell).
+
+    Points are bucketed in square cells of side ``radius``; each point meets the points of its
+    own cell and of the four "forward" neighbour cells, so every pair is produced once.
+    """
+    n = xy.shape[0]
+    cell = np.floor((xy - xy.min(axis=0)) / radius).astype(np.int64)
+    ncx = int(cell[:, 0].max()) + 1
+    ncy = int(cell[:, 1].max()) + 1
+    cid = cell[:, 1] * ncx + cell[:, 0]
+    order = np.argsort(cid, kind="stable")
+    sorted_cid = cid[order]
     r2 = radius * radius
-    x = np.ascontiguousarray(xy[:, 0])
-    y = np.ascontiguousarray(xy[:, 1])
     src: list[np.ndarray] = []
     dst: list[np.ndarray] = []
-    for lo in range(0, xy.shape[0], _PAIR_CHUNK):
-        dx = x[lo : lo + _PAIR_CHUNK, None] - x[None, lo:]
-        dy = y[lo : lo + _PAIR_CHUNK, None] - y[None, lo:]
-        i, j = np.nonzero(dx * dx + dy * dy <= r2)
-        keep = j > i  # columns start at lo: j indexes xy[lo:]
-        src.append(i[keep] + lo)
-        dst.append(j[keep] + lo)
+    for dx, dy in ((0, 0), (1, 0), (-1, 1), (0, 1), (1, 1)):
+        nx, ny = cell[:, 0] + dx, cell[:, 1] + dy
+        target = ny * ncx + nx
+        lo = np.searchsorted(sorted_cid, target, side="left")
+        hi = np.searchsorted(sorted_cid, target, side="right")
+        counts = np.where((nx >= 0) & (nx < ncx) & (ny < ncy), hi - lo, 0)
+        total = int(counts.sum())
+        if total == 0:
+            continue
+        i = np.repeat(np.arange(n), counts)
+        j = order[np.arange(total) + np.repeat(lo - np.cumsum(counts) + counts, counts)]
+        d = xy[j] - xy[i]
+        keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= r2
+        if dx == 0 and dy == 0:
+            keep &= j > i
+        src.append(i[keep])
+        dst.append(j[keep])
+    if not src:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     return np.concatenate(src), np.concatenate(dst)
 
 
