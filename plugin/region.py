@@ -168,7 +168,7 @@ def _close_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]
     ncx = int(cell[:, 0].max()) + 1
     ncy = int(cell[:, 1].max()) + 1
     cid = cell[:, 1] * ncx + cell[:, 0]
-    order = np.argsort(cid, kind="stable")
+    order = _stable_order(cid, ncx * ncy)
     sorted_cid = cid[order]
     r2 = radius * radius
     src: list[np.ndarray] = []
@@ -195,14 +195,20 @@ def _close_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]
     return np.concatenate(src), np.concatenate(dst)
 
 
+def _stable_order(keys: np.ndarray, upper: int) -> np.ndarray:
+    """``argsort(keys, kind="stable")`` for integer keys in ``[0, upper)``; radix sort when small."""
+    if upper < 2**15:
+        keys = keys.astype(np.int16)
+    return np.argsort(keys, kind="stable")
+
+
 def _bfs_parents(num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, target: int) -> np.ndarray:
     """Level-synchronous BFS on an undirected edge list; ``(num_nodes,)`` parent, -1 = unreached.
 
     The root is its own parent. Stops once ``target`` is reached.
     """
     both_src = np.concatenate([src, dst])
-    order = np.argsort(both_src, kind="stable")
-    nbr = np.concatenate([dst, src])[order]
+    nbr = np.concatenate([dst, src])[_stable_order(both_src, num_nodes)]
     indptr = np.zeros(num_nodes + 1, dtype=np.int64)
     np.cumsum(np.bincount(both_src, minlength=num_nodes), out=indptr[1:])
     parent = np.full(num_nodes, -1, dtype=np.int64)
@@ -215,12 +221,12 @@ def _bfs_parents(num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, ta
         if total == 0:
             break
         ends = np.cumsum(counts)
-        offsets = np.arange(total) + np.repeat(starts - ends + counts, counts)
-        cand = nbr[offsets]
+        cand = nbr[np.arange(total) + np.repeat(starts - ends + counts, counts)]
+        from_node = np.repeat(frontier, counts)
         fresh = parent[cand] < 0
-        cand = cand[fresh]
+        cand, from_node = cand[fresh], from_node[fresh]
         # any frontier node is a shortest-path parent; with repeated candidates the last one wins
-        parent[cand] = np.repeat(frontier, counts)[fresh]
+        parent[cand] = from_node
         frontier = np.flatnonzero(np.bincount(cand, minlength=num_nodes))
     return parent
 
