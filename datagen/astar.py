@@ -53,7 +53,11 @@ def passable_mask(free: np.ndarray, clearance: float = 0.0) -> np.ndarray:
         raise ValueError(f"clearance must be >= 0 px, got {clearance}")
     if clearance == 0.0:
         return free.copy()
-    return free & (clearance_map(free) > clearance)
+    # Distances between cell centres are square roots of integers: compare the squared distance,
+    # rounded, so float32 noise of the distance transform (~1e-6, alignment-dependent in OpenCV)
+    # can never move a cell at exactly ``clearance`` across the threshold.
+    dist = clearance_map(free).astype(np.float64)
+    return free & (np.rint(dist * dist) > clearance * clearance)
 
 
 def shortest_path(

@@ -79,7 +79,7 @@ class DatagenConfig:
         Raises:
             ConfigError: naming the first unknown, missing-typed or out-of-range field.
         """
-        raw = dict(cfg)
+        raw = _plain(cfg)
         _no_unknown(raw, cls, "")
         maps_raw = raw.pop("maps", {}) or {}
         splits_raw = raw.pop("splits", {}) or {}
@@ -206,6 +206,26 @@ def config_differences(stored: Mapping[str, Any], wanted: Mapping[str, Any], pre
             out += config_differences(a, b, f"{prefix}{key}.")
         elif a != b:
             out.append(f"{prefix}{key} (stored {a!r}, requested {b!r})")
+    return out
+
+
+def _plain(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """A mapping, possibly an OmegaConf ``DictConfig`` (Hydra), as plain dicts and lists."""
+    try:
+        from omegaconf import DictConfig, OmegaConf
+    except ImportError:  # pragma: no cover - omegaconf ships with hydra
+        return dict(cfg)
+    if isinstance(cfg, DictConfig):
+        cfg = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
+    if not isinstance(cfg, Mapping):
+        raise ConfigError(f"the datagen config must be a mapping, got {type(cfg).__name__}")
+    out = {}
+    for key, value in cfg.items():
+        if isinstance(value, Mapping) or type(value).__name__ == "DictConfig":
+            value = _plain(value)
+        elif type(value).__name__ == "ListConfig":
+            value = list(value)
+        out[str(key)] = value
     return out
 
 

@@ -69,7 +69,7 @@ def generate(cfg: Mapping[str, Any] | DatagenConfig) -> GenerateResult:
         OutputConflictError: ``out_dir`` holds output of another config or foreign shard files.
         FileNotFoundError: ``merge=true`` with shards missing.
     """
-    config = cfg if isinstance(cfg, DatagenConfig) else DatagenConfig.from_dict(_plain(cfg))
+    config = cfg if isinstance(cfg, DatagenConfig) else DatagenConfig.from_dict(cfg)
     config.validate()
     out_dir = Path(config.out_dir).resolve()
     done = _check_existing(out_dir, config)
@@ -188,18 +188,3 @@ def _init_worker(spec: SampleSpec, seed: int) -> None:
 
 def _worker_sample(index: int) -> dict[str, np.ndarray]:
     return make_sample(_WORKER["spec"], _WORKER["seed"], index)
-
-
-def _plain(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """A Hydra/OmegaConf config (or any mapping) -> plain dict with lists."""
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig):
-            out = OmegaConf.to_container(cfg, resolve=True)
-            if not isinstance(out, dict):
-                raise ConfigError("the datagen config must be a mapping")
-            return {str(k): v for k, v in out.items()}
-    except ImportError:  # pragma: no cover - omegaconf ships with hydra
-        pass
-    return dict(cfg)

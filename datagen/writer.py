@@ -39,7 +39,7 @@ def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, An
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "feature_schema_version": FEATURE_SCHEMA_VERSION,
-        "config": json.dumps(cfg.to_dict(), sort_keys=True),
+        "config": json.dumps(cfg.content_dict(), sort_keys=True),
         "units": json.dumps(UNITS, sort_keys=True),
         "num_samples": num_samples,
         "shard": shard,
