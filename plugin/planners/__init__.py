@@ -1,0 +1,144 @@
+"""The five planners behind one registry: ``make_planner(name, occupancy_map, ...)``.
+
+Each planner is a :class:`plugin.planners.core.TreePlanner` composed of shared parts:
+
+=================  ===========================  ==================  =========================
+name               config                       sub-trees           sampler
+=================  ===========================  ==================  =========================
+``risk_rrt``       :class:`RiskRRTConfig`       none                uniform + goal bias
+``bi_risk_rrt``    :class:`BiRiskRRTConfig`     goal tree (RRT)     uniform + goal bias
+``multi_risk_rrt`` :class:`MultiRiskRRTConfig`  Algorithm 3         uniform
+``nmr_rrt``        :class:`NMRRRTConfig`        Algorithm 3         fixed neural region
+``namr_rrt``       :class:`NAMRRRTConfig`       Algorithm 3         adaptive region (Alg. 2)
+=================  ===========================  ==================  =========================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from plugin.crowd import CrowdConfig
+from plugin.interfaces import RegionHeuristic
+from plugin.occupancy import OccupancyMap
+from plugin.planners.config import (
+    BiRiskRRTConfig,
+    MultiRiskRRTConfig,
+    NAMRRRTConfig,
+    NMRRRTConfig,
+    RiskRRTConfig,
+    config_from_mapping,
+)
+from plugin.planners.core import TreePlanner
+from plugin.risk import RiskConfig
+from plugin.robot import RobotModel
+
+__all__ = [
+    "PLANNER_NAMES",
+    "BiRiskRRTConfig",
+    "MultiRiskRRTConfig",
+    "NAMRRRTConfig",
+    "NMRRRTConfig",
+    "RiskRRTConfig",
+    "TreePlanner",
+    "config_class",
+    "make_planner",
+]
+
+
+class _Spec(NamedTuple):
+    config: type[RiskRRTConfig]
+    subtrees: str | None
+    neural: str | None
+
+
+_REGISTRY: dict[str, _Spec] = {
+    "risk_rrt": _Spec(RiskRRTConfig, None, None),
+    "bi_risk_rrt": _Spec(BiRiskRRTConfig, "goal", None),
+    "multi_risk_rrt": _Spec(MultiRiskRRTConfig, "multi", None),
+    "nmr_rrt": _Spec(NMRRRTConfig, "multi", "fixed"),
+    "namr_rrt": _Spec(NAMRRRTConfig, "multi", "adaptive"),
+}
+
+#: Registry names, in the paper's order.
+PLANNER_NAMES: tuple[str, ...] = tuple(_REGISTRY)
+
+
+def _spec(name: str) -> _Spec:
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown planner name {name!r}; valid names: {list(PLANNER_NAMES)}")
+    return _REGISTRY[name]
+
+
+def config_class(name: str) -> type[RiskRRTConfig]:
+    """The parameter dataclass of planner ``name``."""
+    return _spec(name).config
+
+
+def make_planner(
+    name: str,
+    occupancy_map: OccupancyMap,
+    robot: RobotModel | None = None,
+    heuristic: RegionHeuristic | None = None,
+    config: RiskRRTConfig | Mapping[str, Any] | None = None,
+    rng: np.random.Generator | int | None = None,
+    crowd_config: CrowdConfig | None = None,
+    risk_config: RiskConfig | None = None,
+) -> TreePlanner:
+    """Build planner ``name`` (one of :data:`PLANNER_NAMES`).
+
+    Args:
+        name: registry name.
+        occupancy_map: the static map.
+        robot: limits and footprint (default ``RobotModel()``).
+        heuristic: region source; required by ``nmr_rrt`` and ``namr_rrt`` (e.g.
+            :class:`plugin.heuristic.NeuralHeuristic`, or :class:`plugin.standin.ShortestPathHeuristic`).
+        config: the planner's dataclass, or a mapping of some of its fields (e.g. a loaded
+            ``conf/planner/<name>.yaml``); None for the defaults.
+        rng: generator or seed for every random draw (default seed 0, so runs are reproducible).
+        crowd_config, risk_config: crowd tracker / risk model parameters (defaults when None).
+
+    Raises:
+        ValueError: unknown name (valid names listed), unknown or out-of-range config fields
+            (named), a config of another planner, a missing heuristic.
+        TypeError: wrong argument types.
+    """
+    spec = _spec(name)
+    if not isinstance(occupancy_map, OccupancyMap):
+        raise TypeError(f"occupancy_map must be an OccupancyMap, got {type(occupancy_map).__name__}")
+    robot = RobotModel() if robot is None else robot
+    if not isinstance(robot, RobotModel):
+        raise TypeError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    if config is None:
+        cfg = spec.config()
+    elif isinstance(config, RiskRRTConfig):
+        if type(config) is not spec.config:
+            raise ValueError(f"config for {name!r} must be a {spec.config.__name__}, got {type(config).__name__}")
+        cfg = config
+    elif isinstance(config, Mapping):
+        cfg = config_from_mapping(spec.config, config)
+    else:
+        raise TypeError(f"config must be None, a mapping or a {spec.config.__name__}, got {type(config).__name__}")
+    if spec.neural is not None and heuristic is None:
+        raise ValueError(f"planner {name!r} needs a heuristic (a RegionHeuristic); got None")
+    if heuristic is not None and not isinstance(heuristic, RegionHeuristic):
+        raise TypeError(f"heuristic must implement RegionHeuristic, got {type(heuristic).__name__}")
+    if rng is None:
+        rng = np.random.default_rng(0)
+    elif not isinstance(rng, np.random.Generator):
+        if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)):
+            raise TypeError(f"rng must be a numpy Generator or an integer seed, got {type(rng).__name__}")
+        rng = np.random.default_rng(int(rng))
+    return TreePlanner(
+        occupancy_map,
+        robot,
+        cfg,
+        rng,
+        subtrees=spec.subtrees,
+        neural=spec.neural,
+        heuristic=heuristic,
+        crowd_config=crowd_config,
+        risk_config=risk_config,
+    )

@@ -1,0 +1,168 @@
+"""Frozen, validated parameter dataclasses of the five planners (one per ``conf/planner/<name>.yaml``).
+
+Every field declares its range once (``metadata={"range": (lo, hi)}``, or ``"choices"``); a value
+of the wrong type or outside its range fails at construction with the field's name, and
+:func:`config_from_mapping` rejects unknown keys, naming them. The YAML files mirror the fields
+one to one (``tests/test_planners_config.py`` checks it).
+
+The classes nest by composition of features: :class:`RiskRRTConfig` (root tree, risk, budget,
+selection) < :class:`BiRiskRRTConfig` (+ goal tree) < :class:`MultiRiskRRTConfig` (+ random
+sub-trees) < :class:`NMRRRTConfig` (+ fixed neural region) < :class:`NAMRRRTConfig` (+ adaptive
+region and bias).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+__all__ = [
+    "BiRiskRRTConfig",
+    "MultiRiskRRTConfig",
+    "NAMRRRTConfig",
+    "NMRRRTConfig",
+    "RiskRRTConfig",
+    "config_from_mapping",
+]
+
+INF = math.inf
+
+
+def _f(default: Any, lo: float | None = None, hi: float | None = None, doc: str = "", choices: tuple[Any, ...] = ()) -> Any:
+    meta: dict[str, Any] = {"doc": doc}
+    if lo is not None or hi is not None:
+        meta["range"] = (-INF if lo is None else lo, INF if hi is None else hi)
+    if choices:
+        meta["choices"] = choices
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class RiskRRTConfig:
+    """Risk-RRT (Fulgenzi et al.): the time-based root tree, uniform sampling with goal bias.
+
+    Units: seconds, metres, radians; probabilities in [0, 1].
+    """
+
+    name: str = _f("risk_rrt", doc="planner name (must match the registry name)")
+    dt: float = _f(0.2, 1e-3, 10.0, "time between tree levels = control period, s")
+    horizon_steps: int = _f(30, 1, 1000, "N: deepest tree level; the crowd is predicted to now + N*dt")
+    max_nodes: int = _f(3000, 2, 1_000_000, "cap on root-tree nodes")
+    budget: str = _f("iterations", doc="per-cycle growth budget kind", choices=("iterations", "time"))
+    iterations_per_cycle: int = _f(150, 0, 1_000_000, "growth iterations per step (budget=iterations)")
+    time_per_cycle: float = _f(0.04, 0.0, 60.0, "wall-clock growth seconds per step (budget=time)")
+    initial_iterations: int = _f(600, 0, 10_000_000, "extra growth iterations at the first step after reset")
+    goal_bias: float = _f(0.05, 0.0, 1.0, "probability of sampling the goal itself")
+    goal_tolerance: float = _f(0.25, 1e-3, 100.0, "REACHED when the robot is this close to the goal, m")
+    w_dist: float = _f(1.0, 0.0, 1e6, "eq. 5 distance weight w1, 1/m")
+    w_angle: float = _f(0.3, 0.0, 1e6, "eq. 5 angle weight w2, 1/rad")
+    risk_threshold: float = _f(0.3, 1e-6, 1.0, "a node with P_collision above this (and above its parent's) is rejected / pruned")
+    clearance_margin: float = _f(0.02, 0.0, 10.0, "extra clearance beyond the robot radius, m")
+    braking_check: bool = _f(True, doc="a node also needs clearance for a full-deceleration stop")
+    arc_samples: int = _f(4, 1, 100, "poses checked along each motion of dt")
+    selection: str = _f("geodesic", doc="goal distance used to rank branch ends", choices=("geodesic", "euclidean"))
+    w_risk: float = _f(2.0, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival)")
+    w_time: float = _f(0.05, 0.0, 1e6, "selection: metres per second of branch duration")
+    pose_tolerance: float = _f(0.1, 0.0, 100.0, "re-root on the child within this distance of the measured pose, m")
+    angle_tolerance: float = _f(0.2, 0.0, math.pi, "... and within this heading difference, rad")
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class BiRiskRRTConfig(RiskRRTConfig):
+    """Bi-Risk-RRT: + a goal tree in position space that guides the root tree once they meet."""
+
+    name: str = _f("bi_risk_rrt", doc="planner name (must match the registry name)")
+    goal_tree_step: float = _f(0.5, 1e-3, 100.0, "RRT step of the goal tree, m")
+    meet_radius: float = _f(0.3, 1e-3, 100.0, "root tree meets a sub-tree node this close, m")
+    reach_radius: float = _f(0.25, 1e-3, 100.0, "a guidance target counts as reached this close, m")
+    omega: int = _f(5, 1, 10_000, "Extend tries per node of the goal sub-tree path (Algorithm 4)")
+    max_subtree_nodes: int = _f(1500, 1, 1_000_000, "cap on sub-tree nodes (all sub-trees)")
+
+
+@dataclass(frozen=True)
+class MultiRiskRRTConfig(BiRiskRRTConfig):
+    """Multi-Risk-RRT: + random sub-trees that grow, merge and seed (Algorithms 3-4)."""
+
+    name: str = _f("multi_risk_rrt", doc="planner name (must match the registry name)")
+    goal_bias: float = _f(0.0, 0.0, 1.0, "probability of sampling the goal itself")
+    connect_radius: float = _f(0.6, 1e-3, 100.0, "a sample is near a sub-tree node this close (free segment), m")
+
+
+@dataclass(frozen=True)
+class NMRRRTConfig(MultiRiskRRTConfig):
+    """NMR-RRT: + a neural region inferred once at reset, sampled with a fixed bias."""
+
+    name: str = _f("nmr_rrt", doc="planner name (must match the registry name)")
+    region_bias: float = _f(0.5, 0.0, 1.0, "probability of sampling the region (fixed)")
+    region_jitter: float = _f(0.05, 0.0, 10.0, "std of the noise added to a region point, m")
+
+
+@dataclass(frozen=True)
+class NAMRRRTConfig(NMRRRTConfig):
+    """NAMR-RRT: + neural adaptive guiding (bias decay / reset, asynchronous re-inference)."""
+
+    name: str = _f("namr_rrt", doc="planner name (must match the registry name)")
+    bias_decay: float = _f(0.98, 1e-6, 1.0, "decayBias factor per stalled growth iteration")
+    bias_floor: float = _f(0.2, 0.0, 1.0, "lowest bias")
+    bias_patience: int = _f(30, 0, 1_000_000, "stalled growth iterations tolerated before decaying")
+    delta: float = _f(0.5, 1e-3, 100.0, "robot within delta of a waypoint: bias 1 and re-inference, m")
+    waypoint_radius: float = _f(0.4, 1e-3, 100.0, "a root node this close to a waypoint ahead is progress, m")
+
+
+C = TypeVar("C", bound=RiskRRTConfig)
+
+
+def _validate(cfg: RiskRRTConfig) -> None:
+    cls = type(cfg).__name__
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        default = f.default
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{cls}.{f.name} must be a bool, got {value!r}")
+            continue
+        if isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{cls}.{f.name} must be an integer, got {value!r}")
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{cls}.{f.name} must be a finite number, got {value!r}")
+        elif isinstance(default, str) and not isinstance(value, str):
+            raise ValueError(f"{cls}.{f.name} must be a string, got {value!r}")
+        if "range" in f.metadata:
+            lo, hi = f.metadata["range"]
+            if not lo <= value <= hi:
+                raise ValueError(f"{cls}.{f.name} must be in [{lo}, {hi}], got {value!r}")
+        if "choices" in f.metadata and value not in f.metadata["choices"]:
+            raise ValueError(f"{cls}.{f.name} must be one of {list(f.metadata['choices'])}, got {value!r}")
+    if cfg.name != default_name(type(cfg)):
+        raise ValueError(f"{cls}.name must be {default_name(type(cfg))!r}, got {cfg.name!r}")
+
+
+def default_name(cls: type[RiskRRTConfig]) -> str:
+    """The registry name a config class belongs to."""
+    return str(next(f.default for f in dataclasses.fields(cls) if f.name == "name"))
+
+
+def config_from_mapping(cls: type[C], values: Mapping[str, Any]) -> C:
+    """Build ``cls`` from a mapping (a dict, or an omegaconf DictConfig converted to one).
+
+    Raises:
+        ValueError: unknown keys (named, with the valid ones listed) or a bad value (named).
+    """
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; valid fields: {names}")
+    kwargs = dict(values)
+    for f in dataclasses.fields(cls):
+        # YAML writes 0.5 as float but 1 as int: accept ints for float fields
+        if f.name in kwargs and isinstance(f.default, float) and isinstance(kwargs[f.name], int) and not isinstance(kwargs[f.name], bool):
+            kwargs[f.name] = float(kwargs[f.name])
+    return cls(**kwargs)

@@ -1,0 +1,582 @@
+"""The shared receding-horizon planner: time-based root tree, risk-aware Extend, the step contract.
+
+:class:`TreePlanner` is paper Algorithm 1 with its parts injected by :func:`plugin.planners.make_planner`:
+
+* a sampler (:mod:`plugin.sampling`): uniform with goal bias, or the neural guide (NMR / NAMR);
+* optionally a :class:`plugin.subtrees.SubTreeForest` in ``"goal"`` mode (Bi-Risk-RRT: one goal
+  tree grown RRT-style) or ``"multi"`` mode (Algorithm 3: merge / extend / seed), with the
+  :class:`plugin.subtrees.SubTreeGuide` (Algorithm 4) that feeds the met sub-tree's nodes to the
+  root tree as Extend targets.
+
+One growth iteration (Algorithm 1 body): if ``Meet`` holds (the guide has targets), Extend the
+root tree toward the current target; otherwise draw ``x_rand`` from the sampler, let
+``findClosestTree`` (nearest node by Euclidean distance) pick the root tree (``riskGrow`` = Extend)
+or a sub-tree (``multiSearch``, or the goal-tree RRT step), then test ``Meet`` for the new node.
+
+Extend (Risk-RRT, :meth:`TreePlanner.extend`): the node of least eq.-5 cost to ``x_rand`` (below
+the horizon depth), every control of the reachable set (``RobotModel.control_set``) propagated
+one ``dt`` along exact arcs; candidates whose arc poses come closer to an obstacle than the robot
+radius (+ margin), that cannot brake to a stop in free space, or whose ``P_collision`` at their
+timestamp exceeds ``risk_threshold`` are rejected; the one ending closest to ``x_rand`` is added.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from plugin.crowd import CrowdConfig, CrowdTracker, check_pedestrians
+from plugin.interfaces import PositionSampler, RegionHeuristic, Status, StepResult
+from plugin.occupancy import OccupancyMap
+from plugin.planners.static import GoalDistance, connected
+from plugin.planners.config import BiRiskRRTConfig, MultiRiskRRTConfig, NAMRRRTConfig, NMRRRTConfig, RiskRRTConfig
+from plugin.risk import RiskConfig, RiskModel, combine_risk, static_risk
+from plugin.robot import RobotModel, arc_points, wrap_angle
+from plugin.sampling import GoalBiasSampler, NeuralGuide, UniformSampler
+from plugin.subtrees import SearchAction, SubTreeForest, SubTreeGuide
+from plugin.tree import TimeTree
+
+__all__ = ["TreePlanner"]
+
+_EMPTY_TRAJ = np.zeros((0, 3))
+_EMPTY_TIMES = np.zeros(0)
+
+
+def _finite_vector(value: Any, size: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+class TreePlanner:
+    """A Risk-RRT-family planner with the receding-horizon step contract.
+
+    Args:
+        occupancy_map: the static map.
+        robot: limits and footprint (its circumscribed disc is used for collision checks).
+        config: the planner's parameter dataclass.
+        rng: generator for every random draw (or a seed).
+        subtrees: None, ``"goal"`` (Bi-Risk-RRT goal tree) or ``"multi"`` (Algorithm 3).
+        neural: None, ``"fixed"`` (NMR-RRT) or ``"adaptive"`` (NAMR-RRT).
+        heuristic: the region source, required when ``neural`` is set.
+        crowd_config, risk_config: parameters of the crowd tracker and the risk model.
+    """
+
+    def __init__(
+        self,
+        occupancy_map: OccupancyMap,
+        robot: RobotModel,
+        config: RiskRRTConfig,
+        rng: np.random.Generator,
+        subtrees: str | None = None,
+        neural: str | None = None,
+        heuristic: RegionHeuristic | None = None,
+        crowd_config: CrowdConfig | None = None,
+        risk_config: RiskConfig | None = None,
+    ) -> None:
+        if subtrees not in (None, "goal", "multi"):
+            raise ValueError(f"subtrees must be None, 'goal' or 'multi', got {subtrees!r}")
+        if neural not in (None, "fixed", "adaptive"):
+            raise ValueError(f"neural must be None, 'fixed' or 'adaptive', got {neural!r}")
+        if subtrees is not None and not isinstance(config, BiRiskRRTConfig):
+            raise TypeError(f"sub-trees need a BiRiskRRTConfig (or subclass), got {type(config).__name__}")
+        if neural is not None:
+            if not isinstance(config, NMRRRTConfig):
+                raise TypeError(f"neural guidance needs an NMRRRTConfig (or subclass), got {type(config).__name__}")
+            if neural == "adaptive" and not isinstance(config, NAMRRRTConfig):
+                raise TypeError(f"adaptive guidance needs an NAMRRRTConfig, got {type(config).__name__}")
+            if heuristic is None or not isinstance(heuristic, RegionHeuristic):
+                raise ValueError(f"heuristic must implement RegionHeuristic for neural guidance, got {heuristic!r}")
+        self.map = occupancy_map
+        self.robot = robot
+        self.config = config
+        self.rng = rng
+        self.subtree_mode = subtrees
+        self.neural_mode = neural
+        self.heuristic = heuristic
+        self.crowd = CrowdTracker(crowd_config)
+        self.risk = RiskModel(occupancy_map, robot.radius, self.crowd.radius, risk_config)
+        self.clearance = robot.radius + config.clearance_margin
+        # clearance at which P_static equals the risk threshold: braking must end beyond it
+        decay = self.risk.config.static_decay
+        self.braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
+        self._field = np.maximum(occupancy_map.distance_field_m - occupancy_map.resolution / math.sqrt(2.0), 0.0)
+        self._h, self._w = occupancy_map.shape
+        self._ox, self._oy = occupancy_map.origin
+        self._inv_res = 1.0 / occupancy_map.resolution
+        self._uniform = UniformSampler(occupancy_map, robot.radius)
+        self.tree = TimeTree(config.dt, config.max_nodes)
+        self.forest: SubTreeForest | None = None
+        self.guide: SubTreeGuide | None = None
+        self.neural: NeuralGuide | None = None
+        self.sampler: PositionSampler = self._uniform
+        self.goal = np.zeros(2)
+        self.status: Status | None = None
+        self._cycle = 0
+        self._last_now: float | None = None
+        self._last_command = np.zeros(2)
+        self._means = np.zeros((0, config.horizon_steps + 1, 2))
+        self._sigmas = np.ones((0, config.horizon_steps + 1))
+        self._goal_node = -1
+        self._goal_distance: GoalDistance | None = None
+        self._control_cache: dict[tuple[float, float], np.ndarray] = {}
+
+    # ================================================================= reset
+    def reset(self, start_pose: np.ndarray, goal_xy: np.ndarray) -> Status:
+        """Start a new problem from ``start_pose`` ``(3,)`` (m, m, rad) to ``goal_xy`` ``(2,)`` m.
+
+        Returns ``RUNNING`` when planning can start, else ``INVALID_START`` (robot disc off the map
+        or overlapping an obstacle), ``INVALID_GOAL`` (goal disc off the map or in an obstacle) or
+        ``GOAL_UNREACHABLE`` (start and goal in different connected components of the free map
+        inflated by the robot radius). Every later :meth:`step` repeats a non-RUNNING status.
+
+        Raises:
+            ValueError: a non-finite or wrongly shaped ``start_pose`` / ``goal_xy`` (nothing changed).
+        """
+        start = _finite_vector(start_pose, 3, "start_pose")
+        goal = _finite_vector(goal_xy, 2, "goal_xy")
+        r = self.robot.radius
+        self.goal = goal.copy()
+        self._cycle = 0
+        self._last_now = None
+        self._last_command = np.zeros(2)
+        self._goal_node = -1
+        self.crowd.reset()
+        self.forest, self.guide, self.neural = None, None, None
+        self.sampler = self._uniform
+        start[2] = float(wrap_angle(start[2]))
+        self.tree.reset(start, np.zeros(2), 0.0, float(self.risk.static(start[None, :2])[0]))
+        if not bool(self.map.is_free_m(start[:2], r)):
+            self.status = Status.INVALID_START
+        elif not bool(self.map.is_free_m(goal, r)):
+            self.status = Status.INVALID_GOAL
+        elif not connected(self.map, r, start[:2], goal):
+            self.status = Status.GOAL_UNREACHABLE
+        else:
+            self.status = Status.RUNNING
+            self._goal_distance = GoalDistance(self.map, r, goal) if self.config.selection == "geodesic" else None
+            self._setup_parts(start[:2])
+        return self.status
+
+    def _setup_parts(self, start_xy: np.ndarray) -> None:
+        cfg = self.config
+        r = self.robot.radius
+        if self.subtree_mode is not None:
+            assert isinstance(cfg, BiRiskRRTConfig)
+            connect = cfg.connect_radius if isinstance(cfg, MultiRiskRRTConfig) else cfg.goal_tree_step
+            self.forest = SubTreeForest(self.map, self.goal, r, connect, cfg.meet_radius, cfg.max_subtree_nodes)
+            self.guide = SubTreeGuide(self.forest, cfg.omega, cfg.reach_radius)
+        if self.neural_mode is not None:
+            assert isinstance(cfg, NMRRRTConfig) and self.heuristic is not None
+            extra: dict[str, Any] = {}
+            if isinstance(cfg, NAMRRRTConfig):
+                extra = dict(
+                    decay=cfg.bias_decay,
+                    floor=cfg.bias_floor,
+                    patience=cfg.bias_patience,
+                    delta=cfg.delta,
+                    waypoint_radius=cfg.waypoint_radius,
+                )
+            self.neural = NeuralGuide(
+                self.heuristic,
+                self._uniform,
+                self.goal,
+                cfg.region_jitter,
+                adaptive=self.neural_mode == "adaptive",
+                fixed_bias=cfg.region_bias,
+                **extra,
+            )
+            self.neural.start(start_xy)
+            base: PositionSampler = self.neural
+        else:
+            base = self._uniform
+        self.sampler = GoalBiasSampler(base, self.goal, cfg.goal_bias) if cfg.goal_bias > 0 else base
+
+    # ================================================================== step
+    def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
+        """One planning cycle (see ``docs/planners.md``, "The step contract").
+
+        Args:
+            now: current time, s; not earlier than the previous step's.
+            robot_pose: ``(3,)`` measured ``(x, y, theta)``, m, m, rad.
+            pedestrians: ``(M, 3)`` ``[id, x_m, y_m]`` observed at ``now`` (``M`` may be 0).
+
+        Returns:
+            :class:`plugin.interfaces.StepResult`; ``command`` is always reachable from the previous
+            command within the robot's acceleration limits and inside its speed limits.
+
+        Raises:
+            RuntimeError: before :meth:`reset`.
+            ValueError: bad ``now``, ``robot_pose`` or ``pedestrians`` (nothing changed).
+        """
+        t_start = time.perf_counter()
+        if self.status is None:
+            raise RuntimeError("step() before reset()")
+        t_now = float(now)
+        if not math.isfinite(t_now):
+            raise ValueError(f"now must be finite, got {now}")
+        if self._last_now is not None and t_now < self._last_now:
+            raise ValueError(f"now={t_now} is earlier than the previous step ({self._last_now})")
+        pose = _finite_vector(robot_pose, 3, "robot_pose")
+        peds = check_pedestrians(pedestrians)
+        pose[2] = float(wrap_angle(pose[2]))
+        if self.status is not Status.RUNNING and self.status is not Status.STOPPED_NO_SAFE_TRAJECTORY:
+            self._last_now = t_now
+            return self._stop(self.status, t_start)
+        if np.hypot(*(pose[:2] - self.goal)) <= self.config.goal_tolerance:
+            self.status = Status.REACHED
+        if self.status is Status.REACHED:
+            self._last_now = t_now
+            return self._stop(Status.REACHED, t_start)
+
+        info: dict[str, Any] = {"cycle": self._cycle}
+        info["rerooted"] = self._move_root(t_now, pose)
+        self.crowd.update(t_now, peds)
+        times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
+        self._means, self._sigmas = self.crowd.predict(times)
+        info["pruned"] = self._recheck()
+        if self.neural is not None:
+            info["requested"] = self.neural.observe_robot(pose[:2])
+            self.neural.update_frontier(self.tree.states[:, :2])
+        if self.guide is not None and not self.guide.active:
+            self._check_meet(self.tree.states[:, :2])
+        info["iterations"] = self._grow(self._cycle == 0)
+        self._cycle += 1
+        best = self._select()
+        if best < 0:
+            self.status = Status.STOPPED_NO_SAFE_TRAJECTORY
+            return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info)
+        self.status = Status.RUNNING
+        path = self.tree.path(best)
+        command = self.tree.controls[path[1]].copy()
+        self._last_command = command
+        info.update(self._info(t_start))
+        info["best_node"] = int(best)
+        return StepResult(
+            status=Status.RUNNING,
+            command=(float(command[0]), float(command[1])),
+            trajectory=self.tree.states[path].copy(),
+            times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
+            info=info,
+        )
+
+    def brake_command(self) -> np.ndarray:
+        """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""
+        rb = self.robot
+        v, w = self._last_command
+        dv, dw = rb.a_max * self.config.dt, rb.alpha_max * self.config.dt
+        v_target = min(max(0.0, rb.v_min), rb.v_max)
+        v_new = v_target if abs(v - v_target) <= dv else v - math.copysign(dv, v - v_target)
+        w_new = 0.0 if abs(w) <= dw else w - math.copysign(dw, w)
+        return np.array([v_new, w_new])
+
+    def _stop(self, status: Status, t_start: float, info: dict[str, Any] | None = None) -> StepResult:
+        cmd = self.brake_command()
+        self._last_command = cmd
+        out = dict(info or {})
+        out.update(self._info(t_start))
+        return StepResult(status=status, command=(float(cmd[0]), float(cmd[1])), trajectory=_EMPTY_TRAJ.copy(), times=_EMPTY_TIMES.copy(), info=out)
+
+    def _info(self, t_start: float) -> dict[str, Any]:
+        return {
+            "tree_size": self.tree.size,
+            "subtree_nodes": int(self.forest.alive.sum()) if self.forest is not None else 0,
+            "inference_count": self.inference_count,
+            "bias": self.neural.bias if self.neural is not None else None,
+            "compute_s": time.perf_counter() - t_start,
+        }
+
+    # ------------------------------------------------------------ cycle parts
+    def _move_root(self, now: float, pose: np.ndarray) -> str:
+        """Move the root to the executed node, or re-root at the measured pose.
+
+        The executed node is the root child whose control is the command sent last cycle and whose
+        pose matches ``pose`` within ``pose_tolerance`` / ``angle_tolerance``: it becomes the root
+        (keeping its planned state) and every other branch is dropped. A step less than ``dt / 2``
+        after the previous one keeps the root (re-planning in place). Otherwise the tree restarts at
+        the measured pose with the last command as its current control, so commands stay reachable
+        from what the robot actually executes.
+        """
+        tree, cfg = self.tree, self.config
+        prev = self._last_now
+        self._last_now = now
+        if self._cycle == 0:
+            tree.reset(pose, self._last_command, now)
+            return "start"
+        if prev is not None and now - prev < 0.5 * cfg.dt:
+            tree.t0 = now
+            return "kept"
+        kids = tree.children(0)
+        if kids.size:
+            st = tree.states[kids]
+            dpos = np.hypot(st[:, 0] - pose[0], st[:, 1] - pose[1])
+            dang = np.abs(wrap_angle(st[:, 2] - pose[2]))
+            sent = np.all(tree.controls[kids] == self._last_command, axis=1)
+            score = np.where(sent & (dpos <= cfg.pose_tolerance) & (dang <= cfg.angle_tolerance), dpos, np.inf)
+            k = int(np.argmin(score))
+            if np.isfinite(score[k]):
+                tree.reroot(int(kids[k]), now)
+                return "child"
+        tree.reset(pose, self._last_command, now)
+        if self.guide is not None:
+            self.guide.stop()
+        return "measured"
+
+    def _node_risk(self, xy: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        return self.risk.collision(xy, depth, self._means, self._sigmas)
+
+    def _recheck(self) -> int:
+        tree = self.tree
+        risks = self._node_risk(tree.states[:, :2], tree.depths)
+        tree.set_risks(risks)
+        removed = tree.prune(risks > np.maximum(self.config.risk_threshold, risks[tree.parents]))
+        self._goal_node = self._find_goal_node()
+        return removed
+
+    def _find_goal_node(self) -> int:
+        d = np.hypot(*(self.tree.states[:, :2] - self.goal).T)
+        d[0] = np.inf
+        i = int(np.argmin(d))
+        return i if d[i] <= self.config.goal_tolerance else -1
+
+    # ----------------------------------------------------------------- growth
+    def _grow(self, first: bool) -> int:
+        cfg = self.config
+        extra = cfg.initial_iterations if first else 0
+        done = 0
+        if cfg.budget == "iterations":
+            for _ in range(cfg.iterations_per_cycle + extra):
+                if self._goal_node >= 0 or self.tree.full:
+                    break
+                self.grow_once()
+                done += 1
+        else:
+            deadline = time.perf_counter() + cfg.time_per_cycle
+            for _ in range(extra):
+                if self._goal_node >= 0 or self.tree.full:
+                    break
+                self.grow_once()
+                done += 1
+            while time.perf_counter() < deadline and self._goal_node < 0 and not self.tree.full:
+                self.grow_once()
+                done += 1
+        return done
+
+    def grow_once(self) -> int:
+        """One iteration of Algorithm 1's loop; returns the new root-tree node or -1."""
+        new = -1
+        guide, forest = self.guide, self.forest
+        target = guide.target() if guide is not None and guide.active else None
+        if target is not None:
+            assert guide is not None
+            new = self.extend(target)
+            d = float(np.hypot(*(self.tree.states[new, :2] - target))) if new >= 0 else np.inf
+            guide.report(d)
+        else:
+            x_rand = self.sampler.sample(self.rng)
+            if forest is None or self._root_is_closest(x_rand):
+                new = self.extend(x_rand)
+            else:
+                sub = self._grow_subtree(x_rand)
+                if sub >= 0 and guide is not None and not guide.active:
+                    self._meet_from_subtree(sub)
+        if new >= 0:
+            if self.guide is not None and not self.guide.active:
+                self._check_meet(self.tree.states[new : new + 1, :2])
+            if np.hypot(*(self.tree.states[new, :2] - self.goal)) <= self.config.goal_tolerance:
+                self._goal_node = new
+        if self.neural is not None:
+            self.neural.record_growth(self.tree.states[new, :2] if new >= 0 else None)
+        return new
+
+    def _root_is_closest(self, xy: np.ndarray) -> bool:
+        """``findClosestTree``: True when the root tree's nearest node is at least as close as any sub-tree's."""
+        assert self.forest is not None
+        _, d_sub = self.forest.nearest(xy)
+        eligible = self.tree.depths < self.config.horizon_steps
+        pts = self.tree.states[eligible, :2]
+        d_root = float(np.min(np.hypot(*(pts - xy).T))) if pts.shape[0] else np.inf
+        return d_root <= d_sub
+
+    def _grow_subtree(self, xy: np.ndarray) -> int:
+        """``multiSearch`` (multi) or the goal-tree RRT step (goal); returns the new node or -1."""
+        assert self.forest is not None
+        if self.subtree_mode == "goal":
+            assert isinstance(self.config, BiRiskRRTConfig)
+            return self.forest.extend_goal_tree(xy, self.config.goal_tree_step)
+        action = self.forest.multi_search(xy)
+        return self.forest.size - 1 if action is not SearchAction.REJECTED else -1
+
+    def _check_meet(self, root_xy: np.ndarray) -> None:
+        assert self.forest is not None and self.guide is not None
+        _, node = self.forest.meet(root_xy)
+        if node >= 0:
+            self.guide.start(node)
+
+    def _meet_from_subtree(self, sub: int) -> None:
+        """``Meet`` tested from a new sub-tree node against the root tree."""
+        assert self.forest is not None and self.guide is not None
+        p = self.forest.positions[sub]
+        d = np.hypot(*(self.tree.states[:, :2] - p).T)
+        if float(d.min()) <= self.forest.meet_radius:
+            self.guide.start(sub)
+
+    def extend(self, x_rand: np.ndarray) -> int:
+        """Risk-RRT Extend toward ``x_rand`` ``(2,)`` metres; returns the new node or -1.
+
+        Nearest node by eq. 5 (below the horizon), all reachable controls propagated one ``dt``
+        (exact arcs); candidates rejected for collision along the arc (robot disc + margin vs the
+        distance field), for no free braking distance (``braking_check``), for ``P_collision`` above
+        ``risk_threshold`` at the child's timestamp, or for duplicating an existing child; the one
+        ending nearest to ``x_rand`` is added.
+        """
+        cfg, tree = self.config, self.tree
+        if tree.full:
+            return -1
+        i = tree.nearest(x_rand, cfg.w_dist, cfg.w_angle, cfg.horizon_steps)
+        if i < 0:
+            return -1
+        controls = self._control_set(tree.controls[i])
+        kids = tree.children(i)
+        if kids.size:
+            used = tree.controls[kids]
+            dup = (np.abs(controls[:, None, :] - used[None, :, :]).max(axis=2) < 1e-9).any(axis=1)
+            controls = controls[~dup]
+            if controls.shape[0] == 0:
+                return -1
+        k_cand = controls.shape[0]
+        poses = np.broadcast_to(tree.states[i], (k_cand, 3))
+        arcs = arc_points(poses, controls, cfg.dt, cfg.arc_samples)  # (K, S, 3)
+        ends = arcs[:, -1, :]
+        pts = arcs[..., :2]
+        if cfg.braking_check:
+            pts = np.concatenate([pts, self._braking_points(ends, controls[:, 0])], axis=1)
+        dist = self._clearance(pts)  # one lookup for arcs and braking points
+        ok = dist[:, : cfg.arc_samples].min(axis=1) >= self.clearance
+        if cfg.braking_check:
+            ok &= dist[:, cfg.arc_samples :].min(axis=1) >= self.braking_clearance
+        if not ok.any():
+            return -1
+        ends, controls = ends[ok], controls[ok]
+        risk = self._candidate_risk(ends[:, :2], dist[ok, cfg.arc_samples - 1], int(tree.depths[i]) + 1)
+        ok = risk <= max(cfg.risk_threshold, float(tree.risks[i]))
+        if not ok.any():
+            return -1
+        ends, controls, risk = ends[ok], controls[ok], risk[ok]
+        k = int(np.argmin(np.hypot(*(ends[:, :2] - x_rand).T)))
+        return tree.add(i, ends[k], controls[k], float(risk[k]))
+
+    def _clearance(self, xy: np.ndarray) -> np.ndarray:
+        """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
+
+        The distance field at the point's cell centre minus half a cell diagonal (the field is
+        1-Lipschitz, so this never overestimates); 0 off the map. Cheaper than the bilinear
+        ``OccupancyMap.distance_m`` in the Extend hot loop, and conservative for collision checks.
+        """
+        col = np.floor((xy[..., 0] - self._ox) * self._inv_res).astype(np.int64)
+        row = self._h - 1 - np.floor((xy[..., 1] - self._oy) * self._inv_res).astype(np.int64)
+        inside = (col >= 0) & (col < self._w) & (row >= 0) & (row < self._h)
+        return np.where(inside, self._field[np.clip(row, 0, self._h - 1), np.clip(col, 0, self._w - 1)], 0.0)
+
+    def _control_set(self, control: np.ndarray) -> np.ndarray:
+        """``RobotModel.control_set`` of one control, memoised (controls repeat across nodes)."""
+        key = (float(control[0]), float(control[1]))
+        out = self._control_cache.get(key)
+        if out is None:
+            if len(self._control_cache) > 4096:
+                self._control_cache.clear()
+            out = self.robot.control_set(key[0], key[1], self.config.dt)
+            self._control_cache[key] = out
+        return out
+
+    def _candidate_risk(self, xy: np.ndarray, clearance: np.ndarray, depth: int) -> np.ndarray:
+        """Eq. 3 ``P_collision`` of K candidates ``(K, 2)`` all at tree depth ``depth``, given their
+        distance to the nearest obstacle ``clearance`` ``(K,)`` metres."""
+        p_static = static_risk(clearance, self.risk.robot_radius, self.risk.config.static_decay)
+        if self._means.shape[0] == 0:
+            return p_static
+        k = min(depth, self._means.shape[1] - 1)
+        mu = np.broadcast_to(self._means[:, k][None], (xy.shape[0],) + self._means[:, k].shape)
+        sig = np.broadcast_to(self._sigmas[:, k][None], mu.shape[:2])
+        return combine_risk(p_static, self.risk.moving(xy, mu, sig))
+
+    def _braking_points(self, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``(K, 2, 2)`` points at half and full braking distance ``v^2 / (2 a_max)`` straight ahead.
+
+        With every checked pose at clearance >= robot radius, no obstacle fits between them while
+        the braking distance is at most twice the radius, so braking from the end pose stays free.
+        """
+        dist = np.maximum(v, 0.0) ** 2 / (2.0 * self.robot.a_max)
+        heading = np.stack([np.cos(ends[:, 2]), np.sin(ends[:, 2])], axis=1)
+        frac = np.array([0.5, 1.0])[None, :, None]
+        return ends[:, None, :2] + dist[:, None, None] * frac * heading[:, None, :]
+
+    # -------------------------------------------------------------- selection
+    def _select(self) -> int:
+        """The best branch end: least ``d_goal + w_risk (1 - survival) + w_time * t_branch``.
+
+        ``d_goal`` is the distance to the goal (``selection``: straight line, or shortest path in
+        the inflated static map) less the goal tolerance, 0 inside the goal region; only nodes of
+        depth >= 1 qualify; -1 when the tree has none (no safe trajectory).
+        """
+        cfg, tree = self.config, self.tree
+        if tree.size < 2:
+            return -1
+        xy = tree.states[1:, :2]
+        euclid = np.hypot(*(xy - self.goal).T)
+        if self._goal_distance is not None:
+            geo = self._goal_distance(xy)
+            # a node whose cell is off the inflated map ranks behind every node on it
+            d = np.where(np.isfinite(geo), geo, euclid + float(np.nanmax(np.where(np.isfinite(geo), geo, 0.0), initial=0.0)))
+            d = np.where(euclid <= cfg.goal_tolerance, 0.0, d)
+        else:
+            d = euclid
+        d_goal = np.maximum(d - cfg.goal_tolerance, 0.0)
+        score = d_goal + cfg.w_risk * (1.0 - tree.survival[1:]) + cfg.w_time * cfg.dt * tree.depths[1:]
+        return 1 + int(np.argmin(score))
+
+    # ---------------------------------------------------------- introspection
+    @property
+    def inference_count(self) -> int:
+        """Heuristic inferences made since reset (``infer`` + ``request`` calls)."""
+        return self.neural.inference_count if self.neural is not None else 0
+
+    @property
+    def region(self) -> np.ndarray | None:
+        """``(P, 2)`` metres of the current heuristic region (None without neural guidance)."""
+        if self.neural is None or self.neural.region is None:
+            return None
+        return self.neural.region.points
+
+    @property
+    def waypoints(self) -> np.ndarray | None:
+        """``(W, 2)`` metres of the current waypoints (None without neural guidance)."""
+        return None if self.neural is None else self.neural.waypoints
+
+    @property
+    def bias_history(self) -> list[float]:
+        """Region-sampling bias after each growth iteration (NAMR-RRT; empty otherwise)."""
+        return [] if self.neural is None else list(self.neural.bias_history)
+
+    def root_tree(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(positions (n, 2) m, parents (n,) int)`` of the root tree (copies)."""
+        return self.tree.states[:, :2].copy(), self.tree.parents.copy()
+
+    def subtrees(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per alive sub-tree: ``(positions (k, 2) m, parent position (k, 2) m, NaN for a root)``."""
+        f = self.forest
+        if f is None:
+            return []
+        out = []
+        for lab in f.tree_labels():
+            idx = f.tree_nodes(int(lab))
+            par = f.parents[idx]
+            ppos = np.where((par >= 0)[:, None], f.positions[np.maximum(par, 0)], np.nan)
+            out.append((f.positions[idx].copy(), ppos))
+        return out
