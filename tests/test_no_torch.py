@@ -14,6 +14,8 @@ from pathlib import Path
 
 from test_heuristic import build_test_model
 
+from plugin.interfaces import Status
+
 FORBIDDEN = ("torch", "h5py", "hydra", "omegaconf", "datagen", "model")
 
 SCRIPT = textwrap.dedent(
@@ -48,9 +50,14 @@ SCRIPT = textwrap.dedent(
         assert heuristic.poll() is not None
         report["connected"] = bool(region.connected)
         report["region_points"] = int(region.region.shape[0])
-        if hasattr(plugin, "make_planner"):
-            from plugin.interfaces import Status
-            planner = plugin.make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
+        make_planner = getattr(plugin, "make_planner", None)
+        if make_planner is None:
+            try:
+                from plugin.planners import make_planner
+            except ImportError:
+                make_planner = None
+        if make_planner is not None:
+            planner = make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
             status = planner.reset(np.array([a[0], a[1], 0.0]), b)
             steps = []
             for k in range(3):
@@ -78,3 +85,6 @@ def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path) -> None:
     report = json.loads(line[len("REPORT ") :])
     assert report["attempts"] == [] and report["loaded"] == []
     assert report["region_points"] > 0 and report["connected"]
+    if "planner" in report:  # reset + 3 steps of namr_rrt driven by the ONNX heuristic
+        assert report["planner"][0] == Status.RUNNING.value
+        assert set(report["planner"][1:]) <= {s.value for s in Status}
