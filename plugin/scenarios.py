@@ -1,0 +1,513 @@
+"""The paper's benchmark worlds: Map-1/2/3 at any size, and the built-in synthetic crowds.
+
+Maps (paper Sec. V): ``map1`` grid-arranged rectangular blocks (a warehouse), ``map2`` scattered
+circular obstacles (a mall), ``map3`` blocks and circles (urban). The geometry is defined in
+fractions of the map side (``(x, y)`` = (column, row) fractions, row 0 at the top, as the grid),
+so every size (300 px base; 500, 600, 700 px in the paper) has the same structure. Resolution
+0.054 m/px: a 300 px map is 16.2 m. The start is near the lower-left corner (heading towards the
+goal), the goal near the upper-right corner; every passage between obstacles (or an obstacle and the map
+border) is at least 1.3 m wide at 300 px and proportionally wider at larger sizes (the robot's
+disc is 0.64 m wide).
+
+Crowds: ``static`` (nobody), ``dynamic1`` / ``dynamic2`` / ``dynamic3`` (6 / 12 / 20 people).
+People walk at their own constant speed (0.5-1.4 m/s) between random anchor points of free
+space, along collision-free routes (a coarse-grid BFS, then shortened by line of sight), and
+pause briefly at each anchor; they do not react to the robot. No anchor lies near the robot's
+start or goal, so nobody stands there at t = 0. Person ``i``'s route depends only on
+``(seed, i)`` and the map, so a denser crowd adds people to a lighter one with the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from plugin.occupancy import DEFAULT_RESOLUTION, OccupancyMap
+from plugin.trajectories import TrajectoryCrowd
+
+#: Map sizes of the paper's experiments, pixels per side.
+MAP_SIZES = (300, 500, 600, 700)
+#: Base size the geometry was designed at.
+BASE_SIZE = 300
+
+
+@dataclass(frozen=True)
+class Rect:
+    """Axis-aligned block, in fractions of the map side: columns ``[x0, x1)``, rows ``[y0, y1)``."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Disc centred at ``(cx, cy)`` with radius ``r``, in fractions of the map side."""
+
+    cx: float
+    cy: float
+    r: float
+
+
+Obstacle = Rect | Circle
+
+_START_FRAC = (0.06, 0.94)  # lower-left (row fraction 0.94 is near the bottom)
+_GOAL_FRAC = (0.94, 0.06)  # upper-right
+
+_MAP1 = tuple(  # warehouse: 4 x 3 shelves, aisles 0.10 wide (1.62 m at 300 px), cross aisles 0.08
+    Rect(x0, y0, x0 + 0.10, y0 + 0.20) for y0 in (0.10, 0.38, 0.66) for x0 in (0.14, 0.34, 0.54, 0.74)
+)
+_MAP2 = (  # mall: scattered round obstacles (kiosks, fountains, pillars)
+    Circle(0.22, 0.20, 0.06),
+    Circle(0.50, 0.16, 0.05),
+    Circle(0.76, 0.28, 0.06),
+    Circle(0.36, 0.40, 0.065),
+    Circle(0.62, 0.50, 0.07),
+    Circle(0.86, 0.54, 0.045),
+    Circle(0.13, 0.58, 0.05),
+    Circle(0.40, 0.68, 0.06),
+    Circle(0.72, 0.76, 0.055),
+    Circle(0.24, 0.84, 0.045),
+    Circle(0.54, 0.86, 0.045),
+    Circle(0.88, 0.86, 0.04),
+)
+_MAP3 = (  # urban: four buildings around crossing streets, round obstacles in the open spaces
+    Rect(0.12, 0.12, 0.36, 0.32),
+    Rect(0.54, 0.10, 0.80, 0.30),
+    Rect(0.12, 0.54, 0.30, 0.80),
+    Rect(0.60, 0.56, 0.84, 0.80),
+    Circle(0.45, 0.44, 0.05),
+    Circle(0.89, 0.44, 0.03),
+    Circle(0.42, 0.86, 0.04),
+    Circle(0.48, 0.66, 0.035),
+    Circle(0.22, 0.43, 0.02),
+)
+_MAPS: dict[str, tuple[Obstacle, ...]] = {"map1": _MAP1, "map2": _MAP2, "map3": _MAP3}
+
+#: Names accepted by :func:`make_scenario` (``Map-1``, ``map_1``, ... are accepted too).
+SCENARIO_MAPS = tuple(_MAPS)
+
+#: Built-in crowd names and their number of people.
+CROWD_SIZES = {"static": 0, "dynamic1": 6, "dynamic2": 12, "dynamic3": 20}
+
+
+def _normalise(name: str, valid: tuple[str, ...] | list[str], what: str) -> str:
+    key = str(name).lower().replace("-", "").replace("_", "").replace(" ", "")
+    if key not in valid:
+        raise ValueError(f"unknown {what} {name!r}; valid: {', '.join(valid)}")
+    return key
+
+
+def rasterise(obstacles: tuple[Obstacle, ...], size: int) -> np.ndarray:
+    """``(size, size)`` bool free grid of the obstacles (a cell is blocked when its centre is inside one)."""
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 8:
+        raise ValueError(f"size must be an integer >= 8 pixels, got {size!r}")
+    centre = (np.arange(size) + 0.5) / size  # cell centres, in fractions
+    cx, cy = np.meshgrid(centre, centre)  # cx[r, c] = column fraction, cy = row fraction
+    free = np.ones((size, size), dtype=bool)
+    for ob in obstacles:
+        if isinstance(ob, Rect):
+            free &= ~((cx >= ob.x0) & (cx < ob.x1) & (cy >= ob.y0) & (cy < ob.y1))
+        else:
+            free &= (cx - ob.cx) ** 2 + (cy - ob.cy) ** 2 > ob.r**2
+    return free
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One benchmark world.
+
+    Attributes:
+        name: ``map1`` / ``map2`` / ``map3``.
+        size: pixels per side.
+        map: the occupancy map (origin (0, 0), resolution as requested).
+        start_pose: ``(3,)`` ``(x, y, theta)`` metres/radians, facing the goal.
+        goal_xy: ``(2,)`` metres.
+        obstacles: the geometry in fractions of the map side (see :meth:`obstacles_m`).
+    """
+
+    name: str
+    size: int
+    map: OccupancyMap
+    start_pose: np.ndarray
+    goal_xy: np.ndarray
+    obstacles: tuple[Obstacle, ...] = field(repr=False)
+
+    def obstacles_m(self) -> list[dict[str, float | str]]:
+        """The obstacles in world metres, for drawing.
+
+        Returns:
+            One dict per obstacle: ``{"kind": "rect", "x_min", "x_max", "y_min", "y_max"}`` or
+            ``{"kind": "circle", "x", "y", "r"}``.
+        """
+        side = self.map.width_m
+        out: list[dict[str, float | str]] = []
+        for ob in self.obstacles:
+            if isinstance(ob, Rect):
+                out.append(
+                    {"kind": "rect", "x_min": ob.x0 * side, "x_max": ob.x1 * side,
+                     "y_min": (1.0 - ob.y1) * side, "y_max": (1.0 - ob.y0) * side}
+                )
+            else:
+                out.append({"kind": "circle", "x": ob.cx * side, "y": (1.0 - ob.cy) * side, "r": ob.r * side})
+        return out
+
+
+def make_scenario(name: str, size: int = BASE_SIZE, resolution: float = DEFAULT_RESOLUTION) -> Scenario:
+    """Build Map-1/2/3 at ``size`` x ``size`` pixels.
+
+    Raises:
+        ValueError: unknown name (the valid ones are listed) or a bad size/resolution.
+    """
+    key = _normalise(name, SCENARIO_MAPS, "scenario map")
+    obstacles = _MAPS[key]
+    occ = OccupancyMap(rasterise(obstacles, size), resolution=resolution)
+    side = occ.width_m
+    start = np.array([_START_FRAC[0] * side, (1.0 - _START_FRAC[1]) * side])
+    goal = np.array([_GOAL_FRAC[0] * side, (1.0 - _GOAL_FRAC[1]) * side])
+    heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    return Scenario(key, int(size), occ, np.array([start[0], start[1], heading]), goal, obstacles)
+
+
+def make_scenario_map(
+    name: str, size: int = BASE_SIZE, resolution: float = DEFAULT_RESOLUTION
+) -> OccupancyMap:
+    """The occupancy map of :func:`make_scenario` (start and goal are on the :class:`Scenario`)."""
+    return make_scenario(name, size, resolution).map
+
+
+# ---------------------------------------------------------------------- routes on a coarse grid
+
+
+_SHORTCUT_WINDOW = 48  # route points searched ahead for a line-of-sight shortcut
+_MOVES = ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """``out[r, c] = a[r - dr, c - dc]``, False where that falls outside."""
+    out = np.zeros_like(a)
+    h, w = a.shape
+    out[max(dr, 0) : h + min(dr, 0), max(dc, 0) : w + min(dc, 0)] = a[
+        max(-dr, 0) : h + min(-dr, 0), max(-dc, 0) : w + min(-dc, 0)
+    ]
+    return out
+
+
+class _CoarseRouter:
+    """Collision-free routes for a disc of ``clearance`` metres: 8-connected BFS on a coarse grid.
+
+    Nodes are points ``spacing`` metres apart whose disc is free; a diagonal move needs both side
+    nodes. Routes are then shortened by line of sight (segments checked on the fine map).
+    """
+
+    def __init__(self, occ: OccupancyMap, clearance: float, spacing: float) -> None:
+        self.occ = occ
+        self.clearance = clearance
+        self.spacing = spacing
+        x_min, x_max, y_min, y_max = occ.bounds_m
+        xs = np.arange(x_min + spacing / 2, x_max, spacing)
+        ys = np.arange(y_max - spacing / 2, y_min, -spacing)  # row 0 at the top, like the grid
+        gx, gy = np.meshgrid(xs, ys)
+        self.nodes = np.stack([gx, gy], axis=-1)  # (R, C, 2) metres
+        self.ok = occ.is_free_m(self.nodes, clearance)
+        # per move (dr, dc): node (r, c) may be entered from (r - dr, c - dc); no corner cutting
+        self._moves = []
+        for dr, dc in _MOVES:
+            allowed = self.ok & _shift(self.ok, dr, dc)
+            if dr and dc:
+                allowed &= _shift(self.ok, dr, 0) & _shift(self.ok, 0, dc)
+            self._moves.append((dr, dc, allowed))
+        self._fields: dict[tuple[int, int], np.ndarray] = {}
+        self._node_cache: dict[tuple[float, float], tuple[int, int]] = {}
+
+    def node_of(self, xy: np.ndarray) -> tuple[int, int]:
+        """The passable node nearest to ``xy`` (``(row, col)``)."""
+        key = (float(xy[0]), float(xy[1]))
+        if key not in self._node_cache:
+            d = np.where(self.ok, np.hypot(*(self.nodes - xy).transpose(2, 0, 1)), np.inf)
+            r, c = np.unravel_index(int(np.argmin(d)), d.shape)
+            self._node_cache[key] = (int(r), int(c))
+        return self._node_cache[key]
+
+    def hops_to(self, target: tuple[int, int]) -> np.ndarray:
+        """BFS hop count from every node to ``target`` (-1 where unreachable), wavefront in numpy."""
+        if target in self._fields:
+            return self._fields[target]
+        dist = np.full(self.ok.shape, -1, dtype=np.int32)
+        dist[target] = 0
+        front = np.zeros(self.ok.shape, dtype=bool)
+        front[target] = True
+        hop = 0
+        while front.any():
+            hop += 1
+            grow = np.zeros_like(front)
+            for dr, dc, allowed in self._moves:
+                grow |= _shift(front, dr, dc) & allowed
+            front = grow & (dist < 0)
+            dist[front] = hop
+        self._fields[target] = dist
+        return dist
+
+    def route(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """``(K, 2)`` metres from ``a`` to ``b`` (both included), or None when unreachable."""
+        start, goal = self.node_of(a), self.node_of(b)
+        dist = self.hops_to(goal)
+        if dist[start] < 0:
+            return None
+        cells = [start]
+        r, c = start
+        rows, cols = dist.shape
+        while dist[r, c] > 0:
+            for dr, dc in _MOVES:  # straight moves first
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < rows and 0 <= nc < cols) or dist[nr, nc] != dist[r, c] - 1:
+                    continue
+                if dr and dc and not (self.ok[r + dr, c] and self.ok[r, c + dc]):
+                    continue
+                r, c = nr, nc
+                break
+            cells.append((r, c))
+        pts = np.concatenate([a[None], np.array([self.nodes[rc] for rc in cells]), b[None]])
+        return self._shorten(pts)
+
+    def _shorten(self, pts: np.ndarray) -> np.ndarray:
+        """Greedy line-of-sight shortcut: from each kept point jump to the farthest visible one.
+
+        Segments are sampled every ``spacing / 2`` against the route clearance; the distance field
+        is 1-Lipschitz, so between samples the clearance drops by at most ``spacing / 4``.
+        Candidates are looked for among the next :data:`_SHORTCUT_WINDOW` route points.
+        """
+        keep = [0]
+        i = 0
+        last = pts.shape[0] - 1
+        while i < last:
+            later = np.arange(i + 1, min(i + _SHORTCUT_WINDOW, last) + 1)
+            visible = self.occ.segment_free_m(
+                np.repeat(pts[i][None], later.size, 0), pts[later], self.clearance, step=self.spacing / 2
+            )
+            visible[0] = True  # consecutive route points are neighbouring nodes
+            i = int(later[np.flatnonzero(visible)[-1]])
+            keep.append(i)
+        return pts[keep]
+
+
+# ---------------------------------------------------------------------- synthetic crowds
+
+
+def _is_int(value: object, minimum: int) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and bool(value >= minimum)
+
+
+@dataclass(frozen=True)
+class CrowdSpec:
+    """Parameters of the built-in synthetic crowd.
+
+    Attributes:
+        num_people: number of pedestrians.
+        duration: seconds of motion generated; nobody is present after it (the paper's episode
+            limit is 720 s).
+        speed_range: each person's walking speed is uniform in this range, m/s.
+        pause_range: pause at each anchor, uniform in this range, s.
+        num_anchors: anchor points of free space people walk between.
+        clearance: obstacle clearance of routes (about a person's radius plus margin), m.
+        keep_out: anchors stay this far from the robot's start and goal, m.
+        spacing: coarse grid spacing of the route search, m.
+    """
+
+    num_people: int
+    duration: float = 730.0
+    speed_range: tuple[float, float] = (0.5, 1.4)
+    pause_range: tuple[float, float] = (0.0, 2.0)
+    num_anchors: int = 24
+    clearance: float = 0.4
+    keep_out: float = 1.5
+    spacing: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not _is_int(self.num_people, 0):
+            raise ValueError(f"CrowdSpec.num_people must be an integer >= 0, got {self.num_people!r}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"CrowdSpec.duration must be > 0 seconds, got {self.duration}")
+        lo, hi = self.speed_range
+        if not (0 < lo <= hi and math.isfinite(hi)):
+            raise ValueError(f"CrowdSpec.speed_range must be 0 < low <= high, got {self.speed_range}")
+        lo, hi = self.pause_range
+        if not (0 <= lo <= hi and math.isfinite(hi)):
+            raise ValueError(f"CrowdSpec.pause_range must be 0 <= low <= high, got {self.pause_range}")
+        if not _is_int(self.num_anchors, 2):
+            raise ValueError(f"CrowdSpec.num_anchors must be an integer >= 2, got {self.num_anchors!r}")
+        for name in ("clearance", "keep_out", "spacing"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0) or (name == "spacing" and value == 0):
+                raise ValueError(f"CrowdSpec.{name} must be a finite number >= 0 (spacing > 0), got {value}")
+
+
+def synthetic_crowd(
+    occ: OccupancyMap,
+    spec: CrowdSpec,
+    seed: int,
+    keep_clear: np.ndarray | None = None,
+) -> TrajectoryCrowd:
+    """People walking between random anchors of free space along collision-free routes.
+
+    Args:
+        occ: the map.
+        spec: see :class:`CrowdSpec`.
+        seed: the crowd is a pure function of ``(occ, spec, seed)``; person ``i`` depends only on
+            ``(seed, i)`` beyond the shared anchors.
+        keep_clear: ``(P, 2)`` metres (the robot's start and goal): no anchor within
+            ``spec.keep_out`` of them.
+
+    Returns:
+        A :class:`TrajectoryCrowd` with ids ``0..num_people-1``, present on ``[0, duration]``.
+
+    Raises:
+        ValueError: the map has too little free space for the anchors.
+    """
+    if spec.num_people == 0:
+        return TrajectoryCrowd([], [])
+    clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
+    router = _CoarseRouter(occ, spec.clearance, spec.spacing)
+    # anchors: reachable from each other, away from start/goal
+    anchor_rng = np.random.default_rng([int(seed), 0])
+    candidates = occ.sample_free_m(anchor_rng, 40 * spec.num_anchors, spec.clearance)
+    if clear.size:
+        gap = np.hypot(*(candidates[:, None, :] - clear[None]).transpose(2, 0, 1))  # (N, P)
+        candidates = candidates[(gap > spec.keep_out).all(axis=1)]
+    anchors: list[np.ndarray] = []
+    reach: np.ndarray | None = None  # BFS field of the first anchor: the others must be reachable
+    for xy in candidates:
+        if len(anchors) == spec.num_anchors:
+            break
+        node = router.node_of(xy)
+        if reach is None:
+            reach = router.hops_to(node)
+        elif reach[node] < 0:
+            continue  # not in the first anchor's connected part of the map
+        anchors.append(xy)
+    if len(anchors) < 2:
+        raise ValueError("too little free space for the crowd's anchor points")
+    routes: dict[tuple[int, int], np.ndarray] = {}
+    tracks = []
+    for person in range(spec.num_people):
+        rng = np.random.default_rng([int(seed), 1, person])
+        speed = float(rng.uniform(*spec.speed_range))
+        here = int(rng.integers(len(anchors)))
+        times = [0.0]
+        points = [anchors[here]]
+        t = 0.0
+        while t < spec.duration:
+            nxt = int(rng.integers(len(anchors) - 1))
+            nxt += nxt >= here  # any other anchor
+            if (here, nxt) not in routes:
+                path = router.route(anchors[here], anchors[nxt])
+                assert path is not None  # anchors are mutually reachable
+                routes[here, nxt] = path
+                routes[nxt, here] = path[::-1]
+            path = routes[here, nxt]
+            seg = np.hypot(*np.diff(path, axis=0).T)
+            leg_times = t + np.cumsum(seg) / speed
+            times.extend(leg_times.tolist())
+            points.extend(path[1:])
+            t = float(leg_times[-1]) if leg_times.size else t
+            pause = float(rng.uniform(*spec.pause_range))
+            if pause > 0:
+                t += pause
+                times.append(t)
+                points.append(path[-1])
+            here = nxt
+        tracks.append(_cut(np.array(times), np.array(points), spec.duration))
+    return TrajectoryCrowd(np.arange(spec.num_people), tracks)
+
+
+def _cut(times: np.ndarray, xy: np.ndarray, end: float) -> tuple[np.ndarray, np.ndarray]:
+    """The track up to time ``end`` (with an interpolated last knot at ``end``)."""
+    k = int(np.searchsorted(times, end, side="right"))
+    if k >= times.size:
+        return times, xy
+    t0, t1 = times[k - 1], times[k]
+    f = 0.0 if t1 == t0 else (end - t0) / (t1 - t0)
+    last = xy[k - 1] + f * (xy[k] - xy[k - 1])
+    return np.append(times[:k], end), np.vstack([xy[:k], last])
+
+
+def make_crowd(
+    kind: str,
+    scenario: Scenario,
+    seed: int = 0,
+    **spec_overrides: object,
+) -> TrajectoryCrowd:
+    """A built-in crowd (``static``, ``dynamic1``, ``dynamic2``, ``dynamic3``) for a scenario.
+
+    Args:
+        kind: crowd name (``Dynamic-1`` etc. accepted).
+        scenario: the world; anchors keep clear of its start and goal.
+        seed: random seed; the same ``(scenario, kind, seed)`` gives the same crowd.
+        spec_overrides: fields of :class:`CrowdSpec` other than ``num_people``.
+
+    Raises:
+        ValueError: unknown kind (the valid ones are listed), bad overrides.
+    """
+    key = _normalise(kind, list(CROWD_SIZES), "crowd")
+    if "num_people" in spec_overrides:
+        raise ValueError("num_people is set by the crowd kind; use synthetic_crowd for other counts")
+    spec = CrowdSpec(num_people=CROWD_SIZES[key], **spec_overrides)  # type: ignore[arg-type]
+    keep = np.stack([scenario.start_pose[:2], scenario.goal_xy])
+    return synthetic_crowd(scenario.map, spec, seed, keep_clear=keep)
+
+
+def draw_maps(
+    path: str,
+    size: int = BASE_SIZE,
+    scale: int = 1,
+    crowd: str | None = None,
+    seed: int = 0,
+    track_seconds: float = 30.0,
+) -> np.ndarray:
+    """Write the three maps side by side as a PNG (obstacles grey, start red, goal green).
+
+    Args:
+        path: the PNG to write.
+        size: map size in pixels.
+        scale: integer upscaling of the picture.
+        crowd: optionally a crowd kind to draw: people at t = 0 (orange discs) and their next
+            ``track_seconds`` of walking (thin lines).
+        seed: the crowd's seed.
+        track_seconds: length of the drawn tracks, s.
+
+    Returns:
+        The ``(size*scale, 3*size*scale + gaps, 3)`` uint8 BGR image written.
+    """
+    tiles = []
+    for name in SCENARIO_MAPS:
+        sc = make_scenario(name, size)
+        grey = np.where(sc.map.free[..., None], 255, 110).astype(np.uint8).repeat(3, axis=2)
+        img = cv2.resize(grey, (size * scale, size * scale), interpolation=cv2.INTER_NEAREST)
+
+        def px(xy: np.ndarray, m: OccupancyMap = sc.map) -> np.ndarray:
+            return np.rint((m.world_to_grid(xy) + 0.5) * scale).astype(np.int32)
+
+        disc = max(3, int(round(0.32 / sc.map.resolution * scale)))
+        if crowd is not None:
+            people = make_crowd(crowd, sc, seed=seed, duration=max(track_seconds, 1.0))
+            xy, _ = people.positions_at(np.linspace(0.0, track_seconds, 200))
+            for track in xy:
+                cv2.polylines(img, [px(track)], False, (120, 180, 255), max(1, scale // 2))
+            for c in px(xy[:, 0]):
+                cv2.circle(img, (int(c[0]), int(c[1])), max(2, int(round(0.3 / sc.map.resolution * scale))),
+                           (0, 140, 255), -1)
+        for xy0, colour in ((sc.start_pose[:2], (0, 0, 220)), (sc.goal_xy, (0, 170, 0))):
+            c = px(xy0)
+            cv2.circle(img, (int(c[0]), int(c[1])), disc, colour, -1)
+        font = cv2.FONT_HERSHEY_SIMPLEX
+        cv2.putText(img, name, (8 * scale, 22 * scale), font, 0.6 * scale, (0, 0, 0), scale)
+        tiles.append(img)
+    gap = np.full((size * scale, 6 * scale, 3), 255, np.uint8)
+    out = np.concatenate([tiles[0], gap, tiles[1], gap, tiles[2]], axis=1)
+    if not cv2.imwrite(str(path), out):
+        raise ValueError(f"cannot write {path}")
+    return out
