@@ -53,11 +53,12 @@ def passable_mask(free: np.ndarray, clearance: float = 0.0) -> np.ndarray:
         raise ValueError(f"clearance must be >= 0 px, got {clearance}")
     if clearance == 0.0:
         return free.copy()
-    # Distances between cell centres are square roots of integers: compare the squared distance,
-    # rounded, so float32 noise of the distance transform (~1e-6, alignment-dependent in OpenCV)
-    # can never move a cell at exactly ``clearance`` across the threshold.
-    dist = clearance_map(free).astype(np.float64)
-    return free & (np.rint(dist * dist) > clearance * clearance)
+    # Distances between cell centres are square roots of integers k, so "distance <= clearance"
+    # is "k <= floor(clearance^2)". The threshold sqrt(floor(clearance^2) + 1/2) lies strictly
+    # between the two neighbouring sqrt(k), far beyond the ~1e-6 float32 noise of the distance
+    # transform (which in OpenCV even depends on the input's memory alignment).
+    threshold = math.sqrt(math.floor(clearance * clearance) + 0.5)
+    return free & (clearance_map(free) > threshold)
 
 
 def shortest_path(

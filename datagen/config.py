@@ -67,7 +67,7 @@ class DatagenConfig:
     shard: tuple[int, ...] | None = None
     merge: bool = False
     compression: str = "gzip"
-    compression_level: int = 4
+    compression_level: int = 1
     workers: int | None = None
     chunksize: int = 8
     progress: bool = True

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import h5py
 import numpy as np
 from tqdm import tqdm
@@ -182,6 +183,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(spec: SampleSpec, seed: int) -> None:
+    cv2.setNumThreads(1)  # the pool already uses every core; OpenCV threads would oversubscribe
     _WORKER["spec"] = spec
     _WORKER["seed"] = seed
 

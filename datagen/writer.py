@@ -31,6 +31,9 @@ from datagen.schema import (
 from plugin.features import FEATURE_SCHEMA_VERSION
 
 TMP_SUFFIX = ".tmp"
+#: Datasets stored compressed, one chunk per sample (``path`` too); the others are contiguous
+#: (points are near-random int16 and barely compress).
+COMPRESSED = frozenset({"maps", "labels", "path"})
 
 
 def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, Any]:
@@ -87,8 +90,9 @@ class ShardWriter:
             compression = {"compression": "gzip", "compression_opts": cfg.compression_level, "shuffle": False}
         elif cfg.compression == "lzf":
             compression = {"compression": "lzf"}
+        self._compression = compression
         for name, shape in shapes.items():
-            extra = dict(compression, chunks=(1, *shape)) if name == "maps" else {}
+            extra = dict(compression, chunks=(1, *shape)) if name in COMPRESSED else {}
             self._file.create_dataset(name, shape=(n, *shape), dtype=DTYPES[name], track_times=False, **extra)
         for key, value in file_attrs(cfg, n, shard).items():
             self._file.attrs[key] = value
@@ -131,7 +135,8 @@ class ShardWriter:
         path = np.full((len(self._paths), longest, 2), PATH_PAD, dtype=DTYPES["path"])
         for row, p in enumerate(self._paths):
             path[row, : p.shape[0]] = p
-        self._file.create_dataset("path", data=path, track_times=False)
+        extra = dict(self._compression, chunks=(1, longest, 2)) if self._compression else {}
+        self._file.create_dataset("path", data=path, track_times=False, **extra)
         self._file.close()
         _replace_durably(self.tmp, self.final)
         return self.final
