@@ -1,0 +1,31 @@
+"""Hydra front end of the benchmark: ``python -m plugin.bench [overrides]`` lands here.
+
+Composes ``conf/bench.yaml`` (with the ``map``, ``crowd``, ``planner`` and ``experiment`` groups),
+converts it to a plain dict and calls the pure :func:`plugin.bench.run_benchmark`. Examples::
+
+    python -m plugin.bench experiment=demo
+    python -m plugin.bench planners=[risk_rrt,namr_rrt] maps=[map2] crowds=[dynamic2] runs=10 workers=2
+    python -m plugin.bench experiment=paper out_dir=runs/paper
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from plugin.bench import run_benchmark
+
+
+@hydra.main(version_base=None, config_path="../conf", config_name="bench")
+def main(cfg: DictConfig) -> None:
+    """Run the sweep described by ``cfg`` and print where the report is."""
+    command = "python -m plugin.bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    result = run_benchmark(OmegaConf.to_container(cfg, resolve=True), command=command.strip())  # type: ignore[arg-type]
+    print(f"{result.ran} runs this call, {len(result.records)} in total; report: {result.out_dir / 'report.md'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+# python -m plugin.bench [key=value ...]   (plugin.bench.run_benchmark(cfg); benchmarks/bench_cli.py)
+# Defaults are the paper's 300 px sweep: 5 planners x 3 maps x 4 crowds x 100 runs.
+# Named sweeps: experiment=demo (a few runs, minutes), experiment=paper (full scale incl. sizes).
+defaults:
+  - map@map_configs.map1: map1
+  - map@map_configs.map2: map2
+  - map@map_configs.map3: map3
+  - crowd@crowd_configs.static: static
+  - crowd@crowd_configs.dynamic1: dynamic1
+  - crowd@crowd_configs.dynamic2: dynamic2
+  - crowd@crowd_configs.dynamic3: dynamic3
+  - planner@planner_configs.risk_rrt: risk_rrt
+  - planner@planner_configs.bi_risk_rrt: bi_risk_rrt
+  - planner@planner_configs.multi_risk_rrt: multi_risk_rrt
+  - planner@planner_configs.nmr_rrt: nmr_rrt
+  - planner@planner_configs.namr_rrt: namr_rrt
+  - _self_
+  - experiment: null
+
+planners: [risk_rrt, bi_risk_rrt, multi_risk_rrt, nmr_rrt, namr_rrt]
+maps: [map1, map2, map3]        # names of map_configs (conf/map)
+sizes: [300]                    # px per side; the paper also runs 500, 600, 700
+crowds: [static, dynamic1, dynamic2, dynamic3]   # names of crowd_configs (conf/crowd)
+runs: 100                       # runs per cell (the paper: 100)
+seed: 0
+budget: iterations              # iterations (deterministic, default) | time (wall clock per cycle)
+max_time: 720.0                 # simulated seconds before a run is a timeout (the paper: 720)
+workers: 0                      # worker processes; 0 = all CPU cores, 1 = in-process
+out_dir: outputs/bench          # results.jsonl, summary.csv, report.md, pictures/ (git-ignored)
+resume: true                    # skip runs already in out_dir/results.jsonl
+progress: true
+title: NAMR-RRT benchmark
+
+robot: {}                       # plugin.robot.RobotModel fields (default: the paper's 0.45 m robot)
+sim: {}                         # plugin.sim.SimConfig fields: pedestrian_radius, substep_m, max_substep_s, record_every
+
+heuristic:
+  kind: onnx                    # onnx | standin (shortest-path band, no network) | auto (onnx if the file exists)
+  model_path: checkpoints/namr_pointnet2.onnx
+  threshold: null               # null = the model's metadata threshold
+  max_iter: 5                   # network passes per netInfer (iterative re-inference)
+  link_radius_px: 15.0
+  threads: 1                    # onnxruntime threads per worker
+  standin_band_m: 0.54
+
+pictures:
+  bars: true                    # success / time / length bar charts (Figs. 8-10)
+  trajectories: true            # all planners' trajectories per map and crowd (Fig. 6)
+  snapshots: true               # NAMR-RRT search snapshots (Fig. 4), by re-running one episode
+  video: false                  # MP4 of that episode
+  run: 0                        # which run the trajectory / snapshot pictures show
+  snapshot_planner: namr_rrt
+  snapshot_count: 6
+  scale: 2                      # image px per map cell
+
+hydra:
+  run:
+    dir: ${out_dir}/.hydra_run
+  output_subdir: null
+  job:
+    chdir: false

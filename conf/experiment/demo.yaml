@@ -1,0 +1,17 @@
+# @package _global_
+# make demo: a quick look (about 2-4 minutes on 2 cores): all five planners on Map-1 (300 px)
+# with the Dynamic-1 crowd, 2 runs each, the shipped ONNX checkpoint (the stand-in heuristic if
+# it is missing; the report says which ran), table and pictures in outputs/demo.
+planners: [risk_rrt, bi_risk_rrt, multi_risk_rrt, nmr_rrt, namr_rrt]
+maps: [map1]
+sizes: [300]
+crowds: [dynamic1]
+runs: 2
+max_time: 240.0
+out_dir: outputs/demo
+resume: false
+title: NAMR-RRT demo (Map-1, Dynamic-1, 2 runs per planner)
+heuristic:
+  kind: auto
+pictures:
+  video: false

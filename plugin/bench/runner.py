@@ -1,0 +1,329 @@
+"""The benchmark sweep: enumerate runs, run them in worker processes, resume, write the outputs.
+
+``run_benchmark(cfg)`` is the pure entry point (``python -m plugin.bench`` is its Hydra front
+end, ``benchmarks/bench_cli.py``). Output folder ``cfg.out_dir``:
+
+* ``results.jsonl``: one JSON line per finished run, appended (and flushed) as runs finish, so an
+  interrupted sweep resumes by skipping the keys already there (a torn last line is dropped);
+* ``settings.json``: the result-determining settings; a resume with different ones is refused;
+* ``summary.csv`` and ``report.md``: per-cell statistics (:mod:`plugin.bench.metrics`,
+  :mod:`plugin.bench.report`); ``pictures/``: :mod:`plugin.bench.plots`.
+
+Work is split by run: the planners of one ``(map, size, crowd, run)`` go to the same worker so
+the crowd (several seconds to build) is built once for all of them; each finished run is sent
+back at once.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import queue
+import sys
+import time
+import traceback
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from plugin.bench.config import BenchConfig, bench_config_from_mapping
+from plugin.bench.episodes import EpisodeFactory, Job
+from plugin.bench.metrics import CellKey, CellStats, aggregate
+from plugin.bench.report import render_report, write_report, write_summary_csv
+
+__all__ = ["BenchResult", "enumerate_jobs", "load_results", "run_benchmark"]
+
+RESULTS_FILE = "results.jsonl"
+SETTINGS_FILE = "settings.json"
+
+
+@dataclass
+class BenchResult:
+    """What :func:`run_benchmark` produced.
+
+    Attributes:
+        out_dir: the output folder.
+        records: every run's record (finished earlier and now).
+        stats: per-cell statistics.
+        ran: runs executed by this call (the rest were resumed from disk).
+        wall_s: wall-clock seconds of this call's sweep (pictures excluded).
+        files: the files written (results, summary, report, pictures).
+    """
+
+    out_dir: Path
+    records: list[dict[str, Any]]
+    stats: dict[CellKey, CellStats]
+    ran: int
+    wall_s: float
+    files: list[Path] = field(default_factory=list)
+
+
+def enumerate_jobs(cfg: BenchConfig) -> list[Job]:
+    """Every run of the sweep, grouped by ``(size, map, crowd, run)`` then planner."""
+    return [
+        Job(m, s, c, r, p)
+        for s in cfg.sizes
+        for m in cfg.maps
+        for c in cfg.crowds
+        for r in range(cfg.runs)
+        for p in cfg.planners
+    ]
+
+
+def load_results(path: Path) -> list[dict[str, Any]]:
+    """Records of a ``results.jsonl``; a torn last line (interrupted write) is cut off the file.
+
+    Raises:
+        ValueError: a malformed line other than the last (file and line number named).
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    raw = path.read_bytes()
+    if raw and not raw.endswith(b"\n"):
+        cut = raw.rfind(b"\n") + 1
+        with path.open("r+b") as fh:
+            fh.truncate(cut)
+        raw = raw[:cut]
+    records = []
+    for lineno, line in enumerate(raw.decode().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}:{lineno}: not a JSON record ({exc.msg}); delete the line or the file") from None
+        if not isinstance(rec, dict) or "key" not in rec:
+            raise ValueError(f"{path}:{lineno}: a record must be a JSON object with a 'key'")
+        records.append(rec)
+    return records
+
+
+def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool) -> None:
+    path = out_dir / SETTINGS_FILE
+    current = cfg.result_settings()
+    results = out_dir / RESULTS_FILE
+    if resume and results.exists() and path.exists():
+        previous = json.loads(path.read_text())
+        diff = sorted(k for k in set(previous) | set(current) if previous.get(k) != current.get(k))
+        if diff:
+            raise ValueError(
+                f"{results} holds runs made with other settings (differing: {', '.join(diff)}); "
+                "use another out_dir, or resume=false to discard them"
+            )
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(current, indent=2, sort_keys=True))
+    tmp.replace(path)
+
+
+def _validate_inputs(factory: EpisodeFactory) -> None:
+    """Fail before any run: unloadable model, unreadable crowd files."""
+    cfg = factory.cfg
+    if any(p in ("nmr_rrt", "namr_rrt") for p in cfg.planners) and factory.heuristic_kind == "onnx":
+        if not os.path.isfile(cfg.heuristic.model_path):
+            found = sorted(str(p) for p in Path("checkpoints").glob("*.onnx")) if Path("checkpoints").is_dir() else []
+            raise FileNotFoundError(
+                f"heuristic.model_path {cfg.heuristic.model_path!r} does not exist (relative to {os.getcwd()}); "
+                f".onnx files in checkpoints/: {found or 'none'}; or set heuristic.kind=standin (or auto)"
+            )
+        factory.load_model()
+    for name in cfg.crowds:
+        if cfg.crowd_spec(name)["kind"] == "file":
+            factory.file_crowd(name)
+
+
+def _bundles(jobs: Iterable[Job]) -> list[list[Job]]:
+    out: dict[tuple[str, int, str, int], list[Job]] = {}
+    for j in jobs:
+        out.setdefault((j.map, j.size, j.crowd, j.run), []).append(j)
+    return list(out.values())
+
+
+def _run_bundle(factory: EpisodeFactory, bundle: list[Job]) -> Iterator[dict[str, Any]]:
+    for job in bundle:
+        try:
+            result, extra = factory.run(job)
+            yield factory.record(job, result, extra)
+        except Exception as exc:  # world building failed (bad crowd spec, ...): record, go on
+            yield {
+                "key": job.key,
+                "map": job.map,
+                "size": job.size,
+                "crowd": job.crowd,
+                "planner": job.planner,
+                "run": job.run,
+                "budget": factory.cfg.budget,
+                "outcome": "setup_error",
+                "success": False,
+                "message": f"{type(exc).__name__}: {exc}",
+                "execution_time_s": 0.0,
+                "trajectory_length_m": 0.0,
+                "cycles": 0,
+                "compute_mean_s": 0.0,
+                "compute_p95_s": 0.0,
+                "compute_max_s": 0.0,
+                "trajectory": [],
+            }
+
+
+def _worker_main(cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], tasks: Any, results: Any) -> None:
+    try:
+        factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
+        factory.set_bounds(bounds)
+        while True:
+            bundle = tasks.get()
+            if bundle is None:
+                break
+            for rec in _run_bundle(factory, bundle):
+                results.put(("record", rec))
+    except BaseException:  # report, then die: the main process stops the sweep
+        results.put(("error", traceback.format_exc()))
+        raise
+
+
+def _execute(factory: EpisodeFactory, todo: list[Job], workers: int, bounds: dict[tuple[str, int], float | None]) -> Iterator[dict[str, Any]]:
+    bundles = _bundles(todo)
+    if workers <= 1 or len(bundles) <= 1:
+        for b in bundles:
+            yield from _run_bundle(factory, b)
+        return
+    ctx = mp.get_context("spawn")  # no fork: onnxruntime / tqdm threads in the parent
+    tasks, results = ctx.Queue(), ctx.Queue()
+    n = min(workers, len(bundles))
+    procs = [
+        ctx.Process(target=_worker_main, args=(factory.cfg.to_dict(), bounds, tasks, results), daemon=True)
+        for _ in range(n)
+    ]
+    for b in bundles:
+        tasks.put(b)
+    for _ in procs:
+        tasks.put(None)
+    for p in procs:
+        p.start()
+    remaining = len(todo)
+    try:
+        while remaining:
+            try:
+                kind, payload = results.get(timeout=1.0)
+            except queue.Empty:
+                if not any(p.is_alive() for p in procs):
+                    codes = [p.exitcode for p in procs]
+                    raise RuntimeError(f"worker processes exited (codes {codes}) with {remaining} runs unfinished") from None
+                continue
+            if kind == "error":
+                raise RuntimeError(f"a benchmark worker failed:\n{payload}")
+            remaining -= 1
+            yield payload
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+
+
+def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = None) -> BenchResult:
+    """Run (or resume) a benchmark sweep and write results, summary, report and pictures.
+
+    This is the pure function behind ``python -m plugin.bench`` (the Hydra front end
+    ``benchmarks/bench_cli.py`` converts its config to a dict and calls this; the plugin itself
+    never imports Hydra).
+
+    Args:
+        cfg: a :class:`BenchConfig` or a mapping of its fields (``conf/bench.yaml`` resolved).
+        command: the command line to print in the report (None: not shown).
+
+    Returns:
+        :class:`BenchResult`.
+
+    Raises:
+        ValueError: bad settings (unknown names list the valid ones), a resume whose settings
+            differ, a malformed results file; FileNotFoundError: a missing model or crowd file —
+            all before any run.
+    """
+    config = bench_config_from_mapping(cfg)
+    factory = EpisodeFactory(config)
+    _validate_inputs(factory)
+    out_dir = Path(config.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results_path = out_dir / RESULTS_FILE
+    if not config.resume and results_path.exists():
+        results_path.unlink()
+    _check_settings(out_dir, config, config.resume)
+    previous = load_results(results_path)
+    jobs = enumerate_jobs(config)
+    wanted = {j.key for j in jobs}
+    done = {r["key"] for r in previous if r["key"] in wanted}
+    todo = [j for j in jobs if j.key not in done]
+
+    bounds = {}
+    for s in config.sizes:
+        for m in config.maps:
+            bounds[(m, s)] = factory.bound(m, s)
+    workers = config.workers or os.cpu_count() or 1
+    tic = time.perf_counter()
+    fresh: list[dict[str, Any]] = []
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="runs", unit="run",
+               disable=not config.progress, file=sys.stderr, dynamic_ncols=True)
+    with results_path.open("a") as fh, bar:
+        for rec in _execute(factory, todo, workers, bounds):
+            fh.write(json.dumps(rec) + "\n")
+            fh.flush()
+            fresh.append(rec)
+            bar.update(1)
+            bar.set_postfix_str(f"{rec['planner']} {rec['outcome']}", refresh=False)
+    wall = time.perf_counter() - tic
+    by_key = {r["key"]: r for r in previous}
+    by_key.update({r["key"]: r for r in fresh})
+    records = [by_key[j.key] for j in jobs if j.key in by_key]
+    stats = aggregate(records)
+    files = [results_path, write_summary_csv(stats, out_dir / "summary.csv")]
+
+    from plugin.bench import plots  # pictures are optional extras of the report
+
+    pictures, picture_notes = plots.draw_all(factory, records, stats, out_dir / "pictures")
+    settings = {
+        "runs per cell": config.runs,
+        "seed": config.seed,
+        "budget": config.budget + (" (deterministic)" if config.budget == "iterations" else " (wall clock)"),
+        "max time": f"{config.max_time:g} s",
+        "heuristic (NMR/NAMR)": factory.heuristic_label(),
+        "workers": f"{workers} ({os.cpu_count()} CPU cores)",
+        "this call": f"{len(fresh)} runs in {wall:.0f} s wall clock ({len(done)} resumed)",
+    }
+    text = render_report(
+        stats,
+        title=config.title,
+        command=command,
+        settings=settings,
+        pictures=pictures,
+        out_dir=out_dir,
+        notes=_wall_notes(records, config, workers) + picture_notes,
+    )
+    files.append(write_report(text, out_dir / "report.md"))
+    files.extend(pictures)
+    return BenchResult(out_dir, records, stats, len(fresh), wall, files)
+
+
+def _wall_notes(records: list[dict[str, Any]], cfg: BenchConfig, workers: int) -> list[str]:
+    """Measured wall time per run and planner, and what a full paper sweep would take."""
+    per: dict[str, list[float]] = {}
+    for r in records:
+        if "wall_s" in r:
+            per.setdefault(r["planner"], []).append(float(r["wall_s"]) + float(r.get("setup_s", 0.0)))
+    if not per:
+        return []
+    parts = [f"{p} {sum(v) / len(v):.1f} s" for p, v in per.items()]
+    mean_run = sum(sum(v) / len(v) for v in per.values())  # one run of every planner measured
+    full = mean_run * 100 * 3 * 4 / max(workers, 1)
+    sizes = ", ".join(str(s) for s in cfg.sizes)
+    return [
+        f"mean wall clock per run at {sizes} px (episode + crowd building, measured on this machine, "
+        "possibly shared with other jobs): " + ", ".join(parts),
+        f"projection from these means: 100 runs x 3 maps x 4 crowds of the {len(per)} planner(s) above "
+        f"with {workers} worker(s) would take about {full / 3600:.1f} h",
+    ]
