@@ -25,7 +25,7 @@ from tqdm import tqdm
 from datagen.config import ConfigError, DatagenConfig, config_differences
 from datagen.sampling import SampleSpec, make_sample
 from datagen.schema import FORMAT, MERGED_NAME, shard_bounds, shard_name
-from datagen.writer import TMP_SUFFIX, ShardWriter, merge_shards
+from datagen.writer import ShardWriter, merge_shards
 
 log = logging.getLogger(__name__)
 
@@ -75,19 +75,15 @@ def generate(cfg: Mapping[str, Any] | DatagenConfig) -> GenerateResult:
     out_dir = Path(config.out_dir).resolve()
     done = _check_existing(out_dir, config)
     if config.merge:
-        merged = merge_shards(out_dir, config)
-        return GenerateResult(out_dir, (), tuple(sorted(done)), merged, 0, 0.0)
+        return GenerateResult(out_dir, (), tuple(sorted(done)), merge_shards(out_dir, config), 0, 0.0)
     wanted = config.shards()
     todo = [k for k in wanted if k not in done]
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in out_dir.glob(f"*{TMP_SUFFIX}"):
-        if _SHARD_RE.match(stale.name[: -len(TMP_SUFFIX)]) or stale.name == MERGED_NAME + TMP_SUFFIX:
-            stale.unlink()
     t0 = time.perf_counter()
     samples = _produce(out_dir, config, todo)
     seconds = time.perf_counter() - t0
     all_present = all((out_dir / shard_name(k, config.num_shards)).is_file() for k in range(config.num_shards))
-    merged = merge_shards(out_dir, config) if all_present else None
+    merged: Path | None = merge_shards(out_dir, config) if all_present else None
     if merged is None:
         log.info("shards written; %s not built yet (other shards missing)", MERGED_NAME)
     return GenerateResult(out_dir, tuple(todo), tuple(k for k in wanted if k in done), merged, samples, seconds)

@@ -2,7 +2,8 @@
 
 HDF5 is not crash-safe, so every file is written under ``<name>.tmp`` and renamed into place
 (``os.replace``, after ``fsync``) only when complete: a killed run leaves complete shards and at
-most one stale ``.tmp``, which a rerun discards.
+most one stale shard ``.tmp``, which the run that makes that shard again overwrites. A run only
+touches the temporary files of its own shards, so job-array tasks can share one ``out_dir``.
 """
 
 from __future__ import annotations
@@ -173,8 +174,8 @@ def merge_shards(out_dir: Path, cfg: DatagenConfig) -> Path:
     total = sum(s["index"][0] for s in shapes)
     longest = max(s["path"][1] for s in shapes)
     final = out_dir / MERGED_NAME
-    tmp = final.with_name(final.name + TMP_SUFFIX)
-    tmp.unlink(missing_ok=True)
+    # per-process name: the last jobs of an array may merge at the same moment
+    tmp = final.with_name(f"{final.name}.{os.getpid()}{TMP_SUFFIX}")
     try:
         with h5py.File(tmp, "w") as f:
             for field in FIELDS:
