@@ -9,9 +9,13 @@ arrays are stored in the smallest integer type that holds them and widened to in
 
 from __future__ import annotations
 
+import hashlib
+import json
 import multiprocessing as mp
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -109,13 +113,14 @@ class CloudSet:
             ``features (b, N, F)`` float32, indices by name (int64 / float32 ``(b, ...)``) and
             ``labels (b, N)`` int64, on ``device``.
         """
-        feats = torch.from_numpy(self.features[select]).to(device)
-        labels = torch.from_numpy(self.labels[select].astype(np.int64)).to(device)
+        # torch-owned (64-byte aligned) copies: vectorised CPU reductions round differently on
+        # numpy's 16-byte aligned buffers, which would break bit-for-bit reproducibility
+        feats = torch.tensor(self.features[select], device=device)
+        labels = torch.tensor(self.labels[select], dtype=torch.int64, device=device)
         idx = {}
         for name, value in self.indices.items():
             rows = value[select]
-            tensor = torch.from_numpy(rows if rows.dtype.kind == "f" else rows.astype(np.int64))
-            idx[name] = tensor.to(device)
+            idx[name] = torch.tensor(rows, dtype=torch.float32 if rows.dtype.kind == "f" else torch.int64, device=device)
         return feats, idx, labels
 
 
@@ -162,6 +167,34 @@ def prepare_split(
         indices={name: np.stack([r[1][name] for r in results]) for name in names},
         rows=positions,
     )
+
+
+def save_cloudset(data: CloudSet, path: Path) -> None:
+    """Write a :class:`CloudSet` to ``path`` (``.npz``, atomically: temp file + rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    arrays = {"features": data.features, "labels": data.labels, "rows": data.rows}
+    arrays.update({f"idx_{name}": value for name, value in data.indices.items()})
+    with open(tmp, "wb") as handle:
+        np.savez(handle, **arrays)
+    os.replace(tmp, path)
+
+
+def load_cloudset(path: Path) -> CloudSet:
+    """Read a :func:`save_cloudset` file."""
+    with np.load(path) as npz:
+        return CloudSet(
+            features=npz["features"],
+            labels=npz["labels"],
+            indices={name[4:]: npz[name] for name in npz.files if name.startswith("idx_")},
+            rows=npz["rows"],
+        )
+
+
+def cache_key(**parts: Any) -> str:
+    """Stable short hash of JSON-able parts (dataset identity, levels, split, share)."""
+    text = json.dumps({"schema": FEATURE_SCHEMA_VERSION, **parts}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 #: Feature columns that change sign when the x (y) axis is mirrored, and the x/y column pairs

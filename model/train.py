@@ -36,7 +36,17 @@ from model.checkpoint import (
     load_checkpoint,
     save_atomic,
 )
-from model.data import CloudSet, DataError, augment_dihedral, dataset_info, open_checked, prepare_split
+from model.data import (
+    CloudSet,
+    DataError,
+    augment_dihedral,
+    cache_key,
+    dataset_info,
+    load_cloudset,
+    open_checked,
+    prepare_split,
+    save_cloudset,
+)
 from model.pointnet2 import PointNet2Config, PointNet2Seg, count_parameters
 from plugin.features import FEATURE_SCHEMA_VERSION
 
@@ -160,14 +170,22 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
             small = {name: np.asarray(arrays[name]) for name in ("points", "labels", "start", "goal")}
             small = {name: value[:count] for name, value in small.items()}
             small["maps"] = arrays["maps"]
-            sets[split] = prepare_split(
-                small,
-                config.index_levels(),
-                positions=positions,
-                workers=int(cfg.workers),
-                desc=f"{split} features+indices",
-                progress=bool(cfg.progress) and env.main,
-            )
+            key = cache_key(dataset={k: info[k] for k in ("path", "num_samples", "seed")}, config=ds.config,
+                            levels=config.index_levels(), split=split, count=int(count), rank=env.rank, world=env.world)
+            cached = Path(cfg.cache_dir) / f"{split}-{key}-rank{env.rank}of{env.world}.npz" if cfg.cache_dir else None
+            if cached is not None and cached.is_file():
+                sets[split] = load_cloudset(cached)
+            else:
+                sets[split] = prepare_split(
+                    small,
+                    config.index_levels(),
+                    positions=positions,
+                    workers=int(cfg.workers),
+                    desc=f"{split} features+indices",
+                    progress=bool(cfg.progress) and env.main,
+                )
+                if cached is not None:
+                    save_cloudset(sets[split], cached)
             info[f"used_{split}"] = int(count)
     finally:
         ds.close()
