@@ -5,21 +5,27 @@ circular obstacles (a mall), ``map3`` blocks and circles (urban). The geometry i
 fractions of the map side (``(x, y)`` = (column, row) fractions, row 0 at the top, as the grid),
 so every size (300 px base; 500, 600, 700 px in the paper) has the same structure. Resolution
 0.054 m/px: a 300 px map is 16.2 m. The start is near the lower-left corner (heading towards the
-goal), the goal near the upper-right corner; every passage between obstacles (or an obstacle and the map
-border) is at least 1.3 m wide at 300 px and proportionally wider at larger sizes (the robot's
-disc is 0.64 m wide).
+goal), the goal near the upper-right corner; every passage between obstacles (or an obstacle and
+the map border) is at least 1.3 m wide at 300 px and proportionally wider at larger sizes (the
+robot's disc is 0.64 m wide).
 
 Crowds: ``static`` (nobody), ``dynamic1`` / ``dynamic2`` / ``dynamic3`` (6 / 12 / 20 people).
-People walk at their own constant speed (0.5-1.4 m/s) between random anchor points of free
-space, along collision-free routes (a coarse-grid BFS, then shortened by line of sight), and
-pause briefly at each anchor; they do not react to the robot. No anchor lies near the robot's
-start or goal, so nobody stands there at t = 0. Person ``i``'s route depends only on
-``(seed, i)`` and the map, so a denser crowd adds people to a lighter one with the same seed.
+People walk at their own constant speed (0.5-1.4 m/s) between anchor points of free space
+(32 per map, drawn once per map), along collision-free routes (a coarse-grid BFS, then
+shortened by line of sight), and pause briefly at each anchor; they do not react to the robot.
+No anchor lies near the robot's start or goal, so nobody stands there at t = 0. The seed picks,
+per person, the first anchor, the sequence of anchors, the speed and the pauses; person ``i``
+depends only on ``(seed, i)`` and the map, so a denser crowd adds people to a lighter one with
+the same seed. The anchor/route network is memoised per map (:func:`route_network`), so the
+crowds of later seeds cost little.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import cv2
@@ -313,6 +319,7 @@ class CrowdSpec:
         speed_range: each person's walking speed is uniform in this range, m/s.
         pause_range: pause at each anchor, uniform in this range, s.
         num_anchors: anchor points of free space people walk between.
+        anchor_seed: seed of the anchor draw (the anchors belong to the map, not to a run).
         clearance: obstacle clearance of routes (about a person's radius plus margin), m.
         keep_out: anchors stay this far from the robot's start and goal, m.
         spacing: coarse grid spacing of the route search, m.
@@ -322,12 +329,20 @@ class CrowdSpec:
     duration: float = 730.0
     speed_range: tuple[float, float] = (0.5, 1.4)
     pause_range: tuple[float, float] = (0.0, 2.0)
-    num_anchors: int = 24
+    num_anchors: int = 32
+    anchor_seed: int = 0
     clearance: float = 0.4
     keep_out: float = 1.5
     spacing: float = 0.25
 
     def __post_init__(self) -> None:
+        for name in ("speed_range", "pause_range"):  # YAML gives lists
+            value = getattr(self, name)
+            if not (isinstance(value, (tuple, list)) and len(value) == 2):
+                raise ValueError(f"CrowdSpec.{name} must be a (low, high) pair, got {value!r}")
+            object.__setattr__(self, name, (float(value[0]), float(value[1])))
+        if not _is_int(self.anchor_seed, 0):
+            raise ValueError(f"CrowdSpec.anchor_seed must be an integer >= 0, got {self.anchor_seed!r}")
         if not _is_int(self.num_people, 0):
             raise ValueError(f"CrowdSpec.num_people must be an integer >= 0, got {self.num_people!r}")
         if not (math.isfinite(self.duration) and self.duration > 0):
@@ -346,6 +361,104 @@ class CrowdSpec:
                 raise ValueError(f"CrowdSpec.{name} must be a finite number >= 0 (spacing > 0), got {value}")
 
 
+class RouteNetwork:
+    """Anchor points of one map and the collision-free routes between them (memoised).
+
+    Args:
+        occ: the map.
+        clearance: obstacle clearance of the routes, m.
+        spacing: coarse grid spacing of the route search, m.
+        num_anchors: number of anchors, >= 2.
+        anchor_seed: seed of the anchor draw.
+        keep_clear: ``(P, 2)`` metres no anchor may come within ``keep_out`` of.
+        keep_out: metres.
+
+    Raises:
+        ValueError: fewer than two mutually reachable anchors fit on the map.
+    """
+
+    def __init__(
+        self,
+        occ: OccupancyMap,
+        clearance: float,
+        spacing: float,
+        num_anchors: int,
+        anchor_seed: int = 0,
+        keep_clear: np.ndarray | None = None,
+        keep_out: float = 0.0,
+    ) -> None:
+        self.router = _CoarseRouter(occ, clearance, spacing)
+        clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
+        try:
+            rng = np.random.default_rng([int(anchor_seed), 0])
+            candidates = occ.sample_free_m(rng, 40 * num_anchors, clearance)
+        except ValueError:
+            candidates = np.zeros((0, 2))
+        if clear.size:
+            gap = np.hypot(*(candidates[:, None, :] - clear[None]).transpose(2, 0, 1))  # (N, P)
+            candidates = candidates[(gap > keep_out).all(axis=1)]
+        anchors: list[np.ndarray] = []
+        reach: np.ndarray | None = None  # BFS field of the first anchor: the others must be reachable
+        for xy in candidates:
+            if len(anchors) == num_anchors:
+                break
+            node = self.router.node_of(xy)
+            if reach is None:
+                reach = self.router.hops_to(node)
+            elif reach[node] < 0:
+                continue  # not in the first anchor's connected part of the map
+            anchors.append(xy)
+        if len(anchors) < 2:
+            raise ValueError("too little free space for the crowd's anchor points")
+        self.anchors = np.array(anchors)
+        self._routes: dict[tuple[int, int], np.ndarray] = {}
+
+    def route(self, i: int, j: int) -> np.ndarray:
+        """``(K, 2)`` metres from anchor ``i`` to anchor ``j`` (read-only, memoised)."""
+        if (i, j) not in self._routes:
+            path = self.router.route(self.anchors[i], self.anchors[j])
+            assert path is not None  # anchors are mutually reachable
+            path.flags.writeable = False
+            self._routes[i, j] = path
+            self._routes[j, i] = path[::-1]
+        return self._routes[i, j]
+
+
+_NETWORKS: OrderedDict[tuple[object, ...], RouteNetwork] = OrderedDict()
+_NETWORKS_LOCK = threading.Lock()
+_NETWORKS_KEPT = 8
+
+
+def clear_route_cache() -> None:
+    """Forget the memoised route networks (for timing cold starts; results never depend on it)."""
+    with _NETWORKS_LOCK:
+        _NETWORKS.clear()
+
+
+def route_network(occ: OccupancyMap, spec: CrowdSpec, keep_clear: np.ndarray | None = None) -> RouteNetwork:
+    """The :class:`RouteNetwork` of a map for ``spec``, shared between calls (the last few are kept).
+
+    The network depends only on the map, the route fields of ``spec`` and ``keep_clear``, so every
+    seed of a scenario reuses it; the cache changes no result.
+    """
+    clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
+    digest = hashlib.blake2b(np.packbits(occ.free).tobytes(), digest_size=16).hexdigest()
+    key = (digest, occ.shape, occ.resolution, occ.origin, spec.clearance, spec.spacing, spec.num_anchors,
+           spec.anchor_seed, spec.keep_out, clear.tobytes())
+    with _NETWORKS_LOCK:
+        if key in _NETWORKS:
+            _NETWORKS.move_to_end(key)
+            return _NETWORKS[key]
+    network = RouteNetwork(
+        occ, spec.clearance, spec.spacing, spec.num_anchors, spec.anchor_seed, clear, spec.keep_out
+    )
+    with _NETWORKS_LOCK:
+        _NETWORKS[key] = network
+        while len(_NETWORKS) > _NETWORKS_KEPT:
+            _NETWORKS.popitem(last=False)
+    return network
+
+
 def synthetic_crowd(
     occ: OccupancyMap,
     spec: CrowdSpec,
@@ -354,13 +467,16 @@ def synthetic_crowd(
 ) -> TrajectoryCrowd:
     """People walking between random anchors of free space along collision-free routes.
 
+    The anchors and routes (:func:`route_network`) belong to the map; ``seed`` decides where each
+    person starts, which anchors they walk to, their speed and their pauses.
+
     Args:
         occ: the map.
         spec: see :class:`CrowdSpec`.
-        seed: the crowd is a pure function of ``(occ, spec, seed)``; person ``i`` depends only on
-            ``(seed, i)`` beyond the shared anchors.
+        seed: the crowd is a pure function of ``(occ, spec, seed, keep_clear)``; person ``i``
+            depends only on ``(seed, i)`` beyond the shared anchors.
         keep_clear: ``(P, 2)`` metres (the robot's start and goal): no anchor within
-            ``spec.keep_out`` of them.
+            ``spec.keep_out`` of them, so nobody stands there at t = 0.
 
     Returns:
         A :class:`TrajectoryCrowd` with ids ``0..num_people-1``, present on ``[0, duration]``.
@@ -370,47 +486,21 @@ def synthetic_crowd(
     """
     if spec.num_people == 0:
         return TrajectoryCrowd([], [])
-    clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
-    router = _CoarseRouter(occ, spec.clearance, spec.spacing)
-    # anchors: reachable from each other, away from start/goal
-    anchor_rng = np.random.default_rng([int(seed), 0])
-    candidates = occ.sample_free_m(anchor_rng, 40 * spec.num_anchors, spec.clearance)
-    if clear.size:
-        gap = np.hypot(*(candidates[:, None, :] - clear[None]).transpose(2, 0, 1))  # (N, P)
-        candidates = candidates[(gap > spec.keep_out).all(axis=1)]
-    anchors: list[np.ndarray] = []
-    reach: np.ndarray | None = None  # BFS field of the first anchor: the others must be reachable
-    for xy in candidates:
-        if len(anchors) == spec.num_anchors:
-            break
-        node = router.node_of(xy)
-        if reach is None:
-            reach = router.hops_to(node)
-        elif reach[node] < 0:
-            continue  # not in the first anchor's connected part of the map
-        anchors.append(xy)
-    if len(anchors) < 2:
-        raise ValueError("too little free space for the crowd's anchor points")
-    routes: dict[tuple[int, int], np.ndarray] = {}
+    network = route_network(occ, spec, keep_clear)
+    count = network.anchors.shape[0]
     tracks = []
     for person in range(spec.num_people):
         rng = np.random.default_rng([int(seed), 1, person])
         speed = float(rng.uniform(*spec.speed_range))
-        here = int(rng.integers(len(anchors)))
+        here = int(rng.integers(count))
         times = [0.0]
-        points = [anchors[here]]
+        points = [network.anchors[here]]
         t = 0.0
         while t < spec.duration:
-            nxt = int(rng.integers(len(anchors) - 1))
+            nxt = int(rng.integers(count - 1))
             nxt += nxt >= here  # any other anchor
-            if (here, nxt) not in routes:
-                path = router.route(anchors[here], anchors[nxt])
-                assert path is not None  # anchors are mutually reachable
-                routes[here, nxt] = path
-                routes[nxt, here] = path[::-1]
-            path = routes[here, nxt]
-            seg = np.hypot(*np.diff(path, axis=0).T)
-            leg_times = t + np.cumsum(seg) / speed
+            path = network.route(here, nxt)
+            leg_times = t + np.cumsum(np.hypot(*np.diff(path, axis=0).T)) / speed
             times.extend(leg_times.tolist())
             points.extend(path[1:])
             t = float(leg_times[-1]) if leg_times.size else t

@@ -18,10 +18,12 @@ from plugin.scenarios import (
     SCENARIO_MAPS,
     CrowdSpec,
     Scenario,
+    clear_route_cache,
     draw_maps,
     make_crowd,
     make_scenario,
     make_scenario_map,
+    route_network,
     synthetic_crowd,
 )
 from plugin.trajectories import TrajectoryCrowd
@@ -131,6 +133,22 @@ def test_crowd_is_deterministic_per_seed_and_nested_by_density() -> None:
     np.testing.assert_array_equal(light, a[: CROWD_SIZES["dynamic1"]])
 
 
+def test_route_network_is_shared_and_changes_no_result() -> None:
+    sc = make_scenario("map3")
+    spec = CrowdSpec(num_people=4, duration=60.0)
+    keep = np.stack([sc.start_pose[:2], sc.goal_xy])
+    net = route_network(sc.map, spec, keep)
+    assert route_network(make_scenario("map3").map, CrowdSpec(num_people=9), keep) is net  # same map
+    assert route_network(sc.map, CrowdSpec(num_people=4, clearance=0.5), keep) is not net
+    times = np.linspace(0.0, 60.0, 121)
+    warm = synthetic_crowd(sc.map, spec, 3, keep).positions_at(times)[0]
+    clear_route_cache()
+    cold = synthetic_crowd(sc.map, spec, 3, keep).positions_at(times)[0]
+    np.testing.assert_array_equal(warm, cold)
+    assert net.anchors.shape == (spec.num_anchors, 2)
+    assert sc.map.is_free_m(net.anchors, spec.clearance).all()
+
+
 @pytest.mark.parametrize("name", SCENARIO_MAPS)
 def test_crowd_walks_collision_free_at_human_speeds(name: str) -> None:
     sc = make_scenario(name)
@@ -179,9 +197,16 @@ def test_synthetic_crowd_on_any_map_and_spec_validation() -> None:
         ({"num_people": 1, "duration": 0.0}, "duration"),
         ({"num_people": 1, "num_anchors": 1}, "num_anchors"),
         ({"num_people": 1, "spacing": 0.0}, "spacing"),
+        ({"num_people": 1, "speed_range": 1.0}, "speed_range"),
+        ({"num_people": 1, "anchor_seed": -1}, "anchor_seed"),
     ]:
         with pytest.raises(ValueError, match=f"CrowdSpec.{field}"):
             CrowdSpec(**kwargs)  # type: ignore[arg-type]
+
+
+def test_crowd_spec_accepts_yaml_lists() -> None:
+    spec = CrowdSpec(num_people=2, speed_range=[0.6, 0.9])  # type: ignore[arg-type]
+    assert spec.speed_range == (0.6, 0.9)
 
 
 def test_draw_maps(tmp_path: Path) -> None:
