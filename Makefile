@@ -18,7 +18,7 @@ $(VENV)/.installed: pyproject.toml
 venv: $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	$(PY) -m plugin.demo
+	$(PY) -m plugin.bench experiment=demo
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q -m "not slow"

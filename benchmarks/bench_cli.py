@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import shlex
 import sys
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
@@ -19,7 +20,11 @@ from omegaconf import DictConfig, OmegaConf
 from plugin.bench import run_benchmark
 
 
-@hydra.main(version_base=None, config_path="../conf", config_name="bench")
+#: Absolute, so that ``python -m plugin.bench`` (which imports this module) finds ``conf/`` too.
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+@hydra.main(version_base=None, config_path=CONF_DIR, config_name="bench")
 def main(cfg: DictConfig) -> None:
     """Run the sweep described by ``cfg`` and print where the report is."""
     command = "python -m plugin.bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])

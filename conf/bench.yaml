@@ -16,6 +16,7 @@ defaults:
   - planner@planner_configs.namr_rrt: namr_rrt
   - _self_
   - experiment: null
+  - override hydra/job_logging: stdout   # the report is the record: Hydra writes no files
 
 planners: [risk_rrt, bi_risk_rrt, multi_risk_rrt, nmr_rrt, namr_rrt]
 maps: [map1, map2, map3]        # names of map_configs (conf/map)
@@ -55,7 +56,7 @@ pictures:
 
 hydra:
   run:
-    dir: ${out_dir}/.hydra_run
+    dir: .
   output_subdir: null
   job:
     chdir: false
