@@ -206,8 +206,11 @@ def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
 class _CoarseRouter:
     """Collision-free routes for a disc of ``clearance`` metres: 8-connected BFS on a coarse grid.
 
-    Nodes are points ``spacing`` metres apart whose disc is free; a diagonal move needs both side
-    nodes. Routes are then shortened by line of sight (segments checked on the fine map).
+    Nodes are points ``spacing`` metres apart whose ``clearance`` disc is free; a diagonal move
+    needs both side nodes. Two neighbouring nodes are both ``clearance`` from every obstacle point,
+    so by the parallelogram law every point between them keeps at least
+    ``sqrt(clearance^2 - spacing^2 / 2)`` (0.36 m for the defaults 0.4 m and 0.25 m). Routes are
+    then shortened by line of sight (segments checked on the fine map).
     """
 
     def __init__(self, occ: OccupancyMap, clearance: float, spacing: float) -> None:
@@ -228,16 +231,6 @@ class _CoarseRouter:
                 allowed &= _shift(self.ok, dr, 0) & _shift(self.ok, 0, dc)
             self._moves.append((dr, dc, allowed))
         self._fields: dict[tuple[int, int], np.ndarray] = {}
-        self._node_cache: dict[tuple[float, float], tuple[int, int]] = {}
-
-    def node_of(self, xy: np.ndarray) -> tuple[int, int]:
-        """The passable node nearest to ``xy`` (``(row, col)``)."""
-        key = (float(xy[0]), float(xy[1]))
-        if key not in self._node_cache:
-            d = np.where(self.ok, np.hypot(*(self.nodes - xy).transpose(2, 0, 1)), np.inf)
-            r, c = np.unravel_index(int(np.argmin(d)), d.shape)
-            self._node_cache[key] = (int(r), int(c))
-        return self._node_cache[key]
 
     def hops_to(self, target: tuple[int, int]) -> np.ndarray:
         """BFS hop count from every node to ``target`` (-1 where unreachable), wavefront in numpy."""
@@ -258,12 +251,11 @@ class _CoarseRouter:
         self._fields[target] = dist
         return dist
 
-    def route(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-        """``(K, 2)`` metres from ``a`` to ``b`` (both included), or None when unreachable."""
-        start, goal = self.node_of(a), self.node_of(b)
+    def route(self, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+        """``(K, 2)`` metres from node ``start`` to node ``goal`` (``(row, col)``), ends included."""
         dist = self.hops_to(goal)
         if dist[start] < 0:
-            return None
+            raise ValueError(f"node {goal} is not reachable from node {start}")
         cells = [start]
         r, c = start
         rows, cols = dist.shape
@@ -277,15 +269,14 @@ class _CoarseRouter:
                 r, c = nr, nc
                 break
             cells.append((r, c))
-        pts = np.concatenate([a[None], np.array([self.nodes[rc] for rc in cells]), b[None]])
-        return self._shorten(pts)
+        return self._shorten(np.array([self.nodes[rc] for rc in cells]))
 
     def _shorten(self, pts: np.ndarray) -> np.ndarray:
         """Greedy line-of-sight shortcut: from each kept point jump to the farthest visible one.
 
-        Segments are sampled every ``spacing / 2`` against the route clearance; the distance field
-        is 1-Lipschitz, so between samples the clearance drops by at most ``spacing / 4``.
-        Candidates are looked for among the next :data:`_SHORTCUT_WINDOW` route points.
+        Segments are sampled every ``spacing / 2`` against the route clearance; between samples the
+        clearance drops by at most ``spacing / 4`` (the distance field is 1-Lipschitz). Candidates
+        are looked for among the next :data:`_SHORTCUT_WINDOW` route points.
         """
         keep = [0]
         i = 0
@@ -295,7 +286,7 @@ class _CoarseRouter:
             visible = self.occ.segment_free_m(
                 np.repeat(pts[i][None], later.size, 0), pts[later], self.clearance, step=self.spacing / 2
             )
-            visible[0] = True  # consecutive route points are neighbouring nodes
+            visible[0] = True  # neighbouring nodes: clear by construction (class docstring)
             i = int(later[np.flatnonzero(visible)[-1]])
             keep.append(i)
         return pts[keep]
@@ -389,35 +380,28 @@ class RouteNetwork:
     ) -> None:
         self.router = _CoarseRouter(occ, clearance, spacing)
         clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
-        try:
-            rng = np.random.default_rng([int(anchor_seed), 0])
-            candidates = occ.sample_free_m(rng, 40 * num_anchors, clearance)
-        except ValueError:
-            candidates = np.zeros((0, 2))
+        ok = self.router.ok
+        # the route graph's components are the 4-connected components of the passable nodes
+        # (a diagonal move needs both side nodes, i.e. it is two 4-moves); use the largest
+        count, labels = cv2.connectedComponents(ok.astype(np.uint8), connectivity=4)
+        sizes = np.bincount(labels[ok], minlength=count) if ok.any() else np.zeros(1, np.int64)
+        candidate = ok & (labels == int(np.argmax(sizes)))
         if clear.size:
-            gap = np.hypot(*(candidates[:, None, :] - clear[None]).transpose(2, 0, 1))  # (N, P)
-            candidates = candidates[(gap > keep_out).all(axis=1)]
-        anchors: list[np.ndarray] = []
-        reach: np.ndarray | None = None  # BFS field of the first anchor: the others must be reachable
-        for xy in candidates:
-            if len(anchors) == num_anchors:
-                break
-            node = self.router.node_of(xy)
-            if reach is None:
-                reach = self.router.hops_to(node)
-            elif reach[node] < 0:
-                continue  # not in the first anchor's connected part of the map
-            anchors.append(xy)
-        if len(anchors) < 2:
+            gap = np.hypot(*(self.router.nodes[..., None, :] - clear).transpose(3, 0, 1, 2))  # (R, C, P)
+            candidate &= (gap > keep_out).all(axis=-1)
+        rows, cols = np.nonzero(candidate)
+        if rows.size < 2:
             raise ValueError("too little free space for the crowd's anchor points")
-        self.anchors = np.array(anchors)
+        rng = np.random.default_rng([int(anchor_seed), 0])
+        pick = rng.choice(rows.size, size=min(num_anchors, rows.size), replace=False)
+        self.anchor_nodes = [(int(rows[k]), int(cols[k])) for k in pick]
+        self.anchors = np.array([self.router.nodes[n] for n in self.anchor_nodes])
         self._routes: dict[tuple[int, int], np.ndarray] = {}
 
     def route(self, i: int, j: int) -> np.ndarray:
         """``(K, 2)`` metres from anchor ``i`` to anchor ``j`` (read-only, memoised)."""
         if (i, j) not in self._routes:
-            path = self.router.route(self.anchors[i], self.anchors[j])
-            assert path is not None  # anchors are mutually reachable
+            path = self.router.route(self.anchor_nodes[i], self.anchor_nodes[j])
             path.flags.writeable = False
             self._routes[i, j] = path
             self._routes[j, i] = path[::-1]
