@@ -65,10 +65,13 @@ class OccupancyMap:
         if grid.dtype != bool:
             if not np.issubdtype(grid.dtype, np.number) or not np.isin(grid, (0, 1)).all():
                 raise ValueError("free must be bool or hold only 0 and 1 (1 = passable)")
-        res = float(resolution)
+        try:
+            res = float(resolution)
+            org = np.asarray(origin, dtype=np.float64).ravel()
+        except (TypeError, ValueError):
+            raise ValueError(f"resolution and origin must be numbers, got {resolution!r}, {origin!r}") from None
         if not np.isfinite(res) or res <= 0.0:
             raise ValueError(f"resolution must be a positive number of metres per cell, got {resolution}")
-        org = np.asarray(origin, dtype=np.float64).ravel()
         if org.size == 3:
             if org[2] != 0.0:
                 raise ValueError(f"origin yaw must be 0 (rotated maps are not supported), got {org[2]}")
@@ -213,10 +216,14 @@ class OccupancyMap:
         if len(rows) < height:
             raise ValueError(f"{file}: header says {height} rows, file has {len(rows)}")
         for k, row in enumerate(rows):
-            if len(row.rstrip("\r")) != width:
+            if len(row) != width:
                 raise ValueError(f"{file}:{row0 + k + 1}: expected {width} characters, got {len(row)}")
-        chars = np.array([list(row.rstrip("\r")) for row in rows])
-        return cls(np.isin(chars, list(MOVINGAI_PASSABLE)), resolution=resolution, origin=origin)
+        try:
+            codes = np.frombuffer("".join(rows).encode("ascii"), dtype=np.uint8).reshape(height, width)
+        except UnicodeEncodeError as exc:
+            raise ValueError(f"{file}: non-ASCII character in the grid ({exc.reason})") from None
+        passable = np.frombuffer("".join(sorted(MOVINGAI_PASSABLE)).encode("ascii"), dtype=np.uint8)
+        return cls(np.isin(codes, passable), resolution=resolution, origin=origin)
 
     # ------------------------------------------------------------------ writers
 

@@ -45,6 +45,7 @@ def test_defaults_and_extent() -> None:
         ({"free": np.ones(5, dtype=bool)}, "free"),
         ({"free": np.full((3, 3), 2)}, "free"),
         ({"free": np.ones((3, 3), bool), "resolution": 0.0}, "resolution"),
+        ({"free": np.ones((3, 3), bool), "resolution": "fine"}, "resolution"),
         ({"free": np.ones((3, 3), bool), "origin": (0.0, np.nan)}, "origin"),
         ({"free": np.ones((3, 3), bool), "origin": (0.0, 0.0, 0.5)}, "yaw"),
     ],
