@@ -9,10 +9,14 @@ Each planning cycle of ``dt`` simulated seconds:
 3. the crowd replays its paths (pedestrians do not react to the robot).
 
 Collisions are checked *along* the motion, at sub-steps no longer than ``substep_m`` of travel
-and ``max_substep_s`` of time, not only at cycle ends: the robot (the disc circumscribing its
-footprint, :attr:`plugin.robot.RobotModel.radius`) against the static map
-(:meth:`plugin.occupancy.OccupancyMap.is_free_m`) and against every pedestrian disc at the
-sub-step's time. The goal region is tested at the same sub-steps, after the collision test.
+and ``max_substep_s`` of time, not only at cycle ends: the robot's footprint against the static
+map and against every pedestrian disc at the sub-step's time. The footprint is, by default
+(``footprint="rectangle"``), the robot's ``length x width`` rectangle at its heading: exact against
+pedestrian discs, and against the grid through sample points no farther apart than half a cell
+(every cell they fall in must be free; an obstacle can intrude by less than a quarter cell
+unseen). ``footprint="disc"`` uses the circumscribed disc
+(:attr:`plugin.robot.RobotModel.radius`), as the planners do. The goal region is tested at the same
+sub-steps, after the collision test.
 
 Outcomes (:class:`Outcome`): ``reached``, ``collision_obstacle``, ``collision_pedestrian``,
 ``timeout`` (720 s simulated by default, as the paper), ``planner_error`` (an exception or a
@@ -96,6 +100,8 @@ class SimConfig:
         goal_tolerance: the goal region is the disc of this radius around the goal, m (use the
             planner's ``goal_tolerance``).
         pedestrian_radius: disc radius of a person, m.
+        footprint: ``rectangle`` (the robot's length x width at its heading) or ``disc`` (the
+            circumscribed disc) for the collision tests.
         substep_m: most travel between two collision checks, m; ``None`` = half of
             ``min(robot radius, map resolution)``.
         max_substep_s: most time between two collision checks, s (pedestrians move meanwhile).
@@ -108,6 +114,7 @@ class SimConfig:
     max_time: float = 720.0
     goal_tolerance: float = 0.25
     pedestrian_radius: float = 0.3
+    footprint: str = "rectangle"
     substep_m: float | None = None
     max_substep_s: float = 0.05
     command_tolerance: float = 1e-6
@@ -125,6 +132,8 @@ class SimConfig:
                 raise ValueError(f"SimConfig.{name} must be a finite number > {lo}, got {value!r}")
         if not (isinstance(self.pedestrian_radius, (int, float)) and self.pedestrian_radius >= 0):
             raise ValueError(f"SimConfig.pedestrian_radius must be >= 0 m, got {self.pedestrian_radius!r}")
+        if self.footprint not in ("rectangle", "disc"):
+            raise ValueError(f"SimConfig.footprint must be 'rectangle' or 'disc', got {self.footprint!r}")
         if self.substep_m is not None and not (math.isfinite(self.substep_m) and self.substep_m > 0):
             raise ValueError(f"SimConfig.substep_m must be > 0 m or None, got {self.substep_m!r}")
         if not self.command_tolerance >= 0:
@@ -226,25 +235,55 @@ def _info_number(info: dict[str, Any], keys: tuple[str, ...]) -> float | None:
 
 
 class _Checker:
-    """Disc-robot collision and goal tests against the map and the replayed crowd."""
+    """Robot-footprint collision tests against the map and the replayed crowd."""
 
     def __init__(self, occupancy_map: OccupancyMap, robot: RobotModel, crowd: CrowdSource, cfg: SimConfig):
         self.map = occupancy_map
         self.radius = robot.radius
         self.crowd = crowd
-        self.contact = robot.radius + cfg.pedestrian_radius
+        self.ped_radius = float(cfg.pedestrian_radius)
+        self.disc = cfg.footprint == "disc"
+        self.half = (0.5 * robot.length, 0.5 * robot.width)
+        step = 0.5 * occupancy_map.resolution
+        xs = np.linspace(-self.half[0], self.half[0], max(2, math.ceil(robot.length / step) + 1))
+        ys = np.linspace(-self.half[1], self.half[1], max(2, math.ceil(robot.width / step) + 1))
+        gx, gy = np.meshgrid(xs, ys)
+        self.samples = np.column_stack([gx.ravel(), gy.ravel()])  # (S, 2) robot frame, m
 
-    def obstacle(self, xy: np.ndarray) -> bool:
-        return not bool(self.map.is_free_m(xy, self.radius))
+    def obstacle(self, pose: np.ndarray) -> bool:
+        xy = pose[:2]
+        if self.disc:
+            return not bool(self.map.is_free_m(xy, self.radius))
+        if bool(self.map.is_free_m(xy, self.radius)):
+            return False  # the circumscribed disc is free, so is the rectangle
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        pts = np.column_stack(
+            [xy[0] + c * self.samples[:, 0] - s * self.samples[:, 1], xy[1] + s * self.samples[:, 0] + c * self.samples[:, 1]]
+        )
+        return not bool(self.map.is_free_m(pts).all())
 
-    def pedestrian(self, xy: np.ndarray, t: float) -> tuple[bool, str]:
+    def gaps(self, pose: np.ndarray, peds: np.ndarray) -> np.ndarray:
+        """``(M,)`` distance from each pedestrian's centre to the footprint, m (0 inside)."""
+        dx, dy = peds[:, 1] - pose[0], peds[:, 2] - pose[1]
+        if self.disc:
+            return np.maximum(np.hypot(dx, dy) - self.radius, 0.0)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        lx, ly = c * dx + s * dy, -s * dx + c * dy  # robot frame
+        ox = np.maximum(np.abs(lx) - self.half[0], 0.0)
+        oy = np.maximum(np.abs(ly) - self.half[1], 0.0)
+        return np.hypot(ox, oy)
+
+    def pedestrian(self, pose: np.ndarray, t: float) -> tuple[bool, str]:
         peds = np.asarray(self.crowd.positions(t), dtype=np.float64).reshape(-1, 3)
         if peds.shape[0] == 0:
             return False, ""
-        d = np.hypot(peds[:, 1] - xy[0], peds[:, 2] - xy[1])
-        k = int(np.argmin(d))
-        if d[k] < self.contact:
-            return True, f"pedestrian {int(peds[k, 0])} at {d[k]:.3f} m (< {self.contact:.3f} m) at t={t:.3f} s"
+        gap = self.gaps(pose, peds)
+        k = int(np.argmin(gap))
+        if gap[k] < self.ped_radius:
+            return True, (
+                f"pedestrian {int(peds[k, 0])} ({gap[k]:.3f} m from the footprint, radius "
+                f"{self.ped_radius:.2f} m) at t={t:.3f} s"
+            )
         return False, ""
 
 
@@ -310,9 +349,9 @@ def run_episode(
             info={k: v for k, v in last_info.items() if isinstance(v, (int, float, str, bool))},
         )
 
-    if check.obstacle(start[:2]):
+    if check.obstacle(start):
         return finish(Outcome.INVALID_START, "start pose collides with a static obstacle", 0.0, 0.0, start)
-    hit, msg = check.pedestrian(start[:2], 0.0)
+    hit, msg = check.pedestrian(start, 0.0)
     if hit:
         return finish(Outcome.INVALID_START, f"start pose collides with {msg}", 0.0, 0.0, start)
     try:
@@ -365,14 +404,15 @@ def run_episode(
                 length,
                 pose,
             )
-        n_sub = max(1, math.ceil(abs(v) * cfg.dt / substep_m), math.ceil(cfg.dt / cfg.max_substep_s))
+        sweep = (abs(v) + abs(w) * robot.radius) * cfg.dt  # most travel of any footprint point
+        n_sub = max(1, math.ceil(sweep / substep_m), math.ceil(cfg.dt / cfg.max_substep_s))
         taus = cfg.dt * np.arange(1, n_sub + 1) / n_sub
         path = propagate(pose[None, :], np.array([[v, w]]), taus)  # (n_sub, 3), exact from the cycle start
         for k in range(n_sub):
             tk = t + float(taus[k])
             xy = path[k, :2]
             here = length + abs(v) * float(taus[k])
-            if check.obstacle(xy):
+            if check.obstacle(path[k]):
                 return finish(
                     Outcome.COLLISION_OBSTACLE,
                     f"robot at ({xy[0]:.3f}, {xy[1]:.3f}) m hits a static obstacle at t={tk:.3f} s",
@@ -380,7 +420,7 @@ def run_episode(
                     here,
                     path[k],
                 )
-            hit, msg = check.pedestrian(xy, tk)
+            hit, msg = check.pedestrian(path[k], tk)
             if hit:
                 return finish(Outcome.COLLISION_PEDESTRIAN, f"robot hits {msg} (v={v:.2f} m/s)", tk, here, path[k])
             if math.hypot(xy[0] - goal[0], xy[1] - goal[1]) <= cfg.goal_tolerance:
