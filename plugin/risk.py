@@ -50,7 +50,7 @@ def pedestrian_risk(
     Args:
         robot_xy: ``(..., 2)`` robot positions, metres.
         ped_xy: ``(..., 2)`` predicted pedestrian means, metres (broadcast against ``robot_xy``).
-        sigma: ``(...)`` prediction standard deviations, metres, > 0.
+        sigma: ``(...)`` prediction standard deviations, metres, >= 0 (0: exact position).
         contact_radius: robot radius + pedestrian radius, metres.
 
     Returns:
@@ -59,7 +59,10 @@ def pedestrian_risk(
     diff = np.asarray(robot_xy, dtype=np.float64) - np.asarray(ped_xy, dtype=np.float64)
     gap = np.maximum(np.hypot(diff[..., 0], diff[..., 1]) - contact_radius, 0.0)
     s = np.asarray(sigma, dtype=np.float64)
-    return np.exp(-0.5 * (gap / s) ** 2)
+    if (s < 0).any():
+        raise ValueError("sigma must be >= 0 metres")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(gap > 0, np.exp(-0.5 * (gap / s) ** 2), 1.0)  # sigma 0: a hard disc
 
 
 def combine_moving(pair_risk: np.ndarray, axis: int = -1) -> np.ndarray:

@@ -34,6 +34,13 @@ def test_pedestrian_risk_hand_values() -> None:
     np.testing.assert_allclose(p, [1.0, 1.0, math.exp(-2.0), math.exp(-6.125)])
 
 
+def test_pedestrian_risk_with_exact_positions() -> None:
+    p = pedestrian_risk(np.array([[0.5, 0.0], [0.7, 0.0]]), np.zeros(2), np.zeros(2), contact_radius=0.6)
+    assert p.tolist() == [1.0, 0.0]
+    with pytest.raises(ValueError, match="sigma"):
+        pedestrian_risk(np.zeros(2), np.zeros(2), np.array(-1.0), 0.6)
+
+
 def test_pedestrian_risk_bounds_true_overlap_probability() -> None:
     """The closed form is conservative: at least the Monte Carlo overlap probability."""
     rng = np.random.default_rng(0)
