@@ -158,12 +158,12 @@ class SubTreeForest:
     # ------------------------------------------------------------- queries
     def nearest(self, xy: np.ndarray) -> tuple[int, float]:
         """``(node, distance_m)`` of the alive node nearest to ``xy`` (``(-1, inf)`` when none)."""
-        idx = np.flatnonzero(self.alive)
-        if idx.size == 0:
-            return -1, float("inf")
-        d = np.hypot(*(self._pos[idx] - np.asarray(xy, float)).T)
+        n = self._n
+        p = self._pos[:n]
+        d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
+        d[~self._alive[:n]] = np.inf
         k = int(np.argmin(d))
-        return int(idx[k]), float(d[k])
+        return (k, float(d[k])) if np.isfinite(d[k]) else (-1, float("inf"))
 
     def near_trees(self, xy: np.ndarray) -> dict[int, int]:
         """Sub-trees "near" ``xy``: ``{label: node}`` with, per label, its nearest alive node within

@@ -6,9 +6,10 @@ of the wrong type or outside its range fails at construction with the field's na
 one to one (``tests/test_planners_config.py`` checks it).
 
 The classes nest by composition of features: :class:`RiskRRTConfig` (root tree, risk, budget,
-selection) < :class:`BiRiskRRTConfig` (+ goal tree) < :class:`MultiRiskRRTConfig` (+ random
-sub-trees) < :class:`NMRRRTConfig` (+ fixed neural region) < :class:`NAMRRRTConfig` (+ adaptive
-region and bias).
+selection); :class:`SubTreeConfig` (+ Meet / subTreeSample) with :class:`BiRiskRRTConfig`
+(+ goal tree) and :class:`MultiRiskRRTConfig` (+ random sub-trees); :class:`NeuralConfig`
+(+ region jitter) with :class:`NMRRRTConfig` (+ fixed bias) and :class:`NAMRRRTConfig`
+(+ adaptive bias and re-inference).
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ __all__ = [
     "MultiRiskRRTConfig",
     "NAMRRRTConfig",
     "NMRRRTConfig",
+    "NeuralConfig",
     "RiskRRTConfig",
+    "SubTreeConfig",
     "config_from_mapping",
 ]
 
@@ -64,7 +67,7 @@ class RiskRRTConfig:
     braking_check: bool = _f(True, doc="a node also needs clearance for a full-deceleration stop")
     arc_samples: int = _f(4, 1, 100, "poses checked along each motion of dt")
     selection: str = _f("geodesic", doc="goal distance used to rank branch ends", choices=("geodesic", "euclidean"))
-    w_risk: float = _f(2.0, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival)")
+    w_risk: float = _f(0.5, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival)")
     w_time: float = _f(0.05, 0.0, 1e6, "selection: metres per second of branch duration")
     pose_tolerance: float = _f(0.1, 0.0, 100.0, "re-root on the child within this distance of the measured pose, m")
     angle_tolerance: float = _f(0.2, 0.0, math.pi, "... and within this heading difference, rad")
@@ -74,11 +77,9 @@ class RiskRRTConfig:
 
 
 @dataclass(frozen=True)
-class BiRiskRRTConfig(RiskRRTConfig):
-    """Bi-Risk-RRT: + a goal tree in position space that guides the root tree once they meet."""
+class SubTreeConfig(RiskRRTConfig):
+    """Shared sub-tree fields (Meet and subTreeSample, Algorithm 4); not a planner by itself."""
 
-    name: str = _f("bi_risk_rrt", doc="planner name (must match the registry name)")
-    goal_tree_step: float = _f(0.5, 1e-3, 100.0, "RRT step of the goal tree, m")
     meet_radius: float = _f(0.3, 1e-3, 100.0, "root tree meets a sub-tree node this close, m")
     reach_radius: float = _f(0.25, 1e-3, 100.0, "a guidance target counts as reached this close, m")
     omega: int = _f(5, 1, 10_000, "Extend tries per node of the goal sub-tree path (Algorithm 4)")
@@ -86,7 +87,15 @@ class BiRiskRRTConfig(RiskRRTConfig):
 
 
 @dataclass(frozen=True)
-class MultiRiskRRTConfig(BiRiskRRTConfig):
+class BiRiskRRTConfig(SubTreeConfig):
+    """Bi-Risk-RRT: + a goal tree in position space that guides the root tree once they meet."""
+
+    name: str = _f("bi_risk_rrt", doc="planner name (must match the registry name)")
+    goal_tree_step: float = _f(0.5, 1e-3, 100.0, "RRT step of the goal tree, m")
+
+
+@dataclass(frozen=True)
+class MultiRiskRRTConfig(SubTreeConfig):
     """Multi-Risk-RRT: + random sub-trees that grow, merge and seed (Algorithms 3-4)."""
 
     name: str = _f("multi_risk_rrt", doc="planner name (must match the registry name)")
@@ -95,16 +104,22 @@ class MultiRiskRRTConfig(BiRiskRRTConfig):
 
 
 @dataclass(frozen=True)
-class NMRRRTConfig(MultiRiskRRTConfig):
-    """NMR-RRT: + a neural region inferred once at reset, sampled with a fixed bias."""
+class NeuralConfig(MultiRiskRRTConfig):
+    """Shared neural-region fields; not a planner by itself."""
 
-    name: str = _f("nmr_rrt", doc="planner name (must match the registry name)")
-    region_bias: float = _f(0.5, 0.0, 1.0, "probability of sampling the region (fixed)")
     region_jitter: float = _f(0.05, 0.0, 10.0, "std of the noise added to a region point, m")
 
 
 @dataclass(frozen=True)
-class NAMRRRTConfig(NMRRRTConfig):
+class NMRRRTConfig(NeuralConfig):
+    """NMR-RRT: + a neural region inferred once at reset, sampled with a fixed bias."""
+
+    name: str = _f("nmr_rrt", doc="planner name (must match the registry name)")
+    region_bias: float = _f(0.5, 0.0, 1.0, "probability of sampling the region (fixed)")
+
+
+@dataclass(frozen=True)
+class NAMRRRTConfig(NeuralConfig):
     """NAMR-RRT: + neural adaptive guiding (bias decay / reset, asynchronous re-inference)."""
 
     name: str = _f("namr_rrt", doc="planner name (must match the registry name)")

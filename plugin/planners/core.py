@@ -32,7 +32,15 @@ from plugin.crowd import CrowdConfig, CrowdTracker, check_pedestrians
 from plugin.interfaces import PositionSampler, RegionHeuristic, Status, StepResult
 from plugin.occupancy import OccupancyMap
 from plugin.planners.static import GoalDistance, connected
-from plugin.planners.config import BiRiskRRTConfig, MultiRiskRRTConfig, NAMRRRTConfig, NMRRRTConfig, RiskRRTConfig
+from plugin.planners.config import (
+    BiRiskRRTConfig,
+    MultiRiskRRTConfig,
+    NAMRRRTConfig,
+    NeuralConfig,
+    NMRRRTConfig,
+    RiskRRTConfig,
+    SubTreeConfig,
+)
 from plugin.risk import RiskConfig, RiskModel, combine_risk, static_risk
 from plugin.robot import RobotModel, arc_points, wrap_angle
 from plugin.sampling import GoalBiasSampler, NeuralGuide, UniformSampler
@@ -84,13 +92,14 @@ class TreePlanner:
             raise ValueError(f"subtrees must be None, 'goal' or 'multi', got {subtrees!r}")
         if neural not in (None, "fixed", "adaptive"):
             raise ValueError(f"neural must be None, 'fixed' or 'adaptive', got {neural!r}")
-        if subtrees is not None and not isinstance(config, BiRiskRRTConfig):
-            raise TypeError(f"sub-trees need a BiRiskRRTConfig (or subclass), got {type(config).__name__}")
+        if subtrees == "goal" and not isinstance(config, BiRiskRRTConfig):
+            raise TypeError(f"a goal tree needs a BiRiskRRTConfig, got {type(config).__name__}")
+        if subtrees == "multi" and not isinstance(config, MultiRiskRRTConfig):
+            raise TypeError(f"random sub-trees need a MultiRiskRRTConfig (or subclass), got {type(config).__name__}")
         if neural is not None:
-            if not isinstance(config, NMRRRTConfig):
-                raise TypeError(f"neural guidance needs an NMRRRTConfig (or subclass), got {type(config).__name__}")
-            if neural == "adaptive" and not isinstance(config, NAMRRRTConfig):
-                raise TypeError(f"adaptive guidance needs an NAMRRRTConfig, got {type(config).__name__}")
+            wanted = NAMRRRTConfig if neural == "adaptive" else NMRRRTConfig
+            if not isinstance(config, wanted):
+                raise TypeError(f"{neural} neural guidance needs a {wanted.__name__}, got {type(config).__name__}")
             if heuristic is None or not isinstance(heuristic, RegionHeuristic):
                 raise ValueError(f"heuristic must implement RegionHeuristic for neural guidance, got {heuristic!r}")
         self.map = occupancy_map
@@ -160,7 +169,12 @@ class TreePlanner:
             self.status = Status.GOAL_UNREACHABLE
         else:
             self.status = Status.RUNNING
-            self._goal_distance = GoalDistance(self.map, r, goal) if self.config.selection == "geodesic" else None
+            if self.config.selection == "geodesic":
+                # nodes need the braking clearance (P_static <= threshold) on the conservative field
+                need = self.braking_clearance + self.map.resolution / math.sqrt(2.0)
+                self._goal_distance = GoalDistance(self.map, need, goal, start[:2], r)
+            else:
+                self._goal_distance = None
             self._setup_parts(start[:2])
         return self.status
 
@@ -168,13 +182,13 @@ class TreePlanner:
         cfg = self.config
         r = self.robot.radius
         if self.subtree_mode is not None:
-            assert isinstance(cfg, BiRiskRRTConfig)
-            connect = cfg.connect_radius if isinstance(cfg, MultiRiskRRTConfig) else cfg.goal_tree_step
+            assert isinstance(cfg, SubTreeConfig)
+            connect = cfg.connect_radius if isinstance(cfg, MultiRiskRRTConfig) else getattr(cfg, "goal_tree_step")
             self.forest = SubTreeForest(self.map, self.goal, r, connect, cfg.meet_radius, cfg.max_subtree_nodes)
             self.guide = SubTreeGuide(self.forest, cfg.omega, cfg.reach_radius)
         if self.neural_mode is not None:
-            assert isinstance(cfg, NMRRRTConfig) and self.heuristic is not None
-            extra: dict[str, Any] = {}
+            assert isinstance(cfg, NeuralConfig) and self.heuristic is not None
+            extra: dict[str, Any] = {"fixed_bias": cfg.region_bias} if isinstance(cfg, NMRRRTConfig) else {}
             if isinstance(cfg, NAMRRRTConfig):
                 extra = dict(
                     decay=cfg.bias_decay,
@@ -189,7 +203,6 @@ class TreePlanner:
                 self.goal,
                 cfg.region_jitter,
                 adaptive=self.neural_mode == "adaptive",
-                fixed_bias=cfg.region_bias,
                 **extra,
             )
             self.neural.start(start_xy)
@@ -380,7 +393,8 @@ class TreePlanner:
             guide.report(d)
         else:
             x_rand = self.sampler.sample(self.rng)
-            if forest is None or self._root_is_closest(x_rand):
+            if forest is None or forest.full or self._root_is_closest(x_rand):
+                # a full forest cannot take the sample: the root tree grows instead
                 new = self.extend(x_rand)
             else:
                 sub = self._grow_subtree(x_rand)
@@ -399,10 +413,10 @@ class TreePlanner:
         """``findClosestTree``: True when the root tree's nearest node is at least as close as any sub-tree's."""
         assert self.forest is not None
         _, d_sub = self.forest.nearest(xy)
-        eligible = self.tree.depths < self.config.horizon_steps
-        pts = self.tree.states[eligible, :2]
-        d_root = float(np.min(np.hypot(*(pts - xy).T))) if pts.shape[0] else np.inf
-        return d_root <= d_sub
+        st = self.tree.states
+        d = np.hypot(st[:, 0] - xy[0], st[:, 1] - xy[1])
+        d[self.tree.depths >= self.config.horizon_steps] = np.inf
+        return float(d.min()) <= d_sub
 
     def _grow_subtree(self, xy: np.ndarray) -> int:
         """``multiSearch`` (multi) or the goal-tree RRT step (goal); returns the new node or -1."""

@@ -127,18 +127,38 @@ class GoalDistance:
     (where nodes with a free disc can sit) get their neighbours' value plus the step, by a few
     relaxation sweeps; points anywhere else get ``inf``.
 
+    The map is inflated by ``radius`` (the clearance tree nodes actually need); when that
+    disconnects ``start_xy`` from the goal, by ``fallback_radius`` (the robot radius) instead.
+
     Args:
         occupancy_map: the static map.
-        radius: robot radius, metres.
+        radius: clearance of the inflation, metres.
         goal_xy: ``(2,)`` metres.
+        start_xy: ``(2,)`` metres.
+        fallback_radius: metres, <= ``radius``.
     """
 
-    def __init__(self, occupancy_map: OccupancyMap, radius: float, goal_xy: np.ndarray) -> None:
-        mask = inflated_free(occupancy_map, radius)
-        goal = nearest_cell(mask, occupancy_map, goal_xy)
-        if goal is None:
+    def __init__(
+        self,
+        occupancy_map: OccupancyMap,
+        radius: float,
+        goal_xy: np.ndarray,
+        start_xy: np.ndarray,
+        fallback_radius: float,
+    ) -> None:
+        cost = None
+        for rad in (radius, fallback_radius):
+            mask = inflated_free(occupancy_map, rad)
+            goal = nearest_cell(mask, occupancy_map, goal_xy)
+            start = nearest_cell(mask, occupancy_map, start_xy)
+            if goal is None or start is None:
+                continue
+            cost = cost_to_go(mask, goal)
+            if np.isfinite(cost[start[1], start[0]]):
+                break
+        if cost is None:
             raise ValueError(f"goal_xy {np.asarray(goal_xy).tolist()} has no inflated-free cell nearby")
-        cost = cost_to_go(mask, goal)
+        self.radius = rad
         free = occupancy_map.free
         for _ in range(3):
             pad = np.pad(cost, 1, constant_values=np.inf)
