@@ -28,3 +28,9 @@ __all__ += [
     "make_scenario",
     "make_scenario_map",
 ]
+
+# planners
+from plugin.planners import PLANNER_NAMES, make_planner  # noqa: E402
+from plugin.standin import ShortestPathHeuristic  # noqa: E402
+
+__all__ += ["PLANNER_NAMES", "ShortestPathHeuristic", "make_planner"]
