@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -19,7 +18,6 @@ from plugin.scenarios import (
     CrowdSpec,
     Scenario,
     clear_route_cache,
-    draw_maps,
     make_crowd,
     make_scenario,
     make_scenario_map,
@@ -207,12 +205,6 @@ def test_synthetic_crowd_on_any_map_and_spec_validation() -> None:
 def test_crowd_spec_accepts_yaml_lists() -> None:
     spec = CrowdSpec(num_people=2, speed_range=[0.6, 0.9])  # type: ignore[arg-type]
     assert spec.speed_range == (0.6, 0.9)
-
-
-def test_draw_maps(tmp_path: Path) -> None:
-    img = draw_maps(str(tmp_path / "maps.png"), size=100)
-    assert img.shape == (100, 312, 3)
-    assert cv2.imread(str(tmp_path / "maps.png")).shape == img.shape
 
 
 def test_scenario_is_frozen() -> None:
