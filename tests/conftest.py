@@ -37,3 +37,17 @@ def write_tiny_dataset(out_dir: Path, num_maps: int = 48, map_size: int = 64, nu
 def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Directory of a 48-map, 64 px, 256-point dataset (train 38 / val 5 / test 5)."""
     return write_tiny_dataset(tmp_path_factory.mktemp("tiny_dataset") / "data")
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``last.pt`` of a 3-epoch tiny-model run on :func:`tiny_dataset` (model-stage tests)."""
+    from hydra import compose, initialize_config_dir
+
+    from model.train import train
+
+    out = tmp_path_factory.mktemp("tiny_run")
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={out}", "epochs=3"])
+    train(cfg)
+    return out / "last.pt"
