@@ -224,3 +224,23 @@ def test_sample_free_respects_clearance() -> None:
     np.testing.assert_array_equal(xy, again)
     with pytest.raises(ValueError, match="clearance"):
         m.sample_free_m(np.random.default_rng(0), 1, radius=100.0)
+
+
+def test_distance_field_against_brute_force_square_edges() -> None:
+    """Within 0.21 cell of the exact distance from each free cell centre to the nearest obstacle
+    square (the map border counting as obstacle squares), and never more than 0.21 cell above."""
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        free = rng.random((14, 17)) > 0.15
+        m = OccupancyMap(free, resolution=1.0)
+        padded = np.pad(free, 1, constant_values=False)
+        obs_r, obs_c = np.nonzero(~padded)
+        obs = np.stack([obs_c - 1, obs_r - 1], axis=1).astype(float)  # (c, r) in map cells
+        rows, cols = np.nonzero(free)
+        centres = np.stack([cols, rows], axis=1).astype(float)
+        gap = np.maximum(np.abs(centres[:, None, :] - obs[None]) - 0.5, 0.0)  # to each square's edge
+        exact = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1)
+        field = m.distance_field_m[rows, cols]
+        assert np.all(field >= exact - 1e-5)
+        assert np.all(field <= exact + 0.21)
+        assert (m.distance_field_m[~free] == 0).all()
