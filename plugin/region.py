@@ -29,7 +29,6 @@ SEGMENT_STEP_PX = 0.5
 #: ``predict(features (N, F) float32, points (N, 2) px) -> (N,) float`` region-class probability.
 Predictor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-_PAIR_CHUNK = 512  # rows of the pairwise-distance matrix computed at once (bounds memory)
 _SEGMENT_CHUNK = 1 << 18  # segment samples tested at once
 _SQRT2 = float(np.sqrt(2.0))
 
