@@ -26,7 +26,7 @@ import hashlib
 import math
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import cv2
 import numpy as np
@@ -529,6 +529,11 @@ def make_crowd(
     key = _normalise(kind, list(CROWD_SIZES), "crowd")
     if "num_people" in spec_overrides:
         raise ValueError("num_people is set by the crowd kind; use synthetic_crowd for other counts")
+    known = {f.name for f in fields(CrowdSpec)} - {"num_people"}
+    unknown = sorted(set(spec_overrides) - known)
+    if unknown:
+        valid = ", ".join(sorted(known))
+        raise ValueError(f"unknown CrowdSpec field(s) {', '.join(unknown)}; valid: {valid}")
     spec = CrowdSpec(num_people=CROWD_SIZES[key], **spec_overrides)  # type: ignore[arg-type]
     keep = np.stack([scenario.start_pose[:2], scenario.goal_xy])
     return synthetic_crowd(scenario.map, spec, seed, keep_clear=keep)

@@ -118,6 +118,8 @@ def test_crowd_kinds_and_counts() -> None:
         make_crowd("dynamic4", sc)
     with pytest.raises(ValueError, match="num_people"):
         make_crowd("dynamic1", sc, num_people=3)
+    with pytest.raises(ValueError, match="speed_rnage.*valid: .*speed_range"):
+        make_crowd("dynamic1", sc, speed_rnage=(0.5, 1.0))
 
 
 def test_crowd_is_deterministic_per_seed_and_nested_by_density() -> None:
