@@ -42,9 +42,9 @@ class LevelConfig:
 
 def _default_levels() -> tuple[LevelConfig, ...]:
     return (
-        LevelConfig(256, 0.1, 16, (32, 32, 64)),
-        LevelConfig(64, 0.25, 16, (64, 64, 128)),
-        LevelConfig(16, 0.5, 16, (128, 128, 256)),
+        LevelConfig(256, 0.1, 16, (32, 64)),
+        LevelConfig(64, 0.25, 16, (64, 128)),
+        LevelConfig(16, 0.5, 16, (128, 256)),
     )
 
 
@@ -64,9 +64,9 @@ class PointNet2Config:
     """
 
     levels: tuple[LevelConfig, ...] = field(default_factory=_default_levels)
-    fp_mlps: tuple[tuple[int, ...], ...] = ((128, 128), (128, 64), (64, 64))
-    head_width: int = 64
-    dropout: float = 0.3
+    fp_mlps: tuple[tuple[int, ...], ...] = ((128,), (64,), (32,))
+    head_width: int = 32
+    dropout: float = 0.0
     in_features: int = NUM_FEATURES
     point_dim: int = 2
     num_classes: int = 2

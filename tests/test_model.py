@@ -139,3 +139,10 @@ def test_index_shape_check_names_the_array() -> None:
     idx["group_2"] = idx["group_2"][:, :, :4]
     with pytest.raises(ValueError, match="group_2"):
         check_index_shapes(TINY, 128, idx)
+
+
+def test_conf_model_yaml_matches_dataclass_defaults(conf_dir) -> None:
+    from omegaconf import OmegaConf
+
+    yaml_cfg = OmegaConf.to_container(OmegaConf.load(conf_dir / "model" / "pointnet2.yaml"))
+    assert PointNet2Config.from_dict(yaml_cfg) == PointNet2Config()
