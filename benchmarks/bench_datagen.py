@@ -39,16 +39,19 @@ def config(*overrides: str) -> DatagenConfig:
 
 
 def stage_times(map_size: int, samples: int) -> dict[str, Any]:
-    """Single-process time per stage (ms per sample) of ``make_sample`` at one map size."""
+    """Single-process wall time per stage (ms per sample) of ``make_sample`` at one map size.
+
+    Also ``cpu_ms``: CPU time per sample of the same loop, less sensitive to a loaded machine.
+    """
     spec = sample_spec(config(f"map_size={map_size}"))
     make_sample(spec, 0, 10**6)  # compile / load the numba cache outside the timing
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(samples):
         make_sample(spec, 0, i, timings)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {f"{k}_ms": 1e3 * v / samples for k, v in timings.items()}
-    out.update(total_ms=1e3 * total / samples, astar_share=timings["astar"] / total)
+    out.update(total_ms=1e3 * total / samples, cpu_ms=1e3 * cpu / samples, astar_share=timings["astar"] / total)
     return out
 
 
@@ -81,14 +84,14 @@ def main() -> None:
     cores = DatagenConfig().num_workers()
     figures: dict[str, Any] = {"cores": cores, "stages": {}, "runs": {}}
     print(f"cores: {cores}, load average now: {load():.2f}\n")
-    print("| map px | map+clearance ms | A* ms | points ms | labels ms | total ms | A* share |")
-    print("|---|---|---|---|---|---|---|")
+    print("| map px | map+clearance ms | A* ms | points ms | labels ms | total ms | CPU ms | A* share |")
+    print("|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         st = stage_times(size, max(20, args.stage_samples * 300 * 300 // (size * size)))
         figures["stages"][size] = st
         print(
             f"| {size} | {st['map_ms']:.2f} | {st['astar_ms']:.2f} | {st['points_ms']:.2f} | "
-            f"{st['labels_ms']:.2f} | {st['total_ms']:.2f} | {100 * st['astar_share']:.0f}% |"
+            f"{st['labels_ms']:.2f} | {st['total_ms']:.2f} | {st['cpu_ms']:.2f} | {100 * st['astar_share']:.0f}% |"
         )
     print(f"\nend to end, {cores} workers, {args.run_samples} maps per size:\n")
     print("| map px | samples/s | wall s | MB on disk | load before/after |")

@@ -27,7 +27,7 @@ out_dir: data/dataset   # relative to the directory you run from
 num_shards: 10          # shard files the dataset is split into (the unit of resume)
 shard: null             # null = all shards; an int or a list ([0,3]) = only those (job arrays)
 merge: false            # true = only build dataset.h5 from the shards present
-compression: gzip       # maps, labels, path: gzip | lzf | none
+compression: gzip       # maps, points, labels, path: gzip | lzf | none
 compression_level: 1    # gzip level 0-9 (1: 2.7 kB per 300 px map at 0.3 ms; 4: 2.1 kB at 0.65 ms)
 workers: null           # worker processes; null = every core
 chunksize: 8            # samples per task sent to a worker

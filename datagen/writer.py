@@ -32,9 +32,9 @@ from datagen.schema import (
 from plugin.features import FEATURE_SCHEMA_VERSION
 
 TMP_SUFFIX = ".tmp"
-#: Datasets stored compressed, one chunk per sample (``path`` too); the others are contiguous
-#: (points are near-random int16 and barely compress).
-COMPRESSED = frozenset({"maps", "labels", "path"})
+#: Datasets stored compressed, one chunk per sample; the small per-sample scalars are contiguous.
+#: Multi-byte ones get the byte-shuffle filter (points: 8.2 -> 5.2 kB per sample with gzip-1).
+COMPRESSED = frozenset({"maps", "points", "labels", "path"})
 
 
 def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, Any]:
@@ -88,15 +88,20 @@ class ShardWriter:
         }
         compression: dict[str, Any] = {}
         if cfg.compression == "gzip":
-            compression = {"compression": "gzip", "compression_opts": cfg.compression_level, "shuffle": False}
+            compression = {"compression": "gzip", "compression_opts": cfg.compression_level}
         elif cfg.compression == "lzf":
             compression = {"compression": "lzf"}
         self._compression = compression
         for name, shape in shapes.items():
-            extra = dict(compression, chunks=(1, *shape)) if name in COMPRESSED else {}
+            extra = self._filters(name, (1, *shape)) if name in COMPRESSED else {}
             self._file.create_dataset(name, shape=(n, *shape), dtype=DTYPES[name], track_times=False, **extra)
         for key, value in file_attrs(cfg, n, shard).items():
             self._file.attrs[key] = value
+
+    def _filters(self, name: str, chunks: tuple[int, ...]) -> dict[str, Any]:
+        if not self._compression:
+            return {}
+        return dict(self._compression, chunks=chunks, shuffle=DTYPES[name].itemsize > 1)
 
     def add(self, sample: dict[str, np.ndarray]) -> None:
         """Append the next sample (global index ``begin + rows so far``)."""
@@ -136,8 +141,7 @@ class ShardWriter:
         path = np.full((len(self._paths), longest, 2), PATH_PAD, dtype=DTYPES["path"])
         for row, p in enumerate(self._paths):
             path[row, : p.shape[0]] = p
-        extra = dict(self._compression, chunks=(1, longest, 2)) if self._compression else {}
-        self._file.create_dataset("path", data=path, track_times=False, **extra)
+        self._file.create_dataset("path", data=path, track_times=False, **self._filters("path", (1, longest, 2)))
         self._file.close()
         _replace_durably(self.tmp, self.final)
         return self.final

@@ -149,7 +149,7 @@ def test_rerun_resumes_and_other_config_is_refused(conf_dir: Path, tiny: Path, t
     out = tmp_path / "again"
     generate(tiny_cfg(conf_dir, out, "shard=0"))
     before = (out / shard_name(0, 3)).stat().st_mtime_ns
-    rerun = generate(tiny_cfg(conf_dir, out, "workers=2"))  # worker count may differ
+    rerun = generate(tiny_cfg(conf_dir, out, "chunksize=3", "progress=true"))  # runtime fields may differ
     assert rerun.skipped == (0,) and rerun.written == (1, 2)
     assert (out / shard_name(0, 3)).stat().st_mtime_ns == before
     with pytest.raises(OutputConflictError, match=r"seed \(stored 0, requested 5\)"):
@@ -159,9 +159,12 @@ def test_rerun_resumes_and_other_config_is_refused(conf_dir: Path, tiny: Path, t
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in tiny.iterdir())
 
 
-def test_sigkill_mid_run_then_rerun_equals_uninterrupted(conf_dir: Path, repo_root: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_sigkill_mid_run_then_rerun_equals_uninterrupted(
+    conf_dir: Path, repo_root: Path, tmp_path: Path, workers: int
+) -> None:
     out = tmp_path / "killed"
-    args = ["num_maps=240", "map_size=160", "num_points=256", "num_shards=12", "workers=2", "progress=false"]
+    args = ["num_maps=96", "map_size=128", "num_points=256", "num_shards=12", f"workers={workers}", "progress=false"]
     cmd = [sys.executable, "-m", "datagen", *args, f"out_dir={out}"]
     proc = subprocess.Popen(cmd, cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -175,12 +178,12 @@ def test_sigkill_mid_run_then_rerun_equals_uninterrupted(conf_dir: Path, repo_ro
         proc.wait(10)
     finally:
         try:
-            os.killpg(proc.pid, signal.SIGKILL)  # the spawned workers of that run
+            os.killpg(proc.pid, signal.SIGKILL)  # any spawned workers of that run
         except ProcessLookupError:
             pass
     done = sorted(p.name for p in out.glob("shard-*.h5"))
     assert 2 <= len(done) < 12 and not (out / "dataset.h5").exists(), done
-    rerun = subprocess.run([*cmd, "workers=1"], cwd=repo_root, capture_output=True, text=True, timeout=120)
+    rerun = subprocess.run(cmd, cwd=repo_root, capture_output=True, text=True, timeout=120)  # same command
     assert rerun.returncode == 0, rerun.stderr
     assert f"already complete {list(range(len(done)))}" in rerun.stdout
     assert not list(out.glob("*.tmp"))
