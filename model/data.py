@@ -23,7 +23,6 @@ import torch
 from tqdm import tqdm
 
 import datagen
-from datagen.schema import FORMAT_VERSION
 from plugin.features import FEATURE_NAMES, FEATURE_SCHEMA_VERSION, NUM_FEATURES, featurise
 from plugin.pointnet_indices import compute_indices, index_names
 
@@ -49,7 +48,7 @@ def open_checked(path: str, num_points: int | None = None) -> datagen.Dataset:
     try:
         ds = datagen.open_dataset(path)
     except datagen.DatasetError as err:
-        raise DataError(f"dataset {path!r}: {err} (this code reads format_version {FORMAT_VERSION})") from err
+        raise DataError(f"dataset {path!r}: {err}") from err
     if ds.feature_schema_version != FEATURE_SCHEMA_VERSION:
         ds.close()
         raise DataError(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -130,6 +131,18 @@ def test_missing_split_is_named(conf_dir: Path, tmp_path: Path) -> None:
               "splits": {"train": 0.9, "val": 0.0, "test": 0.1}, "compression": "none", "workers": 1, "progress": False})
     with pytest.raises(DataError, match="no 'val' split"):
         train(_cfg(conf_dir, f"dataset={out}", f"out_dir={tmp_path / 'r'}", "batch_size=2"))
+
+
+@pytest.mark.parametrize(("attr", "message"), [("format_version", "format_version .*99"), ("feature_schema_version", "feature_schema_version 99")])
+def test_dataset_of_another_version_is_refused(conf_dir: Path, tiny_dataset: Path, tmp_path: Path, attr: str, message: str) -> None:
+    copy = tmp_path / "data"
+    shutil.copytree(tiny_dataset, copy)
+    for path in copy.glob("*.h5"):
+        with h5py.File(path, "r+") as f:
+            f.attrs[attr] = 99
+    with pytest.raises(DataError, match=message):
+        train(_cfg(conf_dir, f"dataset={copy}", f"out_dir={tmp_path / 'run'}"))
+    assert not (tmp_path / "run").exists()
 
 
 def test_cosine_schedule_with_warmup() -> None:
