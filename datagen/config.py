@@ -102,6 +102,8 @@ class DatagenConfig:
         _int("seed", self.seed, 0)
         _int("num_maps", self.num_maps, 1)
         _int("map_size", self.map_size, 4)
+        if self.map_size > 32767:
+            raise ConfigError(f"config field 'map_size' must be <= 32767 (int16 pixel coordinates), got {self.map_size}")
         _int("num_points", self.num_points, 2, why="start and goal are points 0 and 1")
         _num("clearance", self.clearance, 0.0)
         if self.clearance >= self.map_size / 2:

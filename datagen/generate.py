@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 from tqdm import tqdm
 
-from datagen.config import ConfigError, DatagenConfig, config_differences
+from datagen.config import DatagenConfig, config_differences
 from datagen.sampling import SampleSpec, make_sample
 from datagen.schema import FORMAT, MERGED_NAME, shard_bounds, shard_name
 from datagen.writer import ShardWriter, merge_shards
