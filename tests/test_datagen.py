@@ -265,3 +265,35 @@ def test_preview_writes_a_png(tiny: Path, tmp_path: Path) -> None:
     out = tmp_path / "p.png"
     preview_main([str(tiny), "--out", str(out), "--num", "4", "--split", "train"])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_random_maps_follow_the_configured_counts_and_scaled_sizes() -> None:
+    from datagen.maps import MapSpec, random_map
+
+    rng = np.random.default_rng(0)
+    one_rect = MapSpec(64, (1, 1), (0, 0), (10, 10), (16, 16), 32, 0.0)  # scale 2: a 20x20 block
+    free = random_map(one_rect, rng)
+    ys, xs = np.nonzero(~free)
+    assert (~free).sum() == 400 and np.ptp(xs) == np.ptp(ys) == 19
+    one_disc = MapSpec(64, (0, 0), (1, 1), (10, 10), (15, 15), 32, 0.0)  # diameter 30 px
+    blocked = (~random_map(one_disc, rng)).sum()
+    assert abs(blocked - math.pi * 15**2) < 0.05 * math.pi * 15**2
+    assert random_map(MapSpec(64, (0, 0), (0, 0), (1, 1), (1, 1), 64, 0.0), rng).all()
+
+
+def test_a_map_family_without_paths_fails_with_a_clear_error(conf_dir: Path, tmp_path: Path) -> None:
+    from datagen.sampling import UnsolvableError
+
+    dense = ["maps.num_rects=[12,12]", "maps.rect_side=[60,60]", "maps.reference_size=80", "maps.max_draws=3"]
+    with pytest.raises(UnsolvableError, match="3 draws"):
+        generate(tiny_cfg(conf_dir, tmp_path / "dense", *dense, "num_maps=3", "num_shards=1"))
+    assert not list((tmp_path / "dense").glob("*.h5*"))  # no partial shard left behind
+
+
+def test_dataset_dir_can_be_moved(tiny: Path, tmp_path: Path) -> None:
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    for p in tiny.iterdir():
+        (moved / p.name).write_bytes(p.read_bytes())
+    with datagen.open_dataset(moved) as ds:  # virtual datasets name their shards relatively
+        np.testing.assert_array_equal(ds.load_split("test")["maps"], datagen.open_dataset(tiny).load_split("test")["maps"])
