@@ -35,6 +35,7 @@ class TimeTree:
         parents: ``(n,)`` int64, ``-1`` for the root.
         depths: ``(n,)`` int64, root 0.
         risks: ``(n,)`` float64 ``P_collision`` at the node's timestamp, in [0, 1].
+        static_risks: ``(n,)`` float64 its ``P_static`` part, in [0, 1].
         survival: ``(n,)`` float64 branch survival probability, in [0, 1].
         t0: timestamp of the root, seconds.
     """
@@ -52,6 +53,7 @@ class TimeTree:
         self._parents = np.full(cap, -1, dtype=np.int64)
         self._depths = np.zeros(cap, dtype=np.int64)
         self._risks = np.zeros(cap)
+        self._static = np.zeros(cap)
         self._survival = np.ones(cap)
         self._n = 0
         self.t0 = 0.0
@@ -86,6 +88,10 @@ class TimeTree:
         return self._risks[: self._n]
 
     @property
+    def static_risks(self) -> np.ndarray:
+        return self._static[: self._n]
+
+    @property
     def survival(self) -> np.ndarray:
         return self._survival[: self._n]
 
@@ -99,23 +105,31 @@ class TimeTree:
         return self.t0 + self.depths * self.dt
 
     # ------------------------------------------------------------- mutation
-    def reset(self, state: np.ndarray, control: np.ndarray, t0: float, risk: float = 0.0) -> None:
+    def reset(self, state: np.ndarray, control: np.ndarray, t0: float, risk: float = 0.0, static_risk: float = 0.0) -> None:
         """Drop every node and make a root at ``state`` (``(3,)``) with current ``control`` (``(2,)``)."""
         self._n = 0
         self.t0 = float(t0)
-        self._append(np.asarray(state, float), np.asarray(control, float), -1, 0, risk, 1.0)
+        self._append(np.asarray(state, float), np.asarray(control, float), -1, 0, risk, static_risk, 1.0)
 
-    def add(self, parent: int, state: np.ndarray, control: np.ndarray, risk: float) -> int:
-        """Append a child of ``parent``; returns its index, or -1 when the tree is full."""
+    def add(self, parent: int, state: np.ndarray, control: np.ndarray, risk: float, static_risk: float = 0.0) -> int:
+        """Append a child of ``parent`` with ``P_collision`` ``risk`` (of which ``P_static`` is
+        ``static_risk``); returns its index, or -1 when the tree is full."""
         if self._n >= self.max_nodes:
             return -1
         if not 0 <= parent < self._n:
             raise IndexError(f"parent {parent} out of range for a tree of {self._n} nodes")
         surv = self._survival[parent] * (1.0 - risk)
-        return self._append(state, control, parent, self._depths[parent] + 1, risk, surv)
+        return self._append(state, control, parent, self._depths[parent] + 1, risk, static_risk, surv)
 
     def _append(
-        self, state: np.ndarray, control: np.ndarray, parent: int, depth: int, risk: float, surv: float
+        self,
+        state: np.ndarray,
+        control: np.ndarray,
+        parent: int,
+        depth: int,
+        risk: float,
+        static_risk: float,
+        surv: float,
     ) -> int:
         if self._n == self._states.shape[0]:
             self._grow(min(self.max_nodes, 2 * self._n))
@@ -125,23 +139,30 @@ class TimeTree:
         self._parents[i] = parent
         self._depths[i] = depth
         self._risks[i] = risk
+        self._static[i] = static_risk
         self._survival[i] = surv
         self._n += 1
         return i
 
     def _grow(self, cap: int) -> None:
         n = self._n
-        for name in ("_states", "_controls", "_parents", "_depths", "_risks", "_survival"):
+        for name in ("_states", "_controls", "_parents", "_depths", "_risks", "_static", "_survival"):
             old = getattr(self, name)
             new = np.empty((cap,) + old.shape[1:], dtype=old.dtype)
             new[:n] = old[:n]
             setattr(self, name, new)
 
-    def set_risks(self, risks: np.ndarray) -> None:
-        """Replace every node's risk (``(n,)`` in [0, 1]) and recompute branch survival."""
+    def set_risks(self, risks: np.ndarray, static_risks: np.ndarray | None = None) -> None:
+        """Replace every node's risk (``(n,)`` in [0, 1]; optionally its static part) and recompute
+        branch survival."""
         risks = np.asarray(risks, dtype=float)
         if risks.shape != (self._n,):
             raise ValueError(f"risks must have shape ({self._n},), got {risks.shape}")
+        if static_risks is not None:
+            static_risks = np.asarray(static_risks, dtype=float)
+            if static_risks.shape != (self._n,):
+                raise ValueError(f"static_risks must have shape ({self._n},), got {static_risks.shape}")
+            self._static[: self._n] = static_risks
         self._risks[: self._n] = risks
         surv = self._survival[: self._n]
         surv[0] = 1.0  # the root is where the robot already is
@@ -189,7 +210,7 @@ class TimeTree:
         if np.any(newpar[1:] < 0):
             raise ValueError("mask is not closed under 'parent of': a kept node lost its parent")
         d0 = self._depths[idx[0]]
-        for name in ("_states", "_controls", "_risks", "_survival"):
+        for name in ("_states", "_controls", "_risks", "_static", "_survival"):
             arr = getattr(self, name)
             arr[: idx.size] = arr[idx]
         self._depths[: idx.size] = self._depths[idx] - d0

@@ -160,7 +160,7 @@ class TreePlanner:
         self.forest, self.guide, self.neural = None, None, None
         self.sampler = self._uniform
         start[2] = float(wrap_angle(start[2]))
-        self.tree.reset(start, np.zeros(2), 0.0, float(self.risk.static(start[None, :2])[0]))
+        self.tree.reset(start, np.zeros(2), 0.0)
         if not bool(self.map.is_free_m(start[:2], r)):
             self.status = Status.INVALID_START
         elif not bool(self.map.is_free_m(goal, r)):
@@ -341,14 +341,20 @@ class TreePlanner:
             self.guide.stop()
         return "measured"
 
-    def _node_risk(self, xy: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        return self.risk.collision(xy, depth, self._means, self._sigmas)
-
     def _recheck(self) -> int:
+        """New risk of every kept node with the new prediction; prune the invalid with their subtrees.
+
+        A node is invalid when its ``P_collision`` exceeds both ``risk_threshold`` and its parent's
+        ``P_static`` (the allowance that lets a robot left too close to a wall back away from it,
+        which Extend grants too).
+        """
         tree = self.tree
-        risks = self._node_risk(tree.states[:, :2], tree.depths)
-        tree.set_risks(risks)
-        removed = tree.prune(risks > np.maximum(self.config.risk_threshold, risks[tree.parents]))
+        xy = tree.states[:, :2]
+        p_static = self.risk.static(xy)
+        risks = self.risk.collision(xy, tree.depths, self._means, self._sigmas)
+        tree.set_risks(risks, p_static)
+        allowance = np.maximum(self.config.risk_threshold, p_static[np.maximum(tree.parents, 0)])
+        removed = tree.prune(risks > allowance)
         self._goal_node = self._find_goal_node()
         return removed
 
@@ -478,13 +484,13 @@ class TreePlanner:
         if not ok.any():
             return -1
         ends, controls = ends[ok], controls[ok]
-        risk = self._candidate_risk(ends[:, :2], dist[ok, cfg.arc_samples - 1], int(tree.depths[i]) + 1)
-        ok = risk <= max(cfg.risk_threshold, float(tree.risks[i]))
+        risk, p_static = self._candidate_risk(ends[:, :2], dist[ok, cfg.arc_samples - 1], int(tree.depths[i]) + 1)
+        ok = risk <= max(cfg.risk_threshold, float(tree.static_risks[i]))
         if not ok.any():
             return -1
-        ends, controls, risk = ends[ok], controls[ok], risk[ok]
+        ends, controls, risk, p_static = ends[ok], controls[ok], risk[ok], p_static[ok]
         k = int(np.argmin(np.hypot(*(ends[:, :2] - x_rand).T)))
-        return tree.add(i, ends[k], controls[k], float(risk[k]))
+        return tree.add(i, ends[k], controls[k], float(risk[k]), float(p_static[k]))
 
     def _clearance(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
@@ -509,16 +515,16 @@ class TreePlanner:
             self._control_cache[key] = out
         return out
 
-    def _candidate_risk(self, xy: np.ndarray, clearance: np.ndarray, depth: int) -> np.ndarray:
-        """Eq. 3 ``P_collision`` of K candidates ``(K, 2)`` all at tree depth ``depth``, given their
-        distance to the nearest obstacle ``clearance`` ``(K,)`` metres."""
+    def _candidate_risk(self, xy: np.ndarray, clearance: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 3 ``(P_collision, P_static)`` of K candidates ``(K, 2)`` all at tree depth ``depth``,
+        given their distance to the nearest obstacle ``clearance`` ``(K,)`` metres."""
         p_static = static_risk(clearance, self.risk.robot_radius, self.risk.config.static_decay)
         if self._means.shape[0] == 0:
-            return p_static
+            return p_static, p_static
         k = min(depth, self._means.shape[1] - 1)
         mu = np.broadcast_to(self._means[:, k][None], (xy.shape[0],) + self._means[:, k].shape)
         sig = np.broadcast_to(self._sigmas[:, k][None], mu.shape[:2])
-        return combine_risk(p_static, self.risk.moving(xy, mu, sig))
+        return combine_risk(p_static, self.risk.moving(xy, mu, sig)), p_static
 
     def _braking_points(self, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``(K, 2, 2)`` points at half and full braking distance ``v^2 / (2 a_max)`` straight ahead.
