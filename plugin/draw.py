@@ -23,6 +23,7 @@ from plugin.occupancy import OccupancyMap
 __all__ = [
     "PLANNER_COLORS",
     "SearchSnapshot",
+    "SnapshotRecorder",
     "VideoRecorder",
     "capture_search",
     "draw_pedestrians",
@@ -277,6 +278,48 @@ def capture_search(record: Any, goal_xy: np.ndarray, executed: np.ndarray) -> Se
         pedestrians=np.asarray(record.pedestrians, dtype=np.float64).copy(),
         bias=None if bias is None else float(bias),
     )
+
+
+class SnapshotRecorder:
+    """An ``on_cycle`` hook for :func:`plugin.sim.run_episode` keeping search snapshots evenly
+    spread over an episode of unknown length, in bounded memory.
+
+    It keeps a snapshot every ``every`` cycles, doubling ``every`` (and dropping every other
+    snapshot) whenever more than ``2 * count`` are held, plus the latest cycle's.
+    :meth:`select` then picks ``count`` of them, the last one at the final cycle.
+    """
+
+    def __init__(self, goal_xy: np.ndarray, count: int = 6) -> None:
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise ValueError(f"count must be an integer >= 1, got {count!r}")
+        self.goal = np.asarray(goal_xy, dtype=np.float64)
+        self.count = count
+        self.every = 1
+        self.kept: list[SearchSnapshot] = []
+        self.latest: SearchSnapshot | None = None
+        self._executed: list[np.ndarray] = []
+
+    def __call__(self, record: Any) -> None:
+        self._executed.append(np.asarray(record.pose[:2], float))
+        snap = capture_search(record, self.goal, np.asarray(self._executed))
+        self.latest = snap
+        if record.cycle % self.every == 0:
+            self.kept.append(snap)
+            if len(self.kept) > 2 * self.count:
+                self.kept = self.kept[::2]
+                self.every *= 2
+
+    def select(self) -> list[SearchSnapshot]:
+        """``count`` snapshots in time order (fewer for a shorter episode), ending at the final cycle."""
+        if self.latest is None:
+            return []
+        pool = [s for s in self.kept if s.now < self.latest.now]
+        want = self.count - 1
+        if want == 0:
+            return [self.latest]
+        if len(pool) > want:
+            pool = [pool[int(round(i))] for i in np.linspace(0, len(pool) - 1, want)]
+        return pool + [self.latest]
 
 
 def search_snapshot(

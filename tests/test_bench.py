@@ -85,7 +85,7 @@ def test_tiny_sweep_writes_results_summary_report_and_pictures(conf_dir, tmp_pat
     pics = out / "pictures"
     for name in ("bars_map1_300.png", "trajectories_map1_300_static.png", "search_namr_rrt_map1_300_static_run0.png"):
         assert (pics / name).stat().st_size > 1000
-    assert "identical to the recorded run" in report  # the snapshot re-run repeated run 0 exactly
+    assert "re-ran" not in report  # the search pictures were captured while the sweep ran
 
 
 def test_interrupted_sweep_resumes_and_repeats_exactly(conf_dir, tmp_path):
@@ -104,8 +104,13 @@ def test_interrupted_sweep_resumes_and_repeats_exactly(conf_dir, tmp_path):
     before = {r["key"]: comparable(r) for r in first.records}
     after = {r["key"]: comparable(r) for r in recs}
     assert before == after  # deterministic budget: re-running gives identical runs
-    # nothing left to do: a third call runs nothing; more runs per cell only adds the new ones
-    assert run_benchmark(cfg).ran == 0
+    # nothing left to do: a third call runs nothing, and re-runs one episode (exactly) for pictures
+    pics = composed(conf_dir, out, "planners=[risk_rrt,bi_risk_rrt]", "pictures.snapshot_planner=bi_risk_rrt")
+    assert run_benchmark(pics).ran == 0
+    report = (out / "report.md").read_text()
+    assert "re-ran map1/300/static/bi_risk_rrt/0: identical to the recorded run" in report
+    assert (out / "pictures" / "search_bi_risk_rrt_map1_300_static_run0.png").exists()
+    # more runs per cell only adds the new ones
     more = composed(conf_dir, out, "planners=[risk_rrt,bi_risk_rrt]", "runs=3", "pictures.snapshots=false", "pictures.bars=false")
     assert run_benchmark(more).ran == 2
 

@@ -7,7 +7,7 @@ maps: [map1]
 sizes: [300]
 crowds: [dynamic1]
 runs: 2
-max_time: 240.0
+max_time: 90.0                  # a demo: the 720 s limit of the paper is in bench.yaml
 out_dir: outputs/demo
 resume: false
 title: NAMR-RRT demo (Map-1, Dynamic-1, 2 runs per planner)

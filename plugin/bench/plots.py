@@ -117,96 +117,82 @@ def trajectory_overlays(factory: EpisodeFactory, records: list[dict[str, Any]], 
     return files
 
 
-class _Capture:
-    """``on_cycle`` hook keeping a search snapshot at the first cycle at or after each target time."""
-
-    def __init__(self, times: list[float], goal: np.ndarray) -> None:
-        self.times = sorted(times)
-        self.goal = goal
-        self.executed: list[np.ndarray] = []
-        self.snaps: list[draw.SearchSnapshot] = []
-        self.poses: list[np.ndarray] = []
-
-    def __call__(self, record: Any) -> None:
-        self.executed.append(np.asarray(record.pose[:2], float))
-        if len(self.snaps) < len(self.times) and record.now + 1e-9 >= self.times[len(self.snaps)]:
-            self.snaps.append(draw.capture_search(record, self.goal, np.asarray(self.executed)))
-
-
 def search_snapshots(
-    factory: EpisodeFactory, records: list[dict[str, Any]], out_dir: Path
+    factory: EpisodeFactory,
+    records: list[dict[str, Any]],
+    out_dir: Path,
+    captured: list[draw.SearchSnapshot] | None = None,
 ) -> tuple[list[Path], list[str]]:
-    """Re-run run ``pictures.run`` of ``pictures.snapshot_planner`` in the first cell and draw its
-    search (root tree, sub-trees, region, waypoints) at ``snapshot_count`` instants; with
-    ``pictures.video`` also an MP4 of the whole episode.
+    """The search (root tree, sub-trees, region, waypoints) of run ``pictures.run`` of
+    ``pictures.snapshot_planner`` in the first cell at ``snapshot_count`` instants (Fig. 4).
+
+    ``captured`` are the snapshots recorded while the sweep ran that episode; without them (a
+    resumed sweep), or for ``pictures.video``, the episode is re-run here, which in deterministic
+    budget mode repeats the recorded run exactly (the report notes whether it did).
 
     Returns:
-        The files written and notes for the report (whether the re-run repeated the recorded run).
+        The files written and notes for the report.
     """
     cfg = factory.cfg
     pc = cfg.pictures
     job = Job(cfg.maps[0], cfg.sizes[0], cfg.crowds[0], pc.run, pc.snapshot_planner)
     sc = factory.scenario(job.map, job.size)
-    rec = next((r for r in records if r["key"] == job.key and r.get("trajectory")), None)
-    dt = factory.sim_config(job.planner).dt
-    if rec is None:
-        result, _ = factory.run(job)
-        duration = result.execution_time
-    else:
-        duration = float(rec["execution_time_s"])
-    n = pc.snapshot_count
-    last = max(dt, duration - dt)
-    times = [float(t) for t in np.linspace(min(dt * 5, last), last, n)] if n > 1 else [last]
-    capture = _Capture(times, sc.goal_xy)
-    hooks: list[Any] = [capture]
-    video = None
-    if pc.video:
-        video = draw.VideoRecorder(
-            out_dir / f"episode_{job.planner}_{job.map}_{job.size}_{job.crowd}_run{job.run}.mp4",
-            sc.map, sc.start_pose[:2], sc.goal_xy, fps=1.0 / dt,
-            robot_size=(factory.robot.length, factory.robot.width),
-            pedestrian_radius=factory.pedestrian_radius, scale=pc.scale,
-        )
-        hooks.append(video)
-
-    def on_cycle(record: Any) -> None:
-        for h in hooks:
-            h(record)
-
+    size_kw: dict[str, Any] = {
+        "robot_size": (factory.robot.length, factory.robot.width),
+        "pedestrian_radius": factory.pedestrian_radius,
+        "scale": pc.scale,
+    }
     out_dir.mkdir(parents=True, exist_ok=True)
-    result, _ = factory.run(job, on_cycle=on_cycle)
     files: list[Path] = []
-    if video is not None:
-        files.append(video.close())
-    notes = []
-    if rec is not None:
-        same = np.allclose(np.round(result.trajectory[:, :3], 3), np.asarray(rec["trajectory"]), atol=1.5e-3) if (
-            len(rec["trajectory"]) == result.trajectory.shape[0]
-        ) else False
-        notes.append(
-            f"search snapshots: re-ran {job.key}: "
-            + ("identical to the recorded run" if same else "differs from the recorded run (wall-clock budget?)")
-            + f", outcome {result.outcome.value}"
-        )
-    if pc.snapshots and capture.snaps:
-        imgs = [
-            draw.search_snapshot(
-                sc.map, s, sc.start_pose[:2], robot_size=(factory.robot.length, factory.robot.width),
-                pedestrian_radius=factory.pedestrian_radius, scale=pc.scale,
-                title=f"({chr(97 + i)}) t = {s.now:.1f} s",
+    notes: list[str] = []
+    snaps = captured
+    if snaps is None or pc.video:
+        recorder = draw.SnapshotRecorder(sc.goal_xy, pc.snapshot_count)
+        hooks: list[Any] = [recorder]
+        video = None
+        if pc.video:
+            dt = factory.sim_config(job.planner).dt
+            name = f"episode_{job.planner}_{job.map}_{job.size}_{job.crowd}_run{job.run}.mp4"
+            video = draw.VideoRecorder(out_dir / name, sc.map, sc.start_pose[:2], sc.goal_xy, fps=1.0 / dt, **size_kw)
+            hooks.append(video)
+
+        def on_cycle(record: Any) -> None:
+            for h in hooks:
+                h(record)
+
+        result, _ = factory.run(job, on_cycle=on_cycle)
+        if video is not None:
+            files.append(video.close())
+        snaps = snaps if snaps is not None else recorder.select()
+        rec = next((r for r in records if r["key"] == job.key and r.get("trajectory")), None)
+        if rec is not None:
+            ours = np.round(result.trajectory[:, :3], 3)
+            theirs = np.asarray(rec["trajectory"])
+            same = ours.shape == theirs.shape and np.allclose(ours, theirs, atol=1.5e-3)
+            notes.append(
+                f"search pictures: re-ran {job.key}: "
+                + ("identical to the recorded run" if same else "differs from the recorded run (wall-clock budget?)")
+                + f", outcome {result.outcome.value}"
             )
-            for i, s in enumerate(capture.snaps)
+    if pc.snapshots and snaps:
+        imgs = [
+            draw.search_snapshot(sc.map, s, sc.start_pose[:2], title=f"({chr(97 + i)}) t = {s.now:.1f} s", **size_kw)
+            for i, s in enumerate(snaps)
         ]
-        img = draw.tile(imgs, cols=3)
         name = f"search_{job.planner}_{job.map}_{job.size}_{job.crowd}_run{job.run}.png"
-        files.insert(0, draw.write_image(out_dir / name, img))
+        files.insert(0, draw.write_image(out_dir / name, draw.tile(imgs, cols=3)))
     return files, notes
 
 
 def draw_all(
-    factory: EpisodeFactory, records: list[dict[str, Any]], stats: dict[CellKey, CellStats], out_dir: Path
+    factory: EpisodeFactory,
+    records: list[dict[str, Any]],
+    stats: dict[CellKey, CellStats],
+    out_dir: Path,
+    snapshots: dict[str, list[draw.SearchSnapshot]] | None = None,
 ) -> tuple[list[Path], list[str]]:
-    """Every picture enabled in ``pictures``; returns the files and report notes."""
+    """Every picture enabled in ``pictures``; ``snapshots`` are search snapshots captured during
+    the sweep, by run key. Returns the files and report notes."""
     pc = factory.cfg.pictures
     files: list[Path] = []
     notes: list[str] = []
@@ -215,7 +201,9 @@ def draw_all(
     if pc.trajectories:
         files += trajectory_overlays(factory, records, out_dir)
     if pc.snapshots or pc.video:
-        f, n = search_snapshots(factory, records, out_dir)
+        cfg = factory.cfg
+        key = Job(cfg.maps[0], cfg.sizes[0], cfg.crowds[0], pc.run, pc.snapshot_planner).key
+        f, n = search_snapshots(factory, records, out_dir, (snapshots or {}).get(key))
         files += f
         notes += n
     return files, notes

@@ -30,6 +30,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from plugin import draw
 from plugin.bench.config import BenchConfig, bench_config_from_mapping
 from plugin.bench.episodes import EpisodeFactory, Job
 from plugin.bench.metrics import CellKey, CellStats, aggregate
@@ -143,31 +144,43 @@ def _bundles(jobs: Iterable[Job]) -> list[list[Job]]:
     return list(out.values())
 
 
-def _run_bundle(factory: EpisodeFactory, bundle: list[Job]) -> Iterator[dict[str, Any]]:
+def _error_record(factory: EpisodeFactory, job: Job, exc: Exception) -> dict[str, Any]:
+    return {
+        "key": job.key,
+        "map": job.map,
+        "size": job.size,
+        "crowd": job.crowd,
+        "planner": job.planner,
+        "run": job.run,
+        "budget": factory.cfg.budget,
+        "outcome": "setup_error",
+        "success": False,
+        "message": f"{type(exc).__name__}: {exc}",
+        "execution_time_s": 0.0,
+        "trajectory_length_m": 0.0,
+        "cycles": 0,
+        "compute_mean_s": 0.0,
+        "compute_p95_s": 0.0,
+        "compute_max_s": 0.0,
+        "trajectory": [],
+    }
+
+
+def _run_bundle(factory: EpisodeFactory, bundle: list[Job], snap_key: str | None) -> Iterator[tuple[str, Any]]:
+    """``("record", rec)`` per run, preceded by ``("snapshots", (key, [SearchSnapshot]))`` for
+    the run the search pictures show."""
     for job in bundle:
+        recorder = draw.SnapshotRecorder(factory.scenario(job.map, job.size).goal_xy,
+                                         factory.cfg.pictures.snapshot_count) if job.key == snap_key else None
         try:
-            result, extra = factory.run(job)
-            yield factory.record(job, result, extra)
+            result, extra = factory.run(job, on_cycle=recorder)
+            rec = factory.record(job, result, extra)
         except Exception as exc:  # world building failed (bad crowd spec, ...): record, go on
-            yield {
-                "key": job.key,
-                "map": job.map,
-                "size": job.size,
-                "crowd": job.crowd,
-                "planner": job.planner,
-                "run": job.run,
-                "budget": factory.cfg.budget,
-                "outcome": "setup_error",
-                "success": False,
-                "message": f"{type(exc).__name__}: {exc}",
-                "execution_time_s": 0.0,
-                "trajectory_length_m": 0.0,
-                "cycles": 0,
-                "compute_mean_s": 0.0,
-                "compute_p95_s": 0.0,
-                "compute_max_s": 0.0,
-                "trajectory": [],
-            }
+            rec = _error_record(factory, job, exc)
+            recorder = None
+        if recorder is not None:
+            yield "snapshots", (job.key, recorder.select())
+        yield "record", rec
 
 
 def _worker_main(cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], tasks: Any, results: Any) -> None:
@@ -175,21 +188,28 @@ def _worker_main(cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float |
         factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
         factory.set_bounds(bounds)
         while True:
-            bundle = tasks.get()
-            if bundle is None:
+            task = tasks.get()
+            if task is None:
                 break
-            for rec in _run_bundle(factory, bundle):
-                results.put(("record", rec))
+            bundle, snap_key = task
+            for message in _run_bundle(factory, bundle, snap_key):
+                results.put(message)
     except BaseException:  # report, then die: the main process stops the sweep
         results.put(("error", traceback.format_exc()))
         raise
 
 
-def _execute(factory: EpisodeFactory, todo: list[Job], workers: int, bounds: dict[tuple[str, int], float | None]) -> Iterator[dict[str, Any]]:
+def _execute(
+    factory: EpisodeFactory,
+    todo: list[Job],
+    workers: int,
+    bounds: dict[tuple[str, int], float | None],
+    snap_key: str | None,
+) -> Iterator[tuple[str, Any]]:
     bundles = _bundles(todo)
     if workers <= 1 or len(bundles) <= 1:
         for b in bundles:
-            yield from _run_bundle(factory, b)
+            yield from _run_bundle(factory, b, snap_key)
         return
     ctx = mp.get_context("spawn")  # no fork: onnxruntime / tqdm threads in the parent
     tasks, results = ctx.Queue(), ctx.Queue()
@@ -199,7 +219,7 @@ def _execute(factory: EpisodeFactory, todo: list[Job], workers: int, bounds: dic
         for _ in range(n)
     ]
     for b in bundles:
-        tasks.put(b)
+        tasks.put((b, snap_key))
     for _ in procs:
         tasks.put(None)
     for p in procs:
@@ -216,8 +236,9 @@ def _execute(factory: EpisodeFactory, todo: list[Job], workers: int, bounds: dic
                 continue
             if kind == "error":
                 raise RuntimeError(f"a benchmark worker failed:\n{payload}")
-            remaining -= 1
-            yield payload
+            if kind == "record":
+                remaining -= 1
+            yield kind, payload
     finally:
         for p in procs:
             if p.is_alive():
@@ -267,10 +288,16 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
     workers = config.workers or os.cpu_count() or 1
     tic = time.perf_counter()
     fresh: list[dict[str, Any]] = []
+    snapshots: dict[str, list[Any]] = {}
+    pc = config.pictures
+    snap_key = Job(config.maps[0], config.sizes[0], config.crowds[0], pc.run, pc.snapshot_planner).key if pc.snapshots else None
     bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="runs", unit="run",
                disable=not config.progress, file=sys.stderr, dynamic_ncols=True)
     with results_path.open("a") as fh, bar:
-        for rec in _execute(factory, todo, workers, bounds):
+        for kind, rec in _execute(factory, todo, workers, bounds, snap_key):
+            if kind == "snapshots":
+                snapshots[rec[0]] = rec[1]
+                continue
             fh.write(json.dumps(rec) + "\n")
             fh.flush()
             fresh.append(rec)
@@ -285,7 +312,7 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
 
     from plugin.bench import plots  # pictures are optional extras of the report
 
-    pictures, picture_notes = plots.draw_all(factory, records, stats, out_dir / "pictures")
+    pictures, picture_notes = plots.draw_all(factory, records, stats, out_dir / "pictures", snapshots)
     settings = {
         "runs per cell": config.runs,
         "seed": config.seed,
