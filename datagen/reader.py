@@ -129,6 +129,8 @@ class Dataset:
             self.config: dict[str, Any] = json.loads(self.attrs["config"])
             self._split = handle["split"][()]
             self._index = handle["index"][()]
+            # opening a (virtual) dataset by name costs ~1 ms; open each once
+            self._data: dict[str, h5py.Dataset] = {name: handle[name] for name in FIELDS}
         except DatasetError:
             handle.close()
             raise
@@ -176,6 +178,11 @@ class Dataset:
             raise DatasetError(f"{self.path} is closed")
         return self._file
 
+    def _datasets(self) -> dict[str, h5py.Dataset]:
+        if self._file is None:
+            raise DatasetError(f"{self.path} is closed")
+        return self._data
+
     def indices(self, split: str) -> np.ndarray:
         """Rows of one split, ``(n,)`` int64 ascending; split is "train", "val" or "test"."""
         return np.flatnonzero(self._split == _split_code(split)).astype(np.int64)
@@ -187,7 +194,7 @@ class Dataset:
         if not -n <= row < n:
             raise IndexError(f"row {row} out of range for {n} samples")
         row = int(row) % n
-        f = self.h5
+        f = self._datasets()
         try:
             length = int(f["path_len"][row])
             start = f["start"][row]
@@ -225,7 +232,7 @@ class Dataset:
         return {name: self._read_rows(name, rows) for name in FIELDS}
 
     def _read_rows(self, name: str, rows: np.ndarray) -> np.ndarray:
-        data = self.h5[name]
+        data = self._datasets()[name]
         try:
             if rows.size == 0:
                 return np.empty((0, *data.shape[1:]), dtype=data.dtype)
@@ -244,6 +251,7 @@ class Dataset:
     def close(self) -> None:
         """Close the file (idempotent)."""
         if self._file is not None:
+            self._data = {}
             self._file.close()
             self._file = None
 
@@ -277,7 +285,7 @@ class LazyRows:
         self.name = name
         self.rows = rows
         self.dtype: np.dtype = DTYPES[name]
-        self.shape: tuple[int, ...] = (rows.size, *dataset.h5[name].shape[1:])
+        self.shape: tuple[int, ...] = (rows.size, *dataset._datasets()[name].shape[1:])
 
     def __len__(self) -> int:
         return int(self.rows.size)
