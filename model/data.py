@@ -149,8 +149,8 @@ def prepare_split(
         raise DataError(f"split arrays lack {missing}")
     total = len(arrays["points"])
     positions = np.arange(total) if positions is None else np.asarray(positions, dtype=np.int64)
-    levels = [dict(level) for level in levels]
-    jobs = ((arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], levels) for p in positions)
+    plain: list[dict[str, Any]] = [dict(level) for level in levels]
+    jobs = ((arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], plain) for p in positions)
     bar = dict(total=len(positions), desc=desc, disable=not progress, unit="cloud", leave=False)
     if workers > 0 and len(positions) > 1:
         with mp.get_context("spawn").Pool(workers) as pool:
@@ -159,7 +159,7 @@ def prepare_split(
         results = [_prepare_one(job) for job in tqdm(jobs, **bar)]
     if not results:
         raise DataError("the split has no samples")
-    names = index_names(len(levels))
+    names = index_names(len(plain))
     return CloudSet(
         features=np.stack([r[0] for r in results]),
         labels=np.asarray(arrays["labels"][positions], dtype=np.uint8),
@@ -175,7 +175,7 @@ def save_cloudset(data: CloudSet, path: Path) -> None:
     arrays = {"features": data.features, "labels": data.labels, "rows": data.rows}
     arrays.update({f"idx_{name}": value for name, value in data.indices.items()})
     with open(tmp, "wb") as handle:
-        np.savez(handle, **arrays)
+        np.savez(handle, **arrays)  # type: ignore[arg-type]
     os.replace(tmp, path)
 
 

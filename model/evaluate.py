@@ -78,7 +78,7 @@ def evaluate_split(
     cfg: DictConfig,
     threshold: float,
     device: torch.device,
-) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Metrics of one split and the arrays the picture needs (first ``grid_samples`` rows)."""
     rows = ds.indices(split)
     if rows.size == 0:

@@ -131,6 +131,8 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         opset_version=int(cfg.opset),
         optimize=True,
     )
+    if program is None:
+        raise RuntimeError("torch.onnx.export returned no program")
     proto = program.model_proto
     best = checkpoint_json(ckpt, "best_metrics") or checkpoint_json(ckpt, "metrics")
     metadata = {
@@ -158,7 +160,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     export_s = time.perf_counter() - t0
     session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
     parity = check_parity(session, model, features, indices, threshold)
-    summary = {
+    summary: dict[str, Any] = {
         "out": str(out),
         "export_s": export_s,
         "size_bytes": out.stat().st_size,

@@ -247,9 +247,9 @@ class PointNet2Seg(nn.Module):
         coarse = widths[-1]
         for step, fp_widths in enumerate(config.fp_mlps):
             skip = widths[self.num_levels - 1 - step]
-            module = FeaturePropagation(coarse, skip, fp_widths)
-            self.fp.append(module)
-            coarse = module.c_out
+            propagation = FeaturePropagation(coarse, skip, fp_widths)
+            self.fp.append(propagation)
+            coarse = propagation.c_out
         self.head = _LinearBN(coarse, config.head_width)
         self.dropout = nn.Dropout(config.dropout)
         self.classifier = nn.Linear(config.head_width, config.num_classes)
