@@ -17,7 +17,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from plugin.bench import run_benchmark
+from plugin.bench import BenchSetupError, run_benchmark
 
 
 #: Absolute, so that ``python -m plugin.bench`` (which imports this module) finds ``conf/`` too.
@@ -28,7 +28,10 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 def main(cfg: DictConfig) -> None:
     """Run the sweep described by ``cfg`` and print where the report is."""
     command = "python -m plugin.bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    result = run_benchmark(OmegaConf.to_container(cfg, resolve=True), command=command.strip())  # type: ignore[arg-type]
+    try:
+        result = run_benchmark(OmegaConf.to_container(cfg, resolve=True), command=command.strip())  # type: ignore[arg-type]
+    except BenchSetupError as err:
+        raise SystemExit(f"plugin.bench: error: {err}") from None  # a user error: one line, no traceback
     print(f"{result.ran} runs this call, {len(result.records)} in total; report: {result.out_dir / 'report.md'}")
 
 

@@ -188,10 +188,9 @@ def test_file_crowd_is_replayed(conf_dir, tmp_path):
 
 def test_cli_lists_valid_names_and_plugin_never_imports_hydra(repo_root):
     proc = subprocess.run(
-        [sys.executable, "-m", "plugin.bench", "maps=[nowhere]", "hydra/job_logging=none", "hydra/hydra_logging=none"],
-        cwd=repo_root, capture_output=True, text=True, timeout=120,
+        [sys.executable, "-m", "plugin.bench", "maps=[nowhere]"], cwd=repo_root, capture_output=True, text=True, timeout=120
     )
-    assert proc.returncode != 0
-    assert "unknown map name(s) ['nowhere']; valid: map1, map2, map3" in proc.stderr
+    assert proc.returncode == 1
+    assert proc.stderr.strip() == "plugin.bench: error: unknown map name(s) ['nowhere']; valid: map1, map2, map3"
     code = "import sys, plugin.bench, plugin.sim, plugin.draw; assert 'hydra' not in sys.modules and 'omegaconf' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], cwd=repo_root, check=True, timeout=120)

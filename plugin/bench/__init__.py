@@ -7,13 +7,22 @@ pictures. ``python -m plugin.bench`` is its command line: ``plugin/bench/__main_
 :func:`run_benchmark` with the composed config as a dict; the plugin package never imports Hydra.
 """
 
-from plugin.bench.config import BenchConfig, HeuristicSettings, PictureSettings, bench_config_from_mapping
+from plugin.bench.config import (
+    BenchConfig,
+    BenchSetupError,
+    HeuristicSettings,
+    MissingInputError,
+    PictureSettings,
+    bench_config_from_mapping,
+)
 from plugin.bench.runner import BenchResult, run_benchmark
 
 __all__ = [
     "BenchConfig",
     "BenchResult",
+    "BenchSetupError",
     "HeuristicSettings",
+    "MissingInputError",
     "PictureSettings",
     "bench_config_from_mapping",
     "run_benchmark",

@@ -19,6 +19,8 @@ from plugin.scenarios import CROWD_SIZES, SCENARIO_MAPS
 
 __all__ = [
     "BenchConfig",
+    "BenchSetupError",
+    "MissingInputError",
     "HeuristicSettings",
     "PictureSettings",
     "bench_config_from_mapping",
@@ -37,6 +39,14 @@ RESULT_KEYS = (
     "crowd_configs",
     "heuristic",
 )
+
+
+class BenchSetupError(ValueError):
+    """A benchmark that cannot start: bad settings, unknown names, unusable inputs (raised before any run)."""
+
+
+class MissingInputError(BenchSetupError, FileNotFoundError):
+    """A file the benchmark needs (model, crowd trajectories) does not exist."""
 
 
 def _check_number(owner: str, name: str, value: Any, lo: float, hi: float = math.inf, integer: bool = False) -> None:

@@ -31,7 +31,7 @@ from typing import Any
 from tqdm import tqdm
 
 from plugin import draw
-from plugin.bench.config import BenchConfig, bench_config_from_mapping
+from plugin.bench.config import BenchConfig, BenchSetupError, MissingInputError, bench_config_from_mapping
 from plugin.bench.episodes import EpisodeFactory, Job
 from plugin.bench.metrics import CellKey, CellStats, aggregate
 from plugin.bench.report import render_report, write_report, write_summary_csv
@@ -79,7 +79,7 @@ def load_results(path: Path) -> list[dict[str, Any]]:
     """Records of a ``results.jsonl``; a torn last line (interrupted write) is cut off the file.
 
     Raises:
-        ValueError: a malformed line other than the last (file and line number named).
+        BenchSetupError: a malformed line other than the last (file and line number named).
     """
     path = Path(path)
     if not path.exists():
@@ -97,9 +97,9 @@ def load_results(path: Path) -> list[dict[str, Any]]:
         try:
             rec = json.loads(line)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}:{lineno}: not a JSON record ({exc.msg}); delete the line or the file") from None
+            raise BenchSetupError(f"{path}:{lineno}: not a JSON record ({exc.msg}); delete the line or the file") from None
         if not isinstance(rec, dict) or "key" not in rec:
-            raise ValueError(f"{path}:{lineno}: a record must be a JSON object with a 'key'")
+            raise BenchSetupError(f"{path}:{lineno}: a record must be a JSON object with a 'key'")
         records.append(rec)
     return records
 
@@ -112,7 +112,7 @@ def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool) -> None:
         previous = json.loads(path.read_text())
         diff = sorted(k for k in set(previous) | set(current) if previous.get(k) != current.get(k))
         if diff:
-            raise ValueError(
+            raise BenchSetupError(
                 f"{results} holds runs made with other settings (differing: {', '.join(diff)}); "
                 "use another out_dir, or resume=false to discard them"
             )
@@ -262,13 +262,21 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
         :class:`BenchResult`.
 
     Raises:
-        ValueError: bad settings (unknown names list the valid ones), a resume whose settings
-            differ, a malformed results file; FileNotFoundError: a missing model or crowd file —
-            all before any run.
+        BenchSetupError (a ValueError): bad settings (unknown names list the valid ones), an
+            unusable model or crowd file (with its line number), a resume whose settings differ, a
+            malformed results file; MissingInputError (also a FileNotFoundError): a missing model
+            or crowd file. All before any run.
     """
-    config = bench_config_from_mapping(cfg)
-    factory = EpisodeFactory(config)
-    _validate_inputs(factory)
+    try:
+        config = bench_config_from_mapping(cfg)
+        factory = EpisodeFactory(config)
+        _validate_inputs(factory)
+    except BenchSetupError:
+        raise
+    except FileNotFoundError as exc:
+        raise MissingInputError(str(exc)) from exc
+    except (ValueError, TypeError) as exc:
+        raise BenchSetupError(str(exc)) from exc
     out_dir = Path(config.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     results_path = out_dir / RESULTS_FILE
