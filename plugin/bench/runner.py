@@ -328,6 +328,7 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
         "max time": f"{config.max_time:g} s",
         "heuristic (NMR/NAMR)": factory.heuristic_label(),
         "workers": f"{workers} ({os.cpu_count()} CPU cores)",
+        "code": _code_version(),
         "this call": f"{len(fresh)} runs in {wall:.0f} s wall clock ({len(done)} resumed)",
     }
     text = render_report(
@@ -342,6 +343,20 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
     files.append(write_report(text, out_dir / "report.md"))
     files.extend(pictures)
     return BenchResult(out_dir, records, stats, len(fresh), wall, files)
+
+
+def _code_version() -> str:
+    """``git describe`` of the working tree (``-dirty`` with uncommitted changes), or "unknown"."""
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
+            capture_output=True, text=True, timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
 
 
 def _wall_notes(records: list[dict[str, Any]], cfg: BenchConfig, workers: int) -> list[str]:
