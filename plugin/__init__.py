@@ -34,3 +34,8 @@ from plugin.planners import PLANNER_NAMES, make_planner  # noqa: E402
 from plugin.standin import ShortestPathHeuristic  # noqa: E402
 
 __all__ += ["PLANNER_NAMES", "ShortestPathHeuristic", "make_planner"]
+
+# episode simulator (the benchmark itself is plugin.bench)
+from plugin.sim import EpisodeResult, Outcome, SimConfig, run_episode  # noqa: E402
+
+__all__ += ["EpisodeResult", "Outcome", "SimConfig", "run_episode"]

@@ -125,8 +125,8 @@ def draw_tree(
         a, b = pos[keep], pos[idx[keep]]
     else:
         par = par.astype(np.float64).reshape(-1, 2)
-        keep = np.isfinite(par).all(axis=1)
-        a, b = pos[keep], par[keep]
+        finite = np.asarray(np.isfinite(par).all(axis=1))
+        a, b = pos[finite], par[finite]
     if a.shape[0]:
         lines = np.stack([_pixels(occupancy_map, a, scale), _pixels(occupancy_map, b, scale)], axis=1)
         cv2.polylines(img, list(lines), False, color, thickness, cv2.LINE_AA)
@@ -416,7 +416,7 @@ class VideoRecorder:
         self.kw: dict[str, Any] = {"robot_size": robot_size, "pedestrian_radius": pedestrian_radius, "scale": scale}
         h, w = occupancy_map.shape
         self._size = (w * scale, h * scale)
-        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), self._size)
+        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter.fourcc(*"mp4v"), float(fps), self._size)
         if not self._writer.isOpened():
             raise OSError(f"cannot open a video writer for {self.path}")
         self._executed: list[np.ndarray] = []
