@@ -135,7 +135,9 @@ def _octile(dx: int, dy: int) -> int:
 
 @numba.njit(cache=True, inline="always")
 def _before(a: int, b: int, f: np.ndarray, g: np.ndarray) -> bool:
-    return f[a] < f[b] or (f[a] == f[b] and g[a] > g[b])
+    fa = f[a]
+    fb = f[b]
+    return fa < fb or (fa == fb and g[a] > g[b])
 
 
 @numba.njit(cache=True)
