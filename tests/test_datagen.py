@@ -259,6 +259,8 @@ def test_reader_is_picklable_and_indexes_like_the_file(tiny: Path) -> None:
         np.testing.assert_array_equal(shard.sample(0).map, ds.sample(13).map)
         with pytest.raises(IndexError):
             ds.sample(20)
+    with pytest.raises(datagen.DatasetError, match="closed"):
+        ds.sample(0)
 
 
 def test_preview_writes_a_png(tiny: Path, tmp_path: Path) -> None:
