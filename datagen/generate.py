@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from datagen.config import DatagenConfig, config_differences
 from datagen.sampling import SampleSpec, make_sample
-from datagen.schema import FORMAT, MERGED_NAME, shard_bounds, shard_name
+from datagen.schema import FORMAT, GENERATOR_VERSION, MERGED_NAME, shard_bounds, shard_name
 from datagen.writer import ShardWriter, merge_shards
 
 log = logging.getLogger(__name__)
@@ -103,6 +103,7 @@ def _check_existing(out_dir: Path, config: DatagenConfig) -> set[int]:
             with h5py.File(path, "r") as f:
                 fmt = f.attrs.get("format")
                 stored = json.loads(f.attrs["config"]) if fmt == FORMAT else None
+                version = int(f.attrs.get("generator_version", 1))
         except (OSError, KeyError, ValueError) as err:
             raise OutputConflictError(
                 f"{path} is not a readable dataset file ({err}); refusing to overwrite it: "
@@ -111,6 +112,8 @@ def _check_existing(out_dir: Path, config: DatagenConfig) -> set[int]:
         if stored is None:
             raise OutputConflictError(f"{path} is not a {FORMAT!r} file; refusing to overwrite it")
         diff = config_differences(stored, wanted)
+        if version != GENERATOR_VERSION:
+            diff.append(f"generator_version (stored {version}, this code {GENERATOR_VERSION})")
         if diff:
             raise OutputConflictError(
                 f"out_dir {out_dir} holds a dataset made with another config ({path.name}): differing "

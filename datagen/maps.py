@@ -65,8 +65,9 @@ def random_map(spec: MapSpec, rng: np.random.Generator) -> np.ndarray:
         cy = r + v * (size - d)
         x0, x1 = max(0, int(cx - r)), min(size, int(cx + r) + 1)
         y0, y1 = max(0, int(cy - r)), min(size, int(cy + r) + 1)
-        ys, xs = np.ogrid[y0:y1, x0:x1]
-        free[y0:y1, x0:x1] &= (xs + 0.5 - cx) ** 2 + (ys + 0.5 - cy) ** 2 > r * r
+        xs = (np.arange(x0, x1) + 0.5 - cx) ** 2
+        ys = (np.arange(y0, y1) + 0.5 - cy) ** 2
+        free[y0:y1, x0:x1] &= xs[None, :] + ys[:, None] > r * r
     return free
 
 

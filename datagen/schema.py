@@ -14,6 +14,10 @@ import numpy as np
 FORMAT: Final = "namr-rrt-dataset"
 #: Bumped on any incompatible layout change; the reader refuses other versions.
 FORMAT_VERSION: Final = 1
+#: Bumped whenever the same config would generate different samples (a change in the map, start/
+#: goal, A*, point or label code). Stored in every file; a resume refuses shards of another
+#: version, so one dataset never mixes generator versions. Files without it are version 1.
+GENERATOR_VERSION: Final = 1
 #: Split names in the order of their codes in the ``split`` dataset (0 train, 1 val, 2 test).
 SPLITS: Final = ("train", "val", "test")
 #: Name of the merged file (virtual datasets over the shards) inside ``out_dir``.

@@ -156,6 +156,10 @@ def test_rerun_resumes_and_other_config_is_refused(conf_dir: Path, tiny: Path, t
         generate(tiny_cfg(conf_dir, out, "seed=5"))
     with pytest.raises(OutputConflictError, match="num_shards"):
         generate(tiny_cfg(conf_dir, out, "num_shards=2"))
+    with h5py.File(out / shard_name(2, 3), "a") as f:  # as if written by another generator version
+        f.attrs["generator_version"] = 99
+    with pytest.raises(OutputConflictError, match=r"generator_version \(stored 99"):
+        generate(tiny_cfg(conf_dir, out))
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in tiny.iterdir())
 
 
