@@ -8,6 +8,7 @@ re-runs an episode to look inside the planner) both use it, so a re-run is the s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import zlib
@@ -79,13 +80,20 @@ class EpisodeFactory:
 
     def __init__(self, cfg: BenchConfig, crowd_cache: int = 4) -> None:
         self.cfg = cfg
+        robot_keys = [f.name for f in dataclasses.fields(RobotModel)]
+        unknown_robot = sorted(set(cfg.robot) - set(robot_keys))
+        if unknown_robot:
+            raise ValueError(f"unknown robot key(s) {unknown_robot}; valid keys: {robot_keys}")
         self.robot = RobotModel(**cfg.robot)
         sim_extra = dict(cfg.sim)
         for key in ("dt", "goal_tolerance", "max_time"):
             if key in sim_extra:
                 raise ValueError(f"sim.{key} is not a benchmark setting (dt and goal_tolerance come from each planner's config, max_time is top-level)")
+        valid = [f.name for f in dataclasses.fields(SimConfig) if f.name not in ("dt", "goal_tolerance", "max_time")]
+        unknown = sorted(set(sim_extra) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown sim key(s) {unknown}; valid keys: {valid}")
         self._sim_extra = sim_extra
-        SimConfig(**sim_extra)  # validate now, before any work
         self.pedestrian_radius = float(SimConfig(**sim_extra).pedestrian_radius)
         self.heuristic_kind = cfg.heuristic.resolved_kind()
         self._scenarios: dict[tuple[str, int], Scenario] = {}
