@@ -7,8 +7,12 @@ Runs in a process without torch (checked at the end). Maps are the training dist
 
 Prints a markdown table of medians (ms) per stage: ``featurise`` (sampling + features),
 ``indices`` (``compute_indices``), ``ort`` (``session.run``), ``bfs``, ``total`` (wall time of the
-whole :func:`plugin.region.net_infer` call), for one network pass (``max_iter=1``) and for the
-full iterative call (``--max-iter``).
+whole :func:`plugin.region.net_infer` call), for one network pass (``max_iter=1``), for the full
+iterative call (``--max-iter``) and for one pass whose region is the *label* region (points within
+``label_radius`` of the A* path, as in the data set): the network still runs (its cost is paid)
+but BFS gets the region a perfect model would give, so the row is the cost of one netInfer of a
+trained model even when ``--model`` is untrained (an untrained model's region is empty or
+everything, which makes BFS trivially cheap or needlessly expensive).
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from datagen.astar import passable_mask, shortest_path
 from datagen.config import DatagenConfig
+from datagen.labels import label_points
 from datagen.maps import draw_start_goal, random_map
 from plugin.features import clearance_map
 from plugin.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, NeuralHeuristic, OnnxRegionModel
@@ -40,33 +46,58 @@ def default_model() -> Path:
     return found[0]
 
 
-def draw_queries(runs: int, seed: int) -> list[tuple[np.ndarray, tuple[int, int], tuple[int, int]]]:
-    """``runs`` random training-distribution maps with a start and a goal each."""
+Query = tuple[np.ndarray, tuple[int, int], tuple[int, int], np.ndarray]
+
+
+def draw_queries(runs: int, seed: int) -> list[Query]:
+    """``runs`` random training-distribution maps with start, goal and A* path ``(K, 2)`` each."""
     cfg = DatagenConfig()
     spec = cfg.map_spec()
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[Query] = []
     while len(out) < runs:
         free = random_map(spec, rng)
-        pair = draw_start_goal(free, spec.min_start_goal_dist * spec.scale, rng)
-        if pair is not None:
-            out.append((free, pair[0], pair[1]))
+        passable = passable_mask(free, cfg.clearance)
+        pair = draw_start_goal(passable, spec.min_start_goal_dist * spec.scale, rng)
+        if pair is None:
+            continue
+        found = shortest_path(free, pair[0], pair[1], cfg.clearance)
+        if found is not None:
+            out.append((free, pair[0], pair[1], found[0]))
     return out
 
 
-def time_net_infer(model: OnnxRegionModel, queries, max_iter: int, seed: int, desc: str) -> dict[str, np.ndarray]:
-    """Per-query seconds of every stage, plus iterations and connected flags."""
+def time_net_infer(
+    model: OnnxRegionModel, queries: list[Query], max_iter: int, seed: int, desc: str, label_region: bool = False
+) -> dict[str, np.ndarray]:
+    """Per-query seconds of every stage, plus iterations, connected flags and region share.
+
+    With ``label_region`` the model runs but the region is the A* label region (see module doc);
+    the labelling time is left out of ``total``.
+    """
+    label_radius = DatagenConfig().label_radius
     rows: dict[str, list[float]] = {name: [] for name in (*STAGES, "iterations", "connected", "region")}
-    for k, (free, start, goal) in enumerate(tqdm(queries, desc=desc, leave=False)):
+    for k, (free, start, goal, path) in enumerate(tqdm(queries, desc=desc, leave=False)):
         clearance = clearance_map(free)  # per map, not per query: NeuralHeuristic caches it
+        labelling = [0.0]
+
+        def predict(features: np.ndarray, points: np.ndarray) -> np.ndarray:
+            probs = model.predict(features, points)
+            if not label_region:
+                return probs
+            t0 = time.perf_counter()
+            labels = label_points(points, path, label_radius, free.shape).astype(np.float32)
+            labelling[0] += time.perf_counter() - t0
+            return labels
+
         before = model.stats()
         t0 = time.perf_counter()
         region = net_infer(
-            model.predict, free, start, goal,
+            predict, free, start, goal,
             num_points=model.num_points, threshold=model.threshold, max_iter=max_iter,
             link_radius_px=DEFAULT_LINK_RADIUS_PX, rng=np.random.default_rng([seed, k]), clearance=clearance,
         )
-        total = time.perf_counter() - t0
+        total = time.perf_counter() - t0 - labelling[0]
         after = model.stats()
         rows["featurise"].append(region.timings["featurise"])
         rows["indices"].append(after["indices_s"] - before["indices_s"])
@@ -81,8 +112,7 @@ def time_net_infer(model: OnnxRegionModel, queries, max_iter: int, seed: int, de
 
 def time_heuristic(model: OnnxRegionModel, size: int, runs: int, seed: int) -> float:
     """Median ms of ``NeuralHeuristic.infer`` (world frame, resampling done once) on a ``size`` map."""
-    queries = draw_queries(1, seed)
-    free = queries[0][0]
+    free = draw_queries(1, seed)[0][0]
     if size != free.shape[0]:
         import cv2
 
@@ -114,9 +144,10 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     path = args.model or default_model()
     model = OnnxRegionModel(path, threads=args.threads)
     queries = draw_queries(args.runs + args.warmup, args.seed)
-    time_net_infer(model, queries[: args.warmup], 1, args.seed, "warm-up")
+    time_net_infer(model, queries[: args.warmup], 1, args.seed, "warm-up", label_region=True)
     one = time_net_infer(model, queries[args.warmup :], 1, args.seed, "max_iter=1")
     full = time_net_infer(model, queries[args.warmup :], args.max_iter, args.seed, f"max_iter={args.max_iter}")
+    label = time_net_infer(model, queries[args.warmup :], 1, args.seed, "label region", label_region=True)
     heur = {size: time_heuristic(model, size, 20, args.seed) for size in (300, 700)}
 
     result: dict[str, object] = {
@@ -131,19 +162,29 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         "full_connected_rate": float(full["connected"].mean()),
         "one_pass_connected_rate": float(one["connected"].mean()),
         "one_pass_region_share": float(one["region"].mean()),
+        "label_region_median_ms": {s: 1e3 * float(np.median(label[s])) for s in STAGES},
+        "label_region_p90_total_ms": 1e3 * float(np.percentile(label["total"], 90)),
+        "label_region_connected_rate": float(label["connected"].mean()),
+        "label_region_share": float(label["region"].mean()),
         "heuristic_infer_median_ms": heur,
         "torch_loaded": "torch" in sys.modules,
     }
     print(f"model {path} (N={model.num_points}, {args.threads} ORT thread(s)), {args.runs} random 300 px maps")
     print("| call | " + " | ".join(STAGES) + " | iterations | connected | region share |")
     print("|---|" + "---|" * (len(STAGES) + 3))
-    for name, rows in (("netInfer, max_iter=1", one), (f"netInfer, max_iter={args.max_iter}", full)):
+    named = (
+        ("netInfer, max_iter=1", one),
+        (f"netInfer, max_iter={args.max_iter}", full),
+        ("netInfer, max_iter=1, A* label region", label),
+    )
+    for name, rows in named:
         cells = " | ".join(f"{1e3 * np.median(rows[s]):.2f}" for s in STAGES)
         print(
             f"| {name} | {cells} | {rows['iterations'].mean():.2f} | {rows['connected'].mean():.0%} "
             f"| {rows['region'].mean():.1%} |"
         )
-    print(f"p90 total, max_iter=1: {result['one_pass_p90_total_ms']:.2f} ms")
+    print(f"p90 total, max_iter=1: {result['one_pass_p90_total_ms']:.2f} ms; "
+          f"label region: {result['label_region_p90_total_ms']:.2f} ms")
     print("NeuralHeuristic.infer (max_iter=1) median: " + ", ".join(f"{k} px map {v:.2f} ms" for k, v in heur.items()))
     print(f"torch imported: {result['torch_loaded']}")
     if args.json:
