@@ -2,8 +2,8 @@
 
 Compiled with numba (``njit(cache=True)``): a pure-Python A* spends ~1 s on a 300x300 map, the
 compiled one a few milliseconds, which is what makes a 10000-map dataset a one-minute job. The
-open list is an indexed binary heap in flat arrays (decrease-key, no duplicates); ties on ``f``
-go to the larger ``g`` (deeper node).
+open list is an indexed binary heap in flat arrays (decrease-key, no duplicates, keys stored by
+heap slot for locality); ties on ``f`` go to the larger ``g`` (deeper node).
 
 Costs are exact integers inside the search: a straight step costs ``_UNIT = 2**40`` and a
 diagonal ``_DIAG = round(sqrt(2) * 2**40)``. Floating-point sums would make equal-cost paths
@@ -133,45 +133,43 @@ def _octile(dx: int, dy: int) -> int:
     return _UNIT * max(dx, dy) + (_DIAG - _UNIT) * min(dx, dy)
 
 
-@numba.njit(cache=True, inline="always")
-def _before(a: int, b: int, f: np.ndarray, g: np.ndarray) -> bool:
-    fa = f[a]
-    fb = f[b]
-    return fa < fb or (fa == fb and g[a] > g[b])
-
-
 @numba.njit(cache=True)
-def _sift_up(heap: np.ndarray, pos: np.ndarray, i: int, f: np.ndarray, g: np.ndarray) -> None:
-    node = heap[i]
+def _sift_up(heap: np.ndarray, hf: np.ndarray, hg: np.ndarray, pos: np.ndarray, i: int) -> None:
+    """Move heap entry ``i`` up; order: smaller f first, then larger g (keys stored by slot)."""
+    node, fv, gv = heap[i], hf[i], hg[i]
     while i > 0:
-        parent = (i - 1) >> 1
-        other = heap[parent]
-        if not _before(node, other, f, g):
+        up = (i - 1) >> 1
+        uf = hf[up]
+        if not (fv < uf or (fv == uf and gv > hg[up])):
             break
-        heap[i] = other
-        pos[other] = i
-        i = parent
-    heap[i] = node
+        heap[i], hf[i], hg[i] = heap[up], uf, hg[up]
+        pos[heap[i]] = i
+        i = up
+    heap[i], hf[i], hg[i] = node, fv, gv
     pos[node] = i
 
 
 @numba.njit(cache=True)
-def _sift_down(heap: np.ndarray, pos: np.ndarray, size: int, f: np.ndarray, g: np.ndarray) -> None:
+def _sift_down(heap: np.ndarray, hf: np.ndarray, hg: np.ndarray, pos: np.ndarray, size: int) -> None:
+    """Move the root down to restore the heap order over ``size`` entries."""
+    node, fv, gv = heap[0], hf[0], hg[0]
     i = 0
-    node = heap[0]
     while True:
         child = 2 * i + 1
         if child >= size:
             break
-        if child + 1 < size and _before(heap[child + 1], heap[child], f, g):
-            child += 1
-        other = heap[child]
-        if not _before(other, node, f, g):
+        cf, cg = hf[child], hg[child]
+        if child + 1 < size:
+            rf, rg = hf[child + 1], hg[child + 1]
+            if rf < cf or (rf == cf and rg > cg):
+                child += 1
+                cf, cg = rf, rg
+        if not (cf < fv or (cf == fv and cg > gv)):
             break
-        heap[i] = other
-        pos[other] = i
+        heap[i], hf[i], hg[i] = heap[child], cf, cg
+        pos[heap[i]] = i
         i = child
-    heap[i] = node
+    heap[i], hf[i], hg[i] = node, fv, gv
     pos[node] = i
 
 
@@ -184,12 +182,13 @@ def _workspace(n: int) -> tuple[np.ndarray, ...]:
     ws = _WORKSPACES.get(n)
     if ws is None:
         ws = (
-            np.full(n, _INF, dtype=np.int64),  # g
-            np.empty(n, dtype=np.int64),  # f
-            np.full(n, -1, dtype=np.int32),  # parent
-            np.zeros(n, dtype=np.bool_),  # closed
-            np.full(n, -1, dtype=np.int32),  # pos in heap, -1 = not in heap
-            np.empty(n, dtype=np.int32),  # heap
+            np.full(n, _INF, dtype=np.int64),  # g by cell
+            np.full(n, -1, dtype=np.int32),  # parent by cell
+            np.zeros(n, dtype=np.bool_),  # closed by cell
+            np.full(n, -1, dtype=np.int32),  # heap slot by cell, -1 = not in the heap
+            np.empty(n, dtype=np.int32),  # heap: cell by slot
+            np.empty(n, dtype=np.int64),  # heap: f by slot
+            np.empty(n, dtype=np.int64),  # heap: g by slot
             np.empty(n, dtype=np.int32),  # touched cells
         )
         _WORKSPACES.clear()
@@ -208,11 +207,12 @@ def _astar(
     gx: int,
     gy: int,
     g: np.ndarray,
-    f: np.ndarray,
     parent: np.ndarray,
     closed: np.ndarray,
     pos: np.ndarray,
     heap: np.ndarray,
+    hf: np.ndarray,
+    hg: np.ndarray,
     touched: np.ndarray,
 ) -> tuple[np.ndarray, float]:
     """Returns ``(path (K, 2) int64, cost)``; K = 0 when unreachable. Start/goal must be passable.
@@ -223,10 +223,9 @@ def _astar(
     start = sy * width + sx
     goal = gy * width + gx
     g[start] = 0
-    f[start] = _octile(sx - gx, sy - gy)
     touched[0] = start
     num_touched = 1
-    heap[0] = start
+    heap[0], hf[0], hg[0] = start, _octile(sx - gx, sy - gy), 0
     pos[start] = 0
     size = 1
     found = False
@@ -235,9 +234,8 @@ def _astar(
         size -= 1
         pos[cur] = -1
         if size > 0:
-            heap[0] = heap[size]
-            pos[heap[0]] = 0
-            _sift_down(heap, pos, size, f, g)
+            heap[0], hf[0], hg[0] = heap[size], hf[size], hg[size]
+            _sift_down(heap, hf, hg, pos, size)
         if cur == goal:
             found = True
             break
@@ -264,13 +262,13 @@ def _astar(
                     touched[num_touched] = nb
                     num_touched += 1
                 g[nb] = cand
-                f[nb] = cand + _octile(nx - gx, ny - gy)
                 parent[nb] = cur
-                if pos[nb] < 0:
-                    heap[size] = nb
-                    pos[nb] = size
+                slot = pos[nb]
+                if slot < 0:
+                    slot = size
                     size += 1
-                _sift_up(heap, pos, pos[nb], f, g)
+                heap[slot], hf[slot], hg[slot] = nb, cand + _octile(nx - gx, ny - gy), cand
+                _sift_up(heap, hf, hg, pos, slot)
     path = np.empty((0, 2), dtype=np.int64)
     cost = np.inf
     if found:
