@@ -106,7 +106,7 @@ def _check_cfg(cfg: DictConfig) -> None:
     sch = cfg.scheduler
     if sch.name not in ("constant", "cosine", "step"):
         raise ValueError(f"config field 'scheduler.name' must be constant, cosine or step, got {sch.name!r}")
-    if sch.warmup_epochs < 0 or sch.warmup_epochs >= cfg.epochs and sch.warmup_epochs > 0:
+    if not (sch.warmup_epochs == 0 or 0 < sch.warmup_epochs < cfg.epochs):
         raise ValueError(f"config field 'scheduler.warmup_epochs' must be in [0, epochs), got {sch.warmup_epochs}")
     weights = cfg.loss.class_weights
     if weights is not None and weights != "balanced":
