@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 from tqdm import tqdm
 
@@ -114,8 +115,6 @@ def time_heuristic(model: OnnxRegionModel, size: int, runs: int, seed: int) -> f
     """Median ms of ``NeuralHeuristic.infer`` (world frame, resampling done once) on a ``size`` map."""
     free = draw_queries(1, seed)[0][0]
     if size != free.shape[0]:
-        import cv2
-
         free = cv2.resize(free.astype(np.uint8), (size, size), interpolation=cv2.INTER_NEAREST).astype(bool)
     occ = OccupancyMap(free, resolution=0.054 * 300 / size)
     rng = np.random.default_rng(seed)
