@@ -195,6 +195,7 @@ def trajectory_overlay(
     crowd_tracks: Sequence[np.ndarray] = (),
     title: str = "",
     labels: Mapping[str, str] | None = None,
+    failed: Sequence[str] = (),
     scale: int = 2,
 ) -> np.ndarray:
     """All planners' executed trajectories on one map (the paper's Fig. 6).
@@ -205,6 +206,7 @@ def trajectory_overlay(
         pedestrians: ``(M, 3)`` ``[id, x, y]`` drawn as discs (e.g. the crowd at t = 0).
         crowd_tracks: pedestrians' paths ``(K_i, 2)`` metres, drawn thin.
         labels: planner name -> legend text (defaults to the name).
+        failed: planners whose run failed: a cross marks where their trajectory ended.
     """
     img = render_map(occupancy_map, scale)
     for track in crowd_tracks:
@@ -215,6 +217,9 @@ def trajectory_overlay(
         arr = np.asarray(traj, dtype=np.float64)
         xy = arr[:, 1:3] if arr.ndim == 2 and arr.shape[1] == 4 else arr.reshape(-1, 2)
         draw_polyline(img, occupancy_map, xy, PLANNER_COLORS.get(name, (0, 0, 0)), scale, 2)
+        if name in failed and xy.shape[0]:
+            end = _pixels(occupancy_map, xy[-1], scale)
+            cv2.drawMarker(img, (int(end[0]), int(end[1])), (0, 0, 0), cv2.MARKER_TILTED_CROSS, 6 * scale, 2)
     draw_start_goal(img, occupancy_map, start_xy, goal_xy, scale)
     y = 18
     if title:

@@ -111,7 +111,8 @@ def trajectory_overlays(factory: EpisodeFactory, records: list[dict[str, Any]], 
                 sc.map, sc.start_pose[:2], sc.goal_xy, trajs,
                 pedestrians=crowd.positions(0.0), pedestrian_radius=factory.pedestrian_radius,
                 crowd_tracks=tracks, title=f"{map_name} {size}px {crowd_name}, run {run}",
-                labels=labels, scale=cfg.pictures.scale,
+                labels=labels, failed=[p for p in order if recs[p]["outcome"] != "reached"],
+                scale=cfg.pictures.scale,
             )
             files.append(draw.write_image(out_dir / f"trajectories_{map_name}_{size}_{crowd_name}.png", img))
     return files
