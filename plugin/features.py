@@ -80,6 +80,9 @@ def sample_points(
 def clearance_map(free: np.ndarray) -> np.ndarray:
     """Euclidean distance of every cell to the nearest obstacle cell, in pixels.
 
+    Exact and bit-reproducible: OpenCV's precise transform differs between calls in the last
+    bits, so its squared distances (integers in exact arithmetic) are rounded before the root.
+
     Args:
         free: ``(H, W)`` bool, True = passable.
 
@@ -87,10 +90,12 @@ def clearance_map(free: np.ndarray) -> np.ndarray:
         ``(H, W)`` float32; 0 on obstacles. A map with no obstacle gets the distance to the border.
     """
     free_u8 = np.asarray(free, dtype=np.uint8)
-    if free_u8.all():
+    no_obstacle = bool(free_u8.all())
+    if no_obstacle:
         free_u8 = np.pad(free_u8, 1)
-        return cv2.distanceTransform(free_u8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
-    return cv2.distanceTransform(free_u8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = cv2.distanceTransform(free_u8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = np.sqrt(np.rint(dist.astype(np.float64) ** 2)).astype(np.float32)
+    return dist[1:-1, 1:-1] if no_obstacle else dist
 
 
 def featurise(
