@@ -26,6 +26,8 @@ from plugin.occupancy import OccupancyMap
 
 __all__ = ["SearchAction", "SubTreeForest", "SubTreeGuide"]
 
+_NEIGHBOURS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)])
+
 
 class SearchAction(enum.Enum):
     """What :meth:`SubTreeForest.multi_search` did with a sample."""
@@ -80,6 +82,7 @@ class SubTreeForest:
             int(np.ceil((x1 - x0) / self.meet_radius)) + 1,
         )
         self._grid = np.full(self._grid_shape, -1, dtype=np.int64)
+        self._grid_max = np.array([self._grid_shape[1] - 1, self._grid_shape[0] - 1])
         self.merges = 0
         self._new_node(np.asarray(goal_xy, float), -1, self._fresh_label())
 
@@ -90,9 +93,7 @@ class SubTreeForest:
 
     def _cells(self, xy: np.ndarray) -> np.ndarray:
         c = np.floor((np.asarray(xy, float) - self._grid_origin) / self.meet_radius).astype(np.int64)
-        c[..., 0] = np.clip(c[..., 0], 0, self._grid_shape[1] - 1)
-        c[..., 1] = np.clip(c[..., 1], 0, self._grid_shape[0] - 1)
-        return c
+        return np.minimum(np.maximum(c, 0), self._grid_max)  # np.clip is slow on small arrays
 
     def _new_node(self, xy: np.ndarray, parent: int, label: int) -> int:
         i = self._n
@@ -197,21 +198,17 @@ class SubTreeForest:
         if pts.shape[0] == 0:
             return -1, -1
         c = self._cells(pts)
-        h, w = self._grid_shape
-        best_p, best_node, best_d = -1, -1, np.inf
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                cx = np.clip(c[:, 0] + dx, 0, w - 1)
-                cy = np.clip(c[:, 1] + dy, 0, h - 1)
-                node = self._grid[cy, cx]
-                hit = np.flatnonzero(node >= 0)
-                if hit.size == 0:
-                    continue
-                d = np.hypot(*(self._pos[node[hit]] - pts[hit]).T)
-                k = int(np.argmin(d))
-                if d[k] <= self.meet_radius and d[k] < best_d:
-                    best_p, best_node, best_d = int(hit[k]), int(node[hit[k]]), float(d[k])
-        return best_p, best_node
+        cells = np.minimum(np.maximum(c[:, None, :] + _NEIGHBOURS[None], 0), self._grid_max)  # (k, 9, 2)
+        node = self._grid[cells[..., 1], cells[..., 0]]
+        hit_p, hit_k = np.nonzero(node >= 0)
+        if hit_p.size == 0:
+            return -1, -1
+        cand = node[hit_p, hit_k]
+        d = np.hypot(*(self._pos[cand] - pts[hit_p]).T)
+        j = int(np.argmin(d))
+        if d[j] > self.meet_radius:
+            return -1, -1
+        return int(hit_p[j]), int(cand[j])
 
     def path_to_root(self, node: int) -> np.ndarray:
         """``(k,)`` alive node indices from ``node`` along parents to its sub-tree root (inclusive)."""

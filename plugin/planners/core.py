@@ -41,8 +41,8 @@ from plugin.planners.config import (
     RiskRRTConfig,
     SubTreeConfig,
 )
-from plugin.risk import RiskConfig, RiskModel, combine_risk, static_risk
-from plugin.robot import RobotModel, arc_points, wrap_angle
+from plugin.risk import RiskConfig, RiskModel, combine_risk, static_risk, transition_cost
+from plugin.robot import RobotModel, propagate, wrap_angle
 from plugin.sampling import GoalBiasSampler, NeuralGuide, UniformSampler
 from plugin.subtrees import SearchAction, SubTreeForest, SubTreeGuide
 from plugin.tree import TimeTree
@@ -366,25 +366,30 @@ class TreePlanner:
 
     # ----------------------------------------------------------------- growth
     def _grow(self, first: bool) -> int:
+        """Grow for the cycle's budget; returns the number of growth iterations done.
+
+        Iterations run in chunks of ``batch_size`` (see :meth:`grow_batch`); while the sub-tree guide
+        has targets they run one by one (each report decides the next target). Growth ends early once
+        a node lies in the goal region or the tree is full.
+        """
         cfg = self.config
         extra = cfg.initial_iterations if first else 0
+        deadline = time.perf_counter() + cfg.time_per_cycle
+        budget = cfg.iterations_per_cycle + extra if cfg.budget == "iterations" else extra
         done = 0
-        if cfg.budget == "iterations":
-            for _ in range(cfg.iterations_per_cycle + extra):
-                if self._goal_node >= 0 or self.tree.full:
-                    break
+
+        def more() -> bool:
+            if self._goal_node >= 0 or self.tree.full:
+                return False
+            return done < budget or (cfg.budget == "time" and time.perf_counter() < deadline)
+
+        while more():
+            if self.guide is not None and self.guide.active:
                 self.grow_once()
                 done += 1
-        else:
-            deadline = time.perf_counter() + cfg.time_per_cycle
-            for _ in range(extra):
-                if self._goal_node >= 0 or self.tree.full:
-                    break
-                self.grow_once()
-                done += 1
-            while time.perf_counter() < deadline and self._goal_node < 0 and not self.tree.full:
-                self.grow_once()
-                done += 1
+            else:
+                n = cfg.batch_size if cfg.budget == "time" and done >= budget else min(cfg.batch_size, budget - done)
+                done += self.grow_batch(max(n, 1))
         return done
 
     def grow_once(self) -> int:
@@ -406,6 +411,35 @@ class TreePlanner:
                 sub = self._grow_subtree(x_rand)
                 if sub >= 0 and guide is not None and not guide.active:
                     self._meet_from_subtree(sub)
+        self._after_extend(new)
+        return new
+
+    def grow_batch(self, n: int) -> int:
+        """``n`` iterations of Algorithm 1's loop (no active guide), root-tree Extends batched.
+
+        Samples are drawn and routed (``findClosestTree``) one by one, sub-tree work is done at once;
+        the Extends of the samples routed to the root tree run as one vectorised
+        :meth:`extend_many`, so within a batch an Extend does not see the nodes the others add
+        (``batch_size = 1`` is the strictly sequential algorithm). Returns ``n``.
+        """
+        forest, guide = self.forest, self.guide
+        targets = []
+        for _ in range(n):
+            x_rand = self.sampler.sample(self.rng)
+            if forest is None or forest.full or self._root_is_closest(x_rand):
+                targets.append(x_rand)
+                continue
+            sub = self._grow_subtree(x_rand)
+            if sub >= 0 and guide is not None and not guide.active:
+                self._meet_from_subtree(sub)
+            if self.neural is not None:
+                self.neural.record_growth(None)
+        if targets:
+            for new in self.extend_many(np.array(targets)):
+                self._after_extend(int(new))
+        return n
+
+    def _after_extend(self, new: int) -> None:
         if new >= 0:
             if self.guide is not None and not self.guide.active:
                 self._check_meet(self.tree.states[new : new + 1, :2])
@@ -413,7 +447,6 @@ class TreePlanner:
                 self._goal_node = new
         if self.neural is not None:
             self.neural.record_growth(self.tree.states[new, :2] if new >= 0 else None)
-        return new
 
     def _root_is_closest(self, xy: np.ndarray) -> bool:
         """``findClosestTree``: True when the root tree's nearest node is at least as close as any sub-tree's."""
@@ -448,49 +481,72 @@ class TreePlanner:
             self.guide.start(sub)
 
     def extend(self, x_rand: np.ndarray) -> int:
-        """Risk-RRT Extend toward ``x_rand`` ``(2,)`` metres; returns the new node or -1.
+        """Risk-RRT Extend toward ``x_rand`` ``(2,)`` metres; returns the new node or -1 (see :meth:`extend_many`)."""
+        return int(self.extend_many(np.asarray(x_rand, float).reshape(1, 2))[0])
 
-        Nearest node by eq. 5 (below the horizon), all reachable controls propagated one ``dt``
-        (exact arcs); candidates rejected for collision along the arc (robot disc + margin vs the
-        distance field), for no free braking distance (``braking_check``), for ``P_collision`` above
-        ``risk_threshold`` at the child's timestamp, or for duplicating an existing child; the one
-        ending nearest to ``x_rand`` is added.
+    def extend_many(self, targets: np.ndarray) -> np.ndarray:
+        """Risk-RRT Extend toward each of ``targets`` ``(b, 2)`` metres, vectorised over them.
+
+        Per target: the node of least eq.-5 cost (below the horizon depth); every control of the
+        set reachable from its control (``RobotModel.control_set``) propagated one ``dt`` along the
+        exact arc; candidates rejected when an arc pose comes closer to an obstacle than the robot
+        radius + ``clearance_margin``, when braking straight ahead at ``a_max`` is not free
+        (``braking_check``), when ``P_collision`` at the child's timestamp exceeds
+        ``max(risk_threshold, P_static of the parent)``, or when the parent already has a child with
+        that control (also within the batch); the candidate ending nearest to the target is added.
+
+        Returns:
+            ``(b,)`` int64 new node indices, -1 where nothing was added.
         """
         cfg, tree = self.config, self.tree
+        b = targets.shape[0]
+        out = np.full(b, -1, dtype=np.int64)
         if tree.full:
-            return -1
-        i = tree.nearest(x_rand, cfg.w_dist, cfg.w_angle, cfg.horizon_steps)
-        if i < 0:
-            return -1
-        controls = self._control_set(tree.controls[i])
-        kids = tree.children(i)
-        if kids.size:
-            used = tree.controls[kids]
-            dup = (np.abs(controls[:, None, :] - used[None, :, :]).max(axis=2) < 1e-9).any(axis=1)
-            controls = controls[~dup]
-            if controls.shape[0] == 0:
-                return -1
-        k_cand = controls.shape[0]
-        poses = np.broadcast_to(tree.states[i], (k_cand, 3))
-        arcs = arc_points(poses, controls, cfg.dt, cfg.arc_samples)  # (K, S, 3)
-        ends = arcs[:, -1, :]
+            return out
+        cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
+        cost[:, tree.depths >= cfg.horizon_steps] = np.inf
+        parent = np.argmin(cost, axis=1)
+        live = np.isfinite(cost[np.arange(b), parent])
+        if not live.any():
+            return out
+        idx = np.flatnonzero(live)
+        parent = parent[idx]
+        controls = np.stack([self._control_set(tree.controls[i]) for i in parent])  # (b', K, 2)
+        k_cand = controls.shape[1]
+        poses = np.broadcast_to(tree.states[parent][:, None, None, :], (idx.size, k_cand, 1, 3))
+        times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+        arcs = propagate(poses, controls[:, :, None, :], times)  # (b', K, S, 3)
+        ends = arcs[:, :, -1, :]
         pts = arcs[..., :2]
         if cfg.braking_check:
-            pts = np.concatenate([pts, self._braking_points(ends, controls[:, 0])], axis=1)
+            pts = np.concatenate([pts, self._braking_points(ends, controls[..., 0])], axis=2)
         dist = self._clearance(pts)  # one lookup for arcs and braking points
-        ok = dist[:, : cfg.arc_samples].min(axis=1) >= self.clearance
+        ok = dist[..., : cfg.arc_samples].min(axis=2) >= self.clearance
         if cfg.braking_check:
-            ok &= dist[:, cfg.arc_samples :].min(axis=1) >= self.braking_clearance
-        if not ok.any():
-            return -1
-        ends, controls = ends[ok], controls[ok]
-        risk, p_static = self._candidate_risk(ends[:, :2], dist[ok, cfg.arc_samples - 1], int(tree.depths[i]) + 1)
-        ok = risk <= max(cfg.risk_threshold, float(tree.static_risks[i]))
-        if not ok.any():
-            return -1
-        ends, controls, risk, p_static = ends[ok], controls[ok], risk[ok], p_static[ok]
-        k = int(np.argmin(np.hypot(*(ends[:, :2] - x_rand).T)))
-        return tree.add(i, ends[k], controls[k], float(risk[k]), float(p_static[k]))
+            ok &= dist[..., cfg.arc_samples :].min(axis=2) >= self.braking_clearance
+        depth = np.broadcast_to((tree.depths[parent] + 1)[:, None], ok.shape)
+        risk, p_static = self._candidate_risk(ends[..., :2][ok], dist[..., cfg.arc_samples - 1][ok], depth[ok])
+        risk_full = np.full(ok.shape, np.inf)
+        risk_full[ok] = risk
+        static_full = np.zeros(ok.shape)
+        static_full[ok] = p_static
+        ok &= risk_full <= np.maximum(cfg.risk_threshold, tree.static_risks[parent])[:, None]
+        gap = np.hypot(ends[..., 0] - targets[idx, 0, None], ends[..., 1] - targets[idx, 1, None])
+        gap[~ok] = np.inf
+        taken: set[tuple[int, int]] = set()
+        for j in range(idx.size):
+            i = int(parent[j])
+            kids = tree.children(i)
+            used = tree.controls[kids]
+            for k in np.argsort(gap[j], kind="stable"):
+                if not np.isfinite(gap[j, k]):
+                    break
+                if (i, int(k)) in taken or (kids.size and (np.abs(used - controls[j, k]).max(axis=1) < 1e-9).any()):
+                    continue
+                taken.add((i, int(k)))
+                out[idx[j]] = tree.add(i, ends[j, k], controls[j, k], float(risk_full[j, k]), float(static_full[j, k]))
+                break
+        return out
 
     def _clearance(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
@@ -502,7 +558,9 @@ class TreePlanner:
         col = np.floor((xy[..., 0] - self._ox) * self._inv_res).astype(np.int64)
         row = self._h - 1 - np.floor((xy[..., 1] - self._oy) * self._inv_res).astype(np.int64)
         inside = (col >= 0) & (col < self._w) & (row >= 0) & (row < self._h)
-        return np.where(inside, self._field[np.clip(row, 0, self._h - 1), np.clip(col, 0, self._w - 1)], 0.0)
+        row = np.minimum(np.maximum(row, 0), self._h - 1)  # np.clip is slow on small arrays
+        col = np.minimum(np.maximum(col, 0), self._w - 1)
+        return np.where(inside, self._field[row, col], 0.0)
 
     def _control_set(self, control: np.ndarray) -> np.ndarray:
         """``RobotModel.control_set`` of one control, memoised (controls repeat across nodes)."""
@@ -515,27 +573,28 @@ class TreePlanner:
             self._control_cache[key] = out
         return out
 
-    def _candidate_risk(self, xy: np.ndarray, clearance: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. 3 ``(P_collision, P_static)`` of K candidates ``(K, 2)`` all at tree depth ``depth``,
-        given their distance to the nearest obstacle ``clearance`` ``(K,)`` metres."""
+    def _candidate_risk(self, xy: np.ndarray, clearance: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 3 ``(P_collision, P_static)`` of K candidates ``(K, 2)`` at tree depths ``depth``
+        ``(K,)``, given their distance to the nearest obstacle ``clearance`` ``(K,)`` metres."""
         p_static = static_risk(clearance, self.risk.robot_radius, self.risk.config.static_decay)
-        if self._means.shape[0] == 0:
+        if self._means.shape[0] == 0 or xy.shape[0] == 0:
             return p_static, p_static
-        k = min(depth, self._means.shape[1] - 1)
-        mu = np.broadcast_to(self._means[:, k][None], (xy.shape[0],) + self._means[:, k].shape)
-        sig = np.broadcast_to(self._sigmas[:, k][None], mu.shape[:2])
+        k = np.minimum(depth, self._means.shape[1] - 1)
+        mu = np.swapaxes(self._means[:, k], 0, 1)  # (K, M, 2)
+        sig = self._sigmas[:, k].T  # (K, M)
         return combine_risk(p_static, self.risk.moving(xy, mu, sig)), p_static
 
     def _braking_points(self, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``(K, 2, 2)`` points at half and full braking distance ``v^2 / (2 a_max)`` straight ahead.
+        """``(..., 2, 2)`` points at half and full braking distance ``v^2 / (2 a_max)`` straight ahead
+        of end poses ``(..., 3)`` moving at ``v`` ``(...)``.
 
         With every checked pose at clearance >= robot radius, no obstacle fits between them while
         the braking distance is at most twice the radius, so braking from the end pose stays free.
         """
         dist = np.maximum(v, 0.0) ** 2 / (2.0 * self.robot.a_max)
-        heading = np.stack([np.cos(ends[:, 2]), np.sin(ends[:, 2])], axis=1)
-        frac = np.array([0.5, 1.0])[None, :, None]
-        return ends[:, None, :2] + dist[:, None, None] * frac * heading[:, None, :]
+        heading = np.stack([np.cos(ends[..., 2]), np.sin(ends[..., 2])], axis=-1)
+        frac = np.array([0.5, 1.0])[:, None]
+        return ends[..., None, :2] + (dist[..., None, None] * frac) * heading[..., None, :]
 
     # -------------------------------------------------------------- selection
     def _select(self) -> int:
