@@ -1,14 +1,15 @@
 """Optimal grid A*: 8-connected, octile cost (1, sqrt 2), no corner cutting, clearance.
 
-Compiled with numba (``njit(cache=True)``): a pure-Python A* spends ~1 s on a 300x300 map, the
-compiled one a few milliseconds, which is what makes a 10000-map dataset a one-minute job. The
+Compiled with numba (``njit(cache=True)``): interpreted, this search loop takes ~0.3 s of CPU on
+a default 300x300 map, compiled ~1 ms, which is what makes a 10000-map dataset a one-minute job.
+The
 open list is an indexed binary heap in flat arrays (decrease-key, no duplicates, keys stored by
 heap slot for locality); ties on ``f`` go to the larger ``g`` (deeper node).
 
 Costs are exact integers inside the search: a straight step costs ``_UNIT = 2**40`` and a
 diagonal ``_DIAG = round(sqrt(2) * 2**40)``. Floating-point sums would make equal-cost paths
-differ by rounding noise, which defeats tie-breaking (on open ground A* then expands the whole
-parallelogram of optimal paths, ~5x more nodes). The integer order is the exact real order: two
+differ by rounding noise, which makes the tie-break arbitrary (on open ground every cell of the
+parallelogram of optimal paths has the optimal ``f``). The integer order is the exact real order: two
 paths of ``a`` straight and ``b`` diagonal steps have equal real cost only when ``(a, b)`` are
 equal (sqrt 2 is irrational), and for ``b < 8e5`` the accumulated rounding (``< b / 2`` units) is
 smaller than the least non-zero ``|a - a' + (b - b') sqrt 2| * 2**40``. The returned cost is the
