@@ -2,9 +2,8 @@
 
 Compiled with numba (``njit(cache=True)``): interpreted, this search loop takes ~0.3 s of CPU on
 a default 300x300 map, compiled ~1 ms, which is what makes a 10000-map dataset a one-minute job.
-The
-open list is an indexed binary heap in flat arrays (decrease-key, no duplicates, keys stored by
-heap slot for locality); ties on ``f`` go to the larger ``g`` (deeper node).
+The open list is an indexed binary heap in flat arrays (decrease-key, no duplicates, keys stored
+by heap slot for locality); ties on ``f`` go to the larger ``g`` (deeper node).
 
 Costs are exact integers inside the search: a straight step costs ``_UNIT = 2**40`` and a
 diagonal ``_DIAG = round(sqrt(2) * 2**40)``. Floating-point sums would make equal-cost paths
