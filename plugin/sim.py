@@ -177,6 +177,9 @@ class EpisodeResult:
         trajectory_length: metres travelled (exact arc length, ``sum |v| dt``).
         cycles: planning cycles run.
         compute: ``(cycles,)`` float64 wall-clock seconds of each ``step`` call.
+        compute_cpu: ``(cycles,)`` float64 CPU seconds of this process (all threads, so the
+            heuristic's background inference counts) during each ``step`` call: less sensitive
+            than wall clock to other jobs sharing the machine.
         trajectory: ``(K, 4)`` float64 ``[t, x, y, theta]`` at cycle ends (and the final instant).
         tree_sizes: ``(cycles,)`` float64 root-tree node count per cycle (nan when not reported).
         inference_count: network (or stand-in) inferences in the episode, from the planner's info.
@@ -190,6 +193,7 @@ class EpisodeResult:
     trajectory_length: float
     cycles: int
     compute: np.ndarray
+    compute_cpu: np.ndarray
     trajectory: np.ndarray
     tree_sizes: np.ndarray
     inference_count: int
@@ -216,6 +220,8 @@ class EpisodeResult:
             "compute_p95_s": float(np.percentile(comp, 95)) if comp.size else 0.0,
             "compute_max_s": float(comp.max()) if comp.size else 0.0,
             "compute_total_s": float(comp.sum()),
+            "cpu_mean_s": float(self.compute_cpu.mean()) if self.compute_cpu.size else 0.0,
+            "cpu_total_s": float(self.compute_cpu.sum()),
             "tree_size_mean": float(trees.mean()) if trees.size else None,
             "tree_size_max": float(trees.max()) if trees.size else None,
             "inference_count": self.inference_count,
@@ -326,6 +332,7 @@ def run_episode(
     substep_m = cfg.substep_m if cfg.substep_m is not None else 0.5 * min(robot.radius, occupancy_map.resolution)
 
     compute: list[float] = []
+    cpu: list[float] = []
     trees: list[float] = []
     traj: list[tuple[float, float, float, float]] = [(0.0, *start.tolist())]
     inferences = 0
@@ -342,6 +349,7 @@ def run_episode(
             trajectory_length=length,
             cycles=len(compute),
             compute=np.asarray(compute, dtype=np.float64),
+            compute_cpu=np.asarray(cpu, dtype=np.float64),
             trajectory=np.asarray(traj, dtype=np.float64),
             tree_sizes=np.asarray(trees, dtype=np.float64),
             inference_count=inferences,
@@ -370,14 +378,16 @@ def run_episode(
         if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= cfg.goal_tolerance:
             return finish(Outcome.REACHED, "", t, length, pose)
         peds = np.asarray(crowd.positions(t), dtype=np.float64).reshape(-1, 3)
-        tic = time.perf_counter()
+        tic, cpu_tic = time.perf_counter(), time.process_time()
         try:
             result = planner.step(t, pose.copy(), peds)
         except Exception as exc:
             compute.append(time.perf_counter() - tic)
+            cpu.append(time.process_time() - cpu_tic)
             return finish(Outcome.PLANNER_ERROR, f"step at t={t:.3f} s: {type(exc).__name__}: {exc}", t, length, pose)
         elapsed = time.perf_counter() - tic
         compute.append(elapsed)
+        cpu.append(time.process_time() - cpu_tic)
         last_info = dict(result.info)
         size = _info_number(last_info, _TREE_KEYS)
         trees.append(math.nan if size is None else size)

@@ -47,7 +47,8 @@ class CellStats:
     Times in seconds (simulated), lengths in metres, compute in seconds of wall clock per cycle.
     ``length_ratio`` is trajectory length over the shortest collision-free path (>= 1 up to the
     grid discretisation); ``time_ratio`` is execution time over ``shortest / v_max`` (>= 1).
-    Both are means over successful runs with a known bound.
+    Both are means over successful runs with a known bound. ``cpu_mean_s`` is CPU seconds per
+    cycle (all threads of the worker), less sensitive than wall clock to a shared machine.
     """
 
     map: str
@@ -66,6 +67,7 @@ class CellStats:
     compute_mean_s: float
     compute_p95_s: float
     compute_max_s: float
+    cpu_mean_s: float
     cycles_mean: float
     tree_size_mean: float
     inference_mean: float
@@ -143,6 +145,7 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
             compute_mean_s=_mean_std([float(r["compute_mean_s"]) for r in ran])[0],
             compute_p95_s=_mean_std([float(r["compute_p95_s"]) for r in ran])[0],
             compute_max_s=max((float(r["compute_max_s"]) for r in ran), default=math.nan),
+            cpu_mean_s=_mean_std([float(r["cpu_mean_s"]) for r in ran if "cpu_mean_s" in r])[0],
             cycles_mean=_mean_std([float(r["cycles"]) for r in recs])[0],
             tree_size_mean=_mean_std([float(r.get("tree_size_mean", math.nan)) for r in ran])[0],
             inference_mean=_mean_std([float(r.get("inference_count", 0)) for r in recs])[0],

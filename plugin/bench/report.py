@@ -36,6 +36,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "compute_mean_s",
     "compute_p95_s",
     "compute_max_s",
+    "cpu_mean_s",
     "cycles_mean",
     "tree_size_mean",
     "inference_mean",
@@ -196,8 +197,8 @@ def render_report(
 
     lines += ["## Compute per planning cycle (wall clock)", ""]
     lines += [
-        "| planner | mean (ms) | p95 (ms) | max (ms) | cycles/run | tree nodes | inferences/run |",
-        "|---|---|---|---|---|---|---|",
+        "| planner | mean (ms) | p95 (ms) | max (ms) | CPU mean (ms) | cycles/run | tree nodes | inferences/run |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     per_planner: dict[str, list[CellStats]] = defaultdict(list)
     for s in stats.values():
@@ -216,6 +217,7 @@ def render_report(
             f"| {_label(planner)} | {_num(1e3 * wmean('compute_mean_s'), '.1f')} | "
             f"{_num(1e3 * wmean('compute_p95_s'), '.1f')} | "
             f"{_num(1e3 * max(c.compute_max_s for c in cells), '.1f')} | "
+            f"{_num(1e3 * wmean('cpu_mean_s'), '.1f')} | "
             f"{_num(wmean('cycles_mean'), '.0f')} | {_num(wmean('tree_size_mean'), '.0f')} | "
             f"{_num(wmean('inference_mean'), '.1f')} |"
         )

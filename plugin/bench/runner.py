@@ -360,20 +360,34 @@ def _code_version() -> str:
 
 
 def _wall_notes(records: list[dict[str, Any]], cfg: BenchConfig, workers: int) -> list[str]:
-    """Measured wall time per run and planner, and what a full paper sweep would take."""
-    per: dict[str, list[float]] = {}
+    """Measured cost per run and planner, and what the paper's 300 px sweep would take."""
+    wall: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
     for r in records:
         if "wall_s" in r:
-            per.setdefault(r["planner"], []).append(float(r["wall_s"]) + float(r.get("setup_s", 0.0)))
-    if not per:
+            setup = float(r.get("setup_s", 0.0))
+            wall.setdefault(r["planner"], []).append(float(r["wall_s"]) + setup)
+            if "cpu_total_s" in r:
+                cpu.setdefault(r["planner"], []).append(float(r["cpu_total_s"]) + setup)
+    if not wall:
         return []
-    parts = [f"{p} {sum(v) / len(v):.1f} s" for p, v in per.items()]
-    mean_run = sum(sum(v) / len(v) for v in per.values())  # one run of every planner measured
-    full = mean_run * 100 * 3 * 4 / max(workers, 1)
+
+    def mean(v: list[float]) -> float:
+        return sum(v) / len(v)
+
     sizes = ", ".join(str(s) for s in cfg.sizes)
-    return [
-        f"mean wall clock per run at {sizes} px (episode + crowd building, measured on this machine, "
-        "possibly shared with other jobs): " + ", ".join(parts),
-        f"projection from these means: 100 runs x 3 maps x 4 crowds of the {len(per)} planner(s) above "
-        f"with {workers} worker(s) would take about {full / 3600:.1f} h",
+    notes = [
+        f"mean wall clock per run at {sizes} px (episode + crowd building; measured on this machine, "
+        "possibly shared with other jobs): " + ", ".join(f"{p} {mean(v):.1f} s" for p, v in wall.items())
     ]
+    cells = 100 * 3 * 4
+    notes.append(
+        f"projection from these wall-clock means: 100 runs x 3 maps x 4 crowds of the {len(wall)} planner(s) "
+        f"above with {workers} worker(s) would take about {sum(mean(v) for v in wall.values()) * cells / max(workers, 1) / 3600:.1f} h"
+    )
+    if cpu:
+        notes.append(
+            "mean CPU seconds per run (planning, plus crowd building): " + ", ".join(f"{p} {mean(v):.1f} s" for p, v in cpu.items())
+            + f"; the same sweep is about {sum(mean(v) for v in cpu.values()) * cells / 3600:.1f} CPU-hours"
+        )
+    return notes
