@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -121,16 +122,20 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    program = torch.onnx.export(
-        graph,
-        example,
-        dynamo=True,
-        input_names=["features", *names],
-        output_names=["prob"],
-        dynamic_shapes=({0: batch}, tuple({0: batch} for _ in names)),  # (features, *indices)
-        opset_version=int(cfg.opset),
-        optimize=True,
-    )
+    with warnings.catch_warnings():
+        # one shared batch Dim for every input: the exporter notes that it renames nothing
+        warnings.filterwarnings("ignore", message=".*axis name: batch will not be used.*")
+        warnings.filterwarnings("ignore", category=FutureWarning)
+        program = torch.onnx.export(
+            graph,
+            example,
+            dynamo=True,
+            input_names=["features", *names],
+            output_names=["prob"],
+            dynamic_shapes=({0: batch}, tuple({0: batch} for _ in names)),  # (features, *indices)
+            opset_version=int(cfg.opset),
+            optimize=True,
+        )
     if program is None:
         raise RuntimeError("torch.onnx.export returned no program")
     proto = program.model_proto

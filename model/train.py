@@ -259,6 +259,16 @@ def _resume_path(cfg: DictConfig, out_dir: Path) -> Path | None:
     return path
 
 
+def _truncate_metrics(path: Path, last_epoch: int) -> None:
+    """Keep the metrics lines of epochs ``<= last_epoch`` (those after the resumed checkpoint are redone)."""
+    if not path.is_file():
+        return
+    kept = [line for line in path.read_text().splitlines() if line.strip() and json.loads(line)["epoch"] <= last_epoch]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(line + "\n" for line in kept))
+    os.replace(tmp, path)
+
+
 def _plain_cfg(cfg: DictConfig) -> dict[str, Any]:
     return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
 
@@ -354,6 +364,8 @@ def _train(
         out_dir.mkdir(parents=True, exist_ok=True)
         if resume_ckpt is None:
             (out_dir / "metrics.jsonl").unlink(missing_ok=True)
+        else:
+            _truncate_metrics(out_dir / "metrics.jsonl", start_epoch)
         (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
         print(
             f"training {count_parameters(model)} parameters on {env.device} x{env.world}, "
@@ -437,11 +449,12 @@ def _train(
                 "rng_torch": torch.stack(rng_states) if env.world > 1 else rng_states[0],
                 "rng_cuda": torch.cuda.get_rng_state() if env.device.type == "cuda" else None,
             }
-            save_atomic(payload, out_dir / "last.pt")
-            if improved:
-                save_atomic(payload, out_dir / "best.pt")
+            # metrics line first: a crash in between leaves a line that resume drops and redoes
             with open(out_dir / "metrics.jsonl", "a") as handle:
                 handle.write(json.dumps(record) + "\n")
+            if improved:
+                save_atomic(payload, out_dir / "best.pt")
+            save_atomic(payload, out_dir / "last.pt")
             print(
                 f"epoch {epoch}: train_loss {record['train_loss']:.4f} val_loss {record['val_loss']:.4f} "
                 f"val_iou {record['val_iou']:.4f} ({record['clouds_per_s']:.1f} clouds/s)",
