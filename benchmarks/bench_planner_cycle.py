@@ -52,12 +52,13 @@ def run_cycles(
     reset_s = time.perf_counter() - t_reset
     dt = planner.config.dt
     pose, t = sc.start_pose.copy(), 0.0
-    compute, iters, sizes, statuses = [], [], [], []
+    compute, cpu, iters, sizes, statuses = [], [], [], [], []
     for _ in range(cycles):
         peds = people.positions(t)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = planner.step(t, pose, peds)
         compute.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         iters.append(res.info.get("iterations", 0))
         sizes.append(res.info.get("tree_size", 0))
         statuses.append(res.status.value)
@@ -71,6 +72,7 @@ def run_cycles(
         "reset_s": reset_s,
         "first_s": compute[0],
         "compute_s": compute[1:],
+        "cpu_s": cpu[1:],
         "iterations": iters[1:],
         "tree_size": sizes[1:],
         "statuses": statuses,
@@ -79,11 +81,22 @@ def run_cycles(
     }
 
 
+def reference_us() -> float:
+    """Wall-clock microseconds of a tiny numpy op now: a load indicator printed with the figures."""
+    a = np.ones((25, 6))
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        a + 1.0
+    return (time.perf_counter() - t0) / 2000 * 1e6
+
+
 def summarise(r: dict[str, Any]) -> dict[str, float]:
     c = np.asarray(r["compute_s"]) * 1e3
+    cpu = np.asarray(r["cpu_s"]) * 1e3
     it = np.asarray(r["iterations"], dtype=float)
     return {
         "mean_ms": float(c.mean()),
+        "cpu_ms": float(cpu.mean()),
         "p50_ms": float(np.percentile(c, 50)),
         "p95_ms": float(np.percentile(c, 95)),
         "max_ms": float(c.max()),
@@ -111,33 +124,34 @@ def main() -> None:
     raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": []}
 
     print(f"## Compute per cycle: {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, seed {args.seed}\n")
-    print("| planner | mean ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core)\n")
+    print("| planner | mean ms | CPU ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in tqdm(args.planners, desc="planners", leave=False):
         r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed)
         raw["main"].append(r)
         s = summarise(r)
         print(
-            f"| {name} | {s['mean_ms']:.1f} | {s['p50_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | "
+            f"| {name} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p50_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | "
             f"{s['pct_dt']:.0f}% | {s['first_ms']:.0f} | {s['reset_ms']:.0f} | {s['tree']:.0f} | {s['iters']:.0f} | {s['us_per_iter']:.0f} |"
         )
     for name in args.scaling:
         print(f"\n## {name}: growth budget (tree size), {args.crowd}\n")
-        print("| iterations/cycle | tree nodes | mean ms | p95 ms | us/iteration |")
-        print("|---|---|---|---|---|")
+        print("| iterations/cycle | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
+        print("|---|---|---|---|---|---|")
         for b in tqdm(args.budgets, desc=f"{name} budgets", leave=False):
             r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, {"iterations_per_cycle": b})
             raw["budget"].append({"budget": b, **r})
             s = summarise(r)
-            print(f"| {b} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
+            print(f"| {b} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
         print(f"\n## {name}: number of people (default budget)\n")
-        print("| crowd | people | tree nodes | mean ms | p95 ms | us/iteration |")
-        print("|---|---|---|---|---|---|")
+        print("| crowd | people | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
+        print("|---|---|---|---|---|---|---|")
         for crowd in tqdm(("static", "dynamic1", "dynamic2", "dynamic3"), desc=f"{name} crowds", leave=False):
             r = run_cycles(name, args.map, args.size, crowd, args.cycles, args.seed)
             raw["people"].append({"crowd": crowd, **r})
             s = summarise(r)
-            print(f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
+            print(f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(raw, fh)

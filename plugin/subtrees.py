@@ -84,9 +84,16 @@ class SubTreeForest:
         self._grid = np.full(self._grid_shape, -1, dtype=np.int64)
         self._grid_max = np.array([self._grid_shape[1] - 1, self._grid_shape[0] - 1])
         self.merges = 0
+        self._inflated = occupancy_map.free & (occupancy_map.distance_field_m >= self.radius)
         self._new_node(np.asarray(goal_xy, float), -1, self._fresh_label())
 
     # ------------------------------------------------------------- internals
+    def _node_free(self, xy: np.ndarray) -> bool:
+        """The cell of ``xy`` is free with clearance >= the robot radius (cheap lookup)."""
+        c = self.map.world_to_cell(xy)
+        h, w = self._inflated.shape
+        return bool(0 <= c[0] < w and 0 <= c[1] < h and self._inflated[c[1], c[0]])
+
     def _fresh_label(self) -> int:
         self._next_label += 1
         return self._next_label - 1
@@ -230,7 +237,7 @@ class SubTreeForest:
     def multi_search(self, xy: np.ndarray) -> SearchAction:
         """Algorithm 3 ``multiSearch``: extend, merge or seed sub-trees with the sample ``xy``."""
         xy = np.asarray(xy, float)
-        if self.full or not bool(self.map.is_free_m(xy, self.radius)):
+        if self.full or not self._node_free(xy):
             return SearchAction.REJECTED
         near = self.near_trees(xy)
         if not near:
