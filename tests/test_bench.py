@@ -35,7 +35,7 @@ TINY = [
     ],
 ]
 
-WALL_FIELDS = {"wall_s", "setup_s", "compute_mean_s", "compute_p95_s", "compute_max_s", "compute_total_s"}
+WALL_FIELDS = {"wall_s", "setup_s", "compute_mean_s", "compute_p95_s", "compute_max_s", "compute_total_s", "cpu_mean_s", "cpu_total_s"}
 
 
 def composed(conf_dir: Path, out_dir: Path, *overrides: str) -> dict:
