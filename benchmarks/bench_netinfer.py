@@ -7,7 +7,9 @@ Runs in a process without torch (checked at the end). Maps are the training dist
 
 Prints a markdown table of medians (ms) per stage: ``featurise`` (sampling + features),
 ``indices`` (``compute_indices``), ``ort`` (``session.run``), ``bfs``, ``total`` (wall time of the
-whole :func:`plugin.region.net_infer` call), for one network pass (``max_iter=1``), for the full
+whole :func:`plugin.region.net_infer` call), ``total_cpu`` (CPU time of this thread for the same
+call: on a shared machine it is much less inflated by other processes than wall time; onnxruntime
+with one intra-op thread runs on the calling thread), for one network pass (``max_iter=1``), for the full
 iterative call (``--max-iter``) and for one pass whose region is the *label* region (points within
 ``label_radius`` of the A* path, as in the data set): the network still runs (its cost is paid)
 but BFS gets the region a perfect model would give, so the row is the cost of one netInfer of a
@@ -36,7 +38,7 @@ from plugin.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, NeuralHeu
 from plugin.occupancy import OccupancyMap
 from plugin.region import net_infer
 
-STAGES = ("featurise", "indices", "ort", "bfs", "total")
+STAGES = ("featurise", "indices", "ort", "bfs", "total", "total_cpu")
 
 
 def default_model() -> Path:
@@ -92,6 +94,7 @@ def time_net_infer(
             return labels
 
         before = model.stats()
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         region = net_infer(
             predict, free, start, goal,
@@ -99,12 +102,14 @@ def time_net_infer(
             link_radius_px=DEFAULT_LINK_RADIUS_PX, rng=np.random.default_rng([seed, k]), clearance=clearance,
         )
         total = time.perf_counter() - t0 - labelling[0]
+        total_cpu = time.thread_time() - c0 - labelling[0]
         after = model.stats()
         rows["featurise"].append(region.timings["featurise"])
         rows["indices"].append(after["indices_s"] - before["indices_s"])
         rows["ort"].append(after["ort_s"] - before["ort_s"])
         rows["bfs"].append(region.timings["bfs"])
         rows["total"].append(total)
+        rows["total_cpu"].append(total_cpu)
         rows["iterations"].append(region.iterations)
         rows["connected"].append(float(region.connected))
         rows["region"].append(float(region.mask.mean()))
