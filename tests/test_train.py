@@ -73,7 +73,7 @@ def test_sigkill_then_resume_matches_uninterrupted_run(repo_root: Path, conf_dir
     metrics = out / "metrics.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if metrics.is_file() and metrics.read_text().count("\n") >= 1:
+        if (out / "last.pt").is_file():  # epoch 1 finished
             break
         time.sleep(0.005)
     proc.send_signal(signal.SIGKILL)
