@@ -154,17 +154,20 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
     try:
         info = dataset_info(ds)
         limits = {"train": cfg.get("max_train_samples"), "val": cfg.get("max_val_samples")}
-        sets: dict[str, CloudSet] = {}
-        for split in SPLITS:
+        counts: dict[str, int] = {}
+        for split in SPLITS:  # every check before any (minutes-long) pre-pass
             rows = ds.indices(split)
             if rows.size == 0:
                 raise DataError(f"dataset {cfg.dataset!r} has no {split!r} split (0 samples)")
-            count = rows.size if limits[split] is None else min(rows.size, limits[split])
-            if split == "train" and cfg.batch_size * env.world > count:
-                raise DataError(
-                    f"batch_size={cfg.batch_size} x {env.world} process(es) exceeds the {count} clouds of "
-                    f"the 'train' split"
-                )
+            counts[split] = int(rows.size if limits[split] is None else min(rows.size, limits[split]))
+        if cfg.batch_size * env.world > counts["train"]:
+            raise DataError(
+                f"batch_size={cfg.batch_size} x {env.world} process(es) exceeds the {counts['train']} clouds of "
+                f"the 'train' split"
+            )
+        sets: dict[str, CloudSet] = {}
+        for split in SPLITS:
+            count = counts[split]
             arrays = ds.load_split(split, in_memory=False)
             positions = np.arange(count)[env.rank :: env.world]
             small = {name: np.asarray(arrays[name]) for name in ("points", "labels", "start", "goal")}
