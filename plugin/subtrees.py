@@ -1,9 +1,9 @@
 """Position-space sub-trees of Multi-Risk-RRT / NAMR-RRT (paper Algorithms 3-4) and Bi-Risk-RRT's goal tree.
 
 Sub-trees live in the static map only (pedestrians are transient; the root tree handles them):
-their nodes are ``(x, y)`` metres whose robot disc is free, their edges straight segments checked
-with :meth:`plugin.occupancy.OccupancyMap.segment_free_m`. A goal sub-tree rooted at the goal
-exists from the start.
+their nodes are ``(x, y)`` metres in cells whose centre has clearance >= the robot radius, their
+edges straight segments whose cells (sampled every half cell) all pass that test, a cheap lookup
+in the inflated grid. A goal sub-tree rooted at the goal exists from the start.
 
 * :class:`SubTreeForest` holds every sub-tree in one set of arrays (node positions, parent, tree
   label, alive flag) and implements ``multiSearch`` (Algorithm 3: a sample near exactly one
@@ -46,7 +46,7 @@ class SubTreeForest:
         goal_xy: ``(2,)`` metres; node 0 is the goal, root of the goal sub-tree (label 0).
         robot_radius: metres; nodes and edges keep this clearance.
         connect_radius: metres; a sample is "near" a sub-tree when that sub-tree has a node within
-            this distance joined to it by a free straight segment.
+            this distance joined to it by a free straight segment (see the module docstring).
         meet_radius: metres; ``Meet`` holds when a root-tree node is this close to a sub-tree node.
         max_nodes: cap on the number of nodes (dead ones included); samples beyond it are rejected.
     """
@@ -93,6 +93,21 @@ class SubTreeForest:
         c = self.map.world_to_cell(xy)
         h, w = self._inflated.shape
         return bool(0 <= c[0] < w and 0 <= c[1] < h and self._inflated[c[1], c[0]])
+
+    def _segments_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(K,)`` bool: every cell along ``a[k] -> b`` (sampled each half cell) passes :meth:`_node_free`.
+
+        Args:
+            a: ``(K, 2)`` metres; b: ``(2,)`` metres.
+        """
+        length = np.hypot(a[:, 0] - b[0], a[:, 1] - b[1])
+        n = max(int(np.ceil(float(length.max(initial=0.0)) / (0.5 * self.map.resolution))) + 1, 2)
+        t = np.linspace(0.0, 1.0, n)[None, :, None]
+        cells = self.map.world_to_cell(a[:, None, :] + t * (b - a)[:, None, :])
+        h, w = self._inflated.shape
+        inside = (cells[..., 0] >= 0) & (cells[..., 0] < w) & (cells[..., 1] >= 0) & (cells[..., 1] < h)
+        ok = self._inflated[np.minimum(np.maximum(cells[..., 1], 0), h - 1), np.minimum(np.maximum(cells[..., 0], 0), w - 1)]
+        return (ok & inside).all(axis=1)
 
     def _fresh_label(self) -> int:
         self._next_label += 1
@@ -183,7 +198,7 @@ class SubTreeForest:
         idx, d = idx[close], d[close]
         if idx.size == 0:
             return {}
-        ok = self.map.segment_free_m(self._pos[idx], np.broadcast_to(xy, (idx.size, 2)), self.radius)
+        ok = self._segments_free(self._pos[idx], xy)
         idx, d = idx[ok], d[ok]
         out: dict[int, int] = {}
         for k in np.argsort(d, kind="stable"):
@@ -281,7 +296,7 @@ class SubTreeForest:
         k = int(np.argmin(d))
         near = self._pos[idx[k]]
         new = xy if d[k] <= step else near + (xy - near) * (step / d[k])
-        if d[k] < 1e-9 or not bool(self.map.segment_free_m(near, new, self.radius)):
+        if d[k] < 1e-9 or not bool(self._segments_free(near[None, :], new)[0]):
             return -1
         return self._new_node(new, int(idx[k]), self.goal_label)
 

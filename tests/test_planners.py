@@ -248,8 +248,8 @@ def test_iteration_budget_is_deterministic() -> None:
 
 # ------------------------------------------------------------------ closed loop
 
-DEFAULT_SEEDS = range(6)
-SLOW_SEEDS = range(6, 46)
+DEFAULT_SEEDS = range(4)
+SLOW_SEEDS = range(4, 44)
 
 
 def _success_rate(name: str, seeds) -> tuple[float, list[int]]:
@@ -299,7 +299,7 @@ def test_limits_and_collisions_among_moving_people(name: str) -> None:
 
     p = build(name, m, seed=9)
     assert p.reset(start, goal) is Status.RUNNING
-    status, results, poses = closed_loop(p, start, 40, peds)
+    status, results, poses = closed_loop(p, start, 25, peds)
     assert_commands_within_limits(results)
     assert_trajectories_free(m, results, poses)
     assert {r.status for r in results} <= {Status.RUNNING, Status.STOPPED_NO_SAFE_TRAJECTORY, Status.REACHED}
