@@ -12,7 +12,7 @@ how the cycle time grows with the per-cycle budget (tree size) and the number of
 
     .venv/bin/python benchmarks/bench_planner_cycle.py                 # all planners, defaults
     .venv/bin/python benchmarks/bench_planner_cycle.py --cycles 60 --scaling risk_rrt namr_rrt
-    .venv/bin/python benchmarks/bench_planner_cycle.py --json out.json
+    .venv/bin/python benchmarks/bench_planner_cycle.py --time-budget 0.04 --json out.json
 """
 
 from __future__ import annotations
@@ -119,9 +119,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scaling", nargs="*", default=[], choices=PLANNER_NAMES, help="planners for the scaling tables")
     ap.add_argument("--budgets", nargs="+", type=int, default=[50, 150, 400, 1000])
+    ap.add_argument("--time-budget", type=float, default=None, help="also run every planner with budget=time and this many seconds per cycle")
     ap.add_argument("--json", default=None, help="write every raw result here")
     args = ap.parse_args()
-    raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": []}
+    raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": [], "time": []}
 
     print(f"## Compute per cycle: {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, seed {args.seed}\n")
     print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core)\n")
@@ -135,6 +136,16 @@ def main() -> None:
             f"| {name} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p50_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | "
             f"{s['pct_dt']:.0f}% | {s['first_ms']:.0f} | {s['reset_ms']:.0f} | {s['tree']:.0f} | {s['iters']:.0f} | {s['us_per_iter']:.0f} |"
         )
+    if args.time_budget is not None:
+        print(f"\n## budget=time, time_per_cycle={args.time_budget} s\n")
+        print("| planner | mean ms | CPU ms | p95 ms | max ms | iterations/cycle | tree nodes |")
+        print("|---|---|---|---|---|---|---|")
+        for name in tqdm(args.planners, desc="time budget", leave=False):
+            cfg = {"budget": "time", "time_per_cycle": args.time_budget}
+            r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, cfg)
+            raw["time"].append(r)
+            s = summarise(r)
+            print(f"| {name} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | {s['iters']:.0f} | {s['tree']:.0f} |")
     for name in args.scaling:
         print(f"\n## {name}: growth budget (tree size), {args.crowd}\n")
         print("| iterations/cycle | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")

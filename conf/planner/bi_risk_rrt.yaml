@@ -6,7 +6,7 @@ horizon_steps: 30  # N: deepest tree level; the crowd is predicted to now + N*dt
 max_nodes: 3000  # cap on root-tree nodes [2, 1e+06]
 budget: iterations  # per-cycle growth budget kind {iterations, time}
 iterations_per_cycle: 150  # growth iterations per step (budget=iterations) [0, 1e+06]
-time_per_cycle: 0.04  # wall-clock growth seconds per step (budget=time) [0, 60]
+time_per_cycle: 0.04  # wall-clock seconds per step, growth included (budget=time) [0, 60]
 batch_size: 16  # growth iterations whose root-tree Extends are vectorised together (1 = sequential) [1, 4096]
 initial_iterations: 600  # extra growth iterations at the first step after reset [0, 1e+07]
 goal_bias: 0.05  # probability of sampling the goal itself [0, 1]

@@ -56,7 +56,7 @@ class RiskRRTConfig:
     max_nodes: int = _f(3000, 2, 1_000_000, "cap on root-tree nodes")
     budget: str = _f("iterations", doc="per-cycle growth budget kind", choices=("iterations", "time"))
     iterations_per_cycle: int = _f(150, 0, 1_000_000, "growth iterations per step (budget=iterations)")
-    time_per_cycle: float = _f(0.04, 0.0, 60.0, "wall-clock growth seconds per step (budget=time)")
+    time_per_cycle: float = _f(0.04, 0.0, 60.0, "wall-clock seconds per step, growth included (budget=time)")
     batch_size: int = _f(16, 1, 4096, "growth iterations whose root-tree Extends are vectorised together (1 = sequential)")
     initial_iterations: int = _f(600, 0, 10_000_000, "extra growth iterations at the first step after reset")
     goal_bias: float = _f(0.05, 0.0, 1.0, "probability of sampling the goal itself")

@@ -259,7 +259,7 @@ class TreePlanner:
             self.neural.update_frontier(self.tree.states[:, :2])
         if self.guide is not None and not self.guide.active:
             self._check_meet(self.tree.states[:, :2])
-        info["iterations"] = self._grow(self._cycle == 0)
+        info["iterations"] = self._grow(self._cycle == 0, t_start)
         self._cycle += 1
         best = self._select()
         if best < 0:
@@ -365,8 +365,11 @@ class TreePlanner:
         return i if d[i] <= self.config.goal_tolerance else -1
 
     # ----------------------------------------------------------------- growth
-    def _grow(self, first: bool) -> int:
+    def _grow(self, first: bool, t_start: float) -> int:
         """Grow for the cycle's budget; returns the number of growth iterations done.
+
+        ``budget: time`` grows until ``time_per_cycle`` seconds after ``t_start`` (the start of the
+        step, so the whole step takes about that long), after the ``initial_iterations`` if any.
 
         Iterations run in chunks of ``batch_size`` (see :meth:`grow_batch`); while the sub-tree guide
         has targets they run one by one (each report decides the next target). Growth ends early once
@@ -374,7 +377,7 @@ class TreePlanner:
         """
         cfg = self.config
         extra = cfg.initial_iterations if first else 0
-        deadline = time.perf_counter() + cfg.time_per_cycle
+        deadline = t_start + cfg.time_per_cycle
         budget = cfg.iterations_per_cycle + extra if cfg.budget == "iterations" else extra
         done = 0
 
