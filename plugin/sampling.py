@@ -17,12 +17,17 @@ knows ONNX exists.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from plugin.interfaces import PositionSampler, RegionHeuristic, RegionResult
 from plugin.occupancy import OccupancyMap
 
-__all__ = ["AdaptiveBias", "GoalBiasSampler", "NeuralGuide", "RegionSampler", "UniformSampler"]
+#: Most bias values kept in :attr:`NeuralGuide.bias_history`.
+HISTORY_LIMIT = 100_000
+
+__all__ = ["HISTORY_LIMIT", "AdaptiveBias", "GoalBiasSampler", "NeuralGuide", "RegionSampler", "UniformSampler"]
 
 
 class UniformSampler:
@@ -153,7 +158,8 @@ class NeuralGuide:
 
     Attributes:
         inference_count: ``infer`` + ``request`` calls made.
-        bias_history: the bias after each :meth:`record_growth` (for pictures and tests).
+        bias_history: the bias after each :meth:`record_growth` (for pictures and tests; the
+            newest :data:`HISTORY_LIMIT` values).
     """
 
     def __init__(
@@ -184,7 +190,7 @@ class NeuralGuide:
         self.waypoint_radius = float(waypoint_radius)
         self.bias_state = AdaptiveBias(decay, floor, patience)
         self.inference_count = 0
-        self.bias_history: list[float] = []
+        self.bias_history: deque[float] = deque(maxlen=HISTORY_LIMIT)
         self.result: RegionResult | None = None
         self.region: RegionSampler | None = None
         self.waypoints = self.goal[None, :].copy()
@@ -204,7 +210,7 @@ class NeuralGuide:
         res = self.heuristic.infer(np.asarray(from_xy, float), self.goal)
         self.inference_count += 1
         self.bias_state = AdaptiveBias(self.bias_state.decay, self.bias_state.floor, self.bias_state.patience)
-        self.bias_history = []
+        self.bias_history.clear()
         self._apply(res)
 
     def _apply(self, res: RegionResult) -> None:

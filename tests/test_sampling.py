@@ -120,7 +120,7 @@ def test_neural_guide_bias_decays_without_progress_and_progress_stops_it() -> No
     assert g.bias == 0.25
     g.record_growth(np.array([3.0, 0.1]))  # jumps to waypoint 2
     assert g.frontier == 2
-    assert g.bias_history == [1.0, 0.5, 0.5, 0.5, 0.25, 0.25]
+    assert list(g.bias_history) == [1.0, 0.5, 0.5, 0.5, 0.25, 0.25]
 
 
 def test_neural_guide_samples_the_region_with_probability_bias() -> None:
@@ -151,7 +151,7 @@ def test_fixed_guide_never_adapts() -> None:
     g, h = _guide(adaptive=False)
     for _ in range(10):
         g.record_growth(None)
-    assert g.bias == 0.5 and g.bias_history == []
+    assert g.bias == 0.5 and len(g.bias_history) == 0
     assert not g.observe_robot(np.array([1.0, 0.0])) and h.requests == [] and g.inference_count == 1
 
 
