@@ -31,14 +31,16 @@ from plugin.pointnet_indices import compute_indices  # noqa: E402
 def exported(conf_dir: Path, tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """``(onnx_path, checkpoint_path)`` of a one-epoch tiny model."""
     out = tmp_path_factory.mktemp("export")
+    run, onnx_path = out / "run", out / "tiny.onnx"
     with initialize_config_dir(str(conf_dir), version_base="1.3"):
-        train_cfg = compose("train", overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={out / 'run'}", "epochs=1"])
+        train_cfg = compose("train", overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={run}", "epochs=1"])
         export_cfg = compose(
-            "export", overrides=[f"checkpoint={out / 'run' / 'last.pt'}", f"out={out / 'tiny.onnx'}", f"dataset={tiny_dataset}"]
+            "export",
+            overrides=[f"checkpoint={run / 'last.pt'}", f"out={onnx_path}", f"dataset={tiny_dataset}", "parity_samples=2"],
         )
     train(train_cfg)
     export_mod.export(export_cfg)
-    return out / "tiny.onnx", out / "run" / "last.pt"
+    return onnx_path, run / "last.pt"
 
 
 def test_exported_metadata_matches_the_checkpoint(exported: tuple[Path, Path], tiny_dataset: Path) -> None:
