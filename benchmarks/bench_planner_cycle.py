@@ -13,6 +13,7 @@ how the cycle time grows with the per-cycle budget (tree size) and the number of
     .venv/bin/python benchmarks/bench_planner_cycle.py                 # all planners, defaults
     .venv/bin/python benchmarks/bench_planner_cycle.py --cycles 60 --scaling risk_rrt namr_rrt
     .venv/bin/python benchmarks/bench_planner_cycle.py --time-budget 0.04 --json out.json
+    .venv/bin/python benchmarks/bench_planner_cycle.py --cycles 2 --episodes 0 1   # full episodes, contacts
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ def run_cycles(
     dt = planner.config.dt
     pose, t = sc.start_pose.copy(), 0.0
     compute, cpu, iters, sizes, statuses = [], [], [], [], []
+    contact = robot.radius + planner.crowd.radius
+    contacts = contacts_moving = 0
     for _ in range(cycles):
         peds = people.positions(t)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -66,7 +69,14 @@ def run_cycles(
             break
         pose = propagate(pose, np.array(res.command), dt)
         t += dt
+        after = people.positions(t)
+        if len(after) and np.min(np.hypot(after[:, 1] - pose[0], after[:, 2] - pose[1])) < contact:
+            contacts += 1
+            contacts_moving += abs(res.command[0]) > 0.05
     return {
+        "sim_time_s": t,
+        "contacts": contacts,
+        "contacts_moving": contacts_moving,
         "planner": name,
         "dt": dt,
         "reset_s": reset_s,
@@ -120,9 +130,10 @@ def main() -> None:
     ap.add_argument("--scaling", nargs="*", default=[], choices=PLANNER_NAMES, help="planners for the scaling tables")
     ap.add_argument("--budgets", nargs="+", type=int, default=[50, 150, 400, 1000])
     ap.add_argument("--time-budget", type=float, default=None, help="also run every planner with budget=time and this many seconds per cycle")
+    ap.add_argument("--episodes", nargs="*", type=int, default=[], help="also run full episodes (<= 1000 cycles) for these seeds")
     ap.add_argument("--json", default=None, help="write every raw result here")
     args = ap.parse_args()
-    raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": [], "time": []}
+    raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": [], "time": [], "episodes": []}
 
     print(f"## Compute per cycle: {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, seed {args.seed}\n")
     print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core)\n")
@@ -163,6 +174,16 @@ def main() -> None:
             raw["people"].append({"crowd": crowd, **r})
             s = summarise(r)
             print(f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
+    if args.episodes:
+        print(f"\n## Full episodes: {args.map} {args.size} px, {args.crowd} (contact = centres closer than robot + person radius)\n")
+        print("| planner | seed | status | simulated s | cycles in contact | of which moving | mean CPU ms |")
+        print("|---|---|---|---|---|---|---|")
+        for name in tqdm(args.planners, desc="episodes", leave=False):
+            for seed in args.episodes:
+                r = run_cycles(name, args.map, args.size, args.crowd, 1000, seed)
+                raw["episodes"].append({"seed": seed, **r})
+                s = summarise(r)
+                print(f"| {name} | {seed} | {r['statuses'][-1]} | {r['sim_time_s']:.1f} | {r['contacts']} | {r['contacts_moving']} | {s['cpu_ms']:.1f} |")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(raw, fh)

@@ -13,11 +13,12 @@ root tree toward the current target; otherwise draw ``x_rand`` from the sampler,
 ``findClosestTree`` (nearest node by Euclidean distance) pick the root tree (``riskGrow`` = Extend)
 or a sub-tree (``multiSearch``, or the goal-tree RRT step), then test ``Meet`` for the new node.
 
-Extend (Risk-RRT, :meth:`TreePlanner.extend`): the node of least eq.-5 cost to ``x_rand`` (below
-the horizon depth), every control of the reachable set (``RobotModel.control_set``) propagated
-one ``dt`` along exact arcs; candidates whose arc poses come closer to an obstacle than the robot
-radius (+ margin), that cannot brake to a stop in free space, or whose ``P_collision`` at their
-timestamp exceeds ``risk_threshold`` are rejected; the one ending closest to ``x_rand`` is added.
+Extend (Risk-RRT, :meth:`TreePlanner.extend_many`, vectorised over a batch of targets): the node
+of least eq.-5 cost to ``x_rand`` (below the horizon depth), every control of the reachable set
+(``RobotModel.control_set``) propagated one ``dt`` along exact arcs; candidates whose arc poses
+come closer to an obstacle than the robot radius (+ margin), that cannot brake to a stop inside
+the safe set, whose ``P_collision`` at their timestamp exceeds ``max(risk_threshold, parent's
+P_static)``, or that duplicate a child are rejected; the one ending closest to ``x_rand`` is added.
 """
 
 from __future__ import annotations
