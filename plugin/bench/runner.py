@@ -64,13 +64,14 @@ class BenchResult:
 
 
 def enumerate_jobs(cfg: BenchConfig) -> list[Job]:
-    """Every run of the sweep, grouped by ``(size, map, crowd, run)`` then planner."""
+    """Every run of the sweep, run index outermost (so a partial sweep covers every cell evenly),
+    then size, map, crowd and planner."""
     return [
         Job(m, s, c, r, p)
+        for r in range(cfg.runs)
         for s in cfg.sizes
         for m in cfg.maps
         for c in cfg.crowds
-        for r in range(cfg.runs)
         for p in cfg.planners
     ]
 
