@@ -120,12 +120,12 @@ class TreePlanner:
         self._h, self._w = occupancy_map.shape
         self._ox, self._oy = occupancy_map.origin
         self._inv_res = 1.0 / occupancy_map.resolution
-        self._uniform = UniformSampler(occupancy_map, robot.radius)
+        self._uniform_sampler: UniformSampler | None = None  # built at the first RUNNING reset
         self.tree = TimeTree(config.dt, config.max_nodes)
         self.forest: SubTreeForest | None = None
         self.guide: SubTreeGuide | None = None
         self.neural: NeuralGuide | None = None
-        self.sampler: PositionSampler = self._uniform
+        self.sampler: PositionSampler | None = None
         self.goal = np.zeros(2)
         self.status: Status | None = None
         self._cycle = 0
@@ -159,7 +159,7 @@ class TreePlanner:
         self._goal_node = -1
         self.crowd.reset()
         self.forest, self.guide, self.neural = None, None, None
-        self.sampler = self._uniform
+        self.sampler = None
         start[2] = float(wrap_angle(start[2]))
         self.tree.reset(start, np.zeros(2), 0.0)
         if not bool(self.map.is_free_m(start[:2], r)):
@@ -178,6 +178,13 @@ class TreePlanner:
                 self._goal_distance = None
             self._setup_parts(start[:2])
         return self.status
+
+    @property
+    def _uniform(self) -> UniformSampler:
+        """The whole-free-map sampler (a map with no cell fitting the robot never gets RUNNING)."""
+        if self._uniform_sampler is None:
+            self._uniform_sampler = UniformSampler(self.map, self.robot.radius)
+        return self._uniform_sampler
 
     def _setup_parts(self, start_xy: np.ndarray) -> None:
         cfg = self.config
@@ -407,6 +414,7 @@ class TreePlanner:
             d = float(np.hypot(*(self.tree.states[new, :2] - target))) if new >= 0 else np.inf
             guide.report(d)
         else:
+            assert self.sampler is not None
             x_rand = self.sampler.sample(self.rng)
             if forest is None or forest.full or self._root_is_closest(x_rand):
                 # a full forest cannot take the sample: the root tree grows instead
@@ -428,6 +436,7 @@ class TreePlanner:
         """
         forest, guide = self.forest, self.guide
         targets = []
+        assert self.sampler is not None
         for _ in range(n):
             x_rand = self.sampler.sample(self.rng)
             if forest is None or forest.full or self._root_is_closest(x_rand):
