@@ -399,12 +399,17 @@ class RouteNetwork:
         self._routes: dict[tuple[int, int], np.ndarray] = {}
 
     def route(self, i: int, j: int) -> np.ndarray:
-        """``(K, 2)`` metres from anchor ``i`` to anchor ``j`` (read-only, memoised)."""
+        """``(K, 2)`` metres from anchor ``i`` to anchor ``j`` (read-only, memoised).
+
+        Always searched from the lower to the higher index (and reversed for the other way), so
+        the memo cannot make a route depend on which direction was asked for first.
+        """
         if (i, j) not in self._routes:
-            path = self.router.route(self.anchor_nodes[i], self.anchor_nodes[j])
+            lo, hi = min(i, j), max(i, j)
+            path = self.router.route(self.anchor_nodes[lo], self.anchor_nodes[hi])
             path.flags.writeable = False
-            self._routes[i, j] = path
-            self._routes[j, i] = path[::-1]
+            self._routes[lo, hi] = path
+            self._routes[hi, lo] = path[::-1]
         return self._routes[i, j]
 
 

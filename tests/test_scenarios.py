@@ -214,3 +214,16 @@ def test_scenario_is_frozen() -> None:
     assert isinstance(sc, Scenario)
     with pytest.raises(AttributeError):
         sc.size = 500  # type: ignore[misc]
+
+
+def test_crowd_does_not_depend_on_what_was_built_before():
+    from plugin.scenarios import clear_route_cache, make_crowd, make_scenario
+
+    scenario = make_scenario("map1", 300)
+    clear_route_cache()
+    alone = make_crowd("dynamic3", scenario, seed=1).positions_at(np.linspace(0, 120, 25))
+    clear_route_cache()
+    make_crowd("dynamic3", scenario, seed=0)
+    after = make_crowd("dynamic3", scenario, seed=1).positions_at(np.linspace(0, 120, 25))
+    for a, b in zip(alone, after):
+        np.testing.assert_array_equal(a, b)
