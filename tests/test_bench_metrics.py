@@ -64,6 +64,7 @@ def test_ordering_inversions_follow_the_papers_claim():
     text = render_report(aggregate(records))
     assert "NAMR-RRT 41.50 vs NMR-RRT 21.50 (clear)" in text
     assert "contradicted by 12 planner pairs" in text
+    assert "- success: all planners tie at 100%" in text
 
 
 def test_a_planner_without_success_loses_on_time_and_length():

@@ -89,7 +89,8 @@ def cell_key(record: dict[str, Any]) -> CellKey:
 
 
 def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
-    """Per-cell statistics of run records (ordered by map, size, crowd, then Risk-RRT ... NAMR-RRT).
+    """Per-cell statistics of run records, ordered by map, size and crowd as they first appear in
+    ``records``, then Risk-RRT ... NAMR-RRT.
 
     Args:
         records: dicts with at least ``map, size, crowd, planner, outcome, execution_time_s,
@@ -98,15 +99,19 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
             ``inference_count``.
     """
     by_cell: dict[CellKey, list[dict[str, Any]]] = defaultdict(list)
+    first: dict[Any, int] = {}
     for rec in records:
-        by_cell[cell_key(rec)].append(rec)
+        key = cell_key(rec)
+        by_cell[key].append(rec)
+        for part in (("map", key[0]), ("size", key[1]), ("crowd", key[2])):
+            first.setdefault(part, len(first))
 
     display = tuple(reversed(PAPER_ORDER))  # Risk-RRT first, as the paper's figures
 
     def order(key: CellKey) -> tuple[Any, ...]:
         planner = key[3]
         rank = display.index(planner) if planner in display else len(display)
-        return (key[0], key[1], key[2], rank, planner)
+        return (first[("map", key[0])], first[("size", key[1])], first[("crowd", key[2])], rank, planner)
 
     stats: dict[CellKey, CellStats] = {}
     for key in sorted(by_cell, key=order):

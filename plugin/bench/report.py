@@ -84,6 +84,19 @@ def _failure_text(outcomes: dict[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in fails.items()) or "-"
 
 
+def _describe_metric(invs: list[Inversion], n_planners: int) -> str:
+    """Contradicting pairs of one metric; exact ties are summarised, not listed pair by pair."""
+    ties = [i for i in invs if i.better_value == i.worse_value]
+    strict = [i for i in invs if i.better_value != i.worse_value]
+    parts = [_describe_inversion(i) for i in strict]
+    if ties and len(ties) == n_planners * (n_planners - 1) // 2:
+        v = ties[0].better_value
+        parts.append(f"all planners tie at {100 * v:.0f}%" if ties[0].metric == "success" else f"all planners tie at {v:.2f}")
+    elif ties:
+        parts.append("ties: " + ", ".join(f"{_label(i.claimed_better)} = {_label(i.claimed_worse)}" for i in ties))
+    return "; ".join(parts)
+
+
 def _describe_inversion(inv: Inversion) -> str:
     def val(v: float) -> str:
         if inv.metric == "success":
@@ -165,7 +178,7 @@ def render_report(
                 for metric in ("success", "time", "length"):
                     these = [i for i in invs if i.metric == metric]
                     if these:
-                        lines.append(f"- {metric}: " + "; ".join(_describe_inversion(i) for i in these))
+                        lines.append(f"- {metric}: " + _describe_metric(these, len(compared)))
             else:
                 lines.append("Agrees with the paper's ordering on success, time and length.")
             lines.append("")
