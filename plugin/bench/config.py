@@ -216,6 +216,8 @@ class BenchConfig:
         _check_number("BenchConfig", "seed", self.seed, 0, 2**63 - 1, integer=True)
         _check_number("BenchConfig", "max_time", self.max_time, 1e-6)
         _check_number("BenchConfig", "workers", self.workers, 0, 4096, integer=True)
+        if self.pictures.run >= self.runs:
+            raise ValueError(f"pictures.run must be < runs ({self.runs}), got {self.pictures.run}")
         if self.budget not in ("iterations", "time"):
             raise ValueError(f"budget must be 'iterations' or 'time', got {self.budget!r}")
         for name in ("resume", "progress"):
