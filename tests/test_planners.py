@@ -13,7 +13,9 @@ from plugin.occupancy import OccupancyMap
 from plugin.planners import PLANNER_NAMES, TreePlanner
 from plugin.planners.static import connected
 from plugin.robot import RobotModel, propagate
+from plugin.sim import Outcome, SimConfig, run_episode
 from plugin.standin import ShortestPathHeuristic
+from plugin.trajectories import TrajectoryCrowd
 
 ROBOT = RobotModel()
 DT = 0.2
@@ -198,9 +200,10 @@ def test_root_moves_to_the_executed_child_or_restarts_at_the_measured_pose() -> 
     assert abs(r2.command[0] - r1.command[0]) <= ROBOT.a_max * DT + 1e-9
 
 
-def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
+def _surrounded(fallback: str) -> tuple[TreePlanner, np.ndarray, np.ndarray, np.ndarray, StepResult]:
+    """A planner whose robot, after two cycles, is ringed by ten people 0.75 m away (no safe branch)."""
     m = OccupancyMap(np.ones((80, 80), dtype=bool))
-    p = build("risk_rrt", m, seed=2, risk_threshold=0.2)
+    p = build("risk_rrt", m, seed=2, risk_threshold=0.2, fallback=fallback)
     start = np.array([2.16, 2.16, 0.0])
     p.reset(start, np.array([3.8, 3.8]))
     res = p.step(0.0, start, NO_PEDS)
@@ -212,8 +215,12 @@ def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
     prev = np.array(res.command)
     pose = propagate(pose, prev, DT)
     ring[:, 1:] += pose[:2] - ring[:, 1:].mean(axis=0)
-    res = p.step(2 * DT, pose, ring)
-    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY
+    return p, pose, prev, ring, p.step(2 * DT, pose, ring)
+
+
+def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
+    p, pose, prev, ring, res = _surrounded("brake")
+    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info["fallback"] == "brake"
     assert res.trajectory.shape == (0, 3)
     expected_v = max(prev[0] - ROBOT.a_max * DT, 0.0)
     assert res.command[0] == pytest.approx(expected_v)
@@ -223,6 +230,31 @@ def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
         pose = propagate(pose, np.array(res.command), DT)
         res = p.step(k * DT, pose, NO_PEDS)
     assert res.status is Status.RUNNING
+
+
+def test_evades_within_the_limits_when_no_safe_branch() -> None:
+    p, pose, prev, ring, res = _surrounded("evade")
+    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info["fallback"] == "evade"
+    assert res.trajectory.shape == (0, 3)
+    v, w = res.command
+    assert ROBOT.v_min <= v <= ROBOT.v_max and abs(w) <= ROBOT.w_max
+    assert abs(v - prev[0]) <= ROBOT.a_max * DT + 1e-9 and abs(w - prev[1]) <= ROBOT.alpha_max * DT + 1e-9
+
+
+def test_avoids_a_person_walking_head_on() -> None:
+    """Open space, one person walking straight at the robot at 1.4 m/s (not reacting): with the
+    selection's near-term risk and branch-length rule and the evasive fallback the simulated robot
+    (exact footprint) never touches them; the old settings (risk almost free in the selection,
+    braking fallback) run into them in this very episode."""
+    m = OccupancyMap(np.ones((120, 200), dtype=bool))
+    start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
+    crowd = TrajectoryCrowd([0], [(np.array([0.0, 9.0 / 1.4]), np.array([[9.8, 3.2], [0.8, 3.2]]))])
+    old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1}
+    outcomes = {}
+    for label, cfg in (("old", old), ("new", {})):
+        p = build("risk_rrt", m, seed=0, **cfg)
+        outcomes[label] = run_episode(p, m, ROBOT, crowd, start, goal, SimConfig(max_time=30.0)).outcome
+    assert outcomes == {"old": Outcome.COLLISION_PEDESTRIAN, "new": Outcome.REACHED}
 
 
 def test_time_budget_grows_for_the_given_wall_clock() -> None:

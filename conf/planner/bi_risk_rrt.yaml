@@ -20,8 +20,13 @@ arc_samples: 4  # poses checked along each motion of dt [1, 100]
 selection: geodesic  # goal distance used to rank branch ends {geodesic, euclidean}
 w_risk: 0.5  # selection: metres of goal distance per unit of (1 - survival) [0, 1e+06]
 w_time: 0.05  # selection: metres per second of branch duration [0, 1e+06]
+min_branch_steps: 10  # selection: only branch ends this deep (or in the goal region) qualify while the tree has any [1, 1000]
+w_risk_near: 10.0  # selection: metres of goal distance per unit of (1 - survival of the first risk_near_steps levels) [0, 1e+06]
+risk_near_steps: 8  # levels (from the root) whose survival w_risk_near weighs [1, 1000]
 pose_tolerance: 0.1  # re-root on the child within this distance of the measured pose, m [0, 100]
 angle_tolerance: 0.2  # ... and within this heading difference, rad [0, 3.14159]
+fallback: evade  # no safe branch: evade (control of widest predicted gap) or brake {evade, brake}
+evade_steps: 5  # evade: look-ahead of the constant-control roll-outs, in steps of dt [1, 1000]
 meet_radius: 0.3  # root tree meets a sub-tree node this close, m [0.001, 100]
 reach_radius: 0.25  # a guidance target counts as reached this close, m [0.001, 100]
 omega: 5  # Extend tries per node of the goal sub-tree path (Algorithm 4) [1, 10000]

@@ -70,8 +70,13 @@ class RiskRRTConfig:
     selection: str = _f("geodesic", doc="goal distance used to rank branch ends", choices=("geodesic", "euclidean"))
     w_risk: float = _f(0.5, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival)")
     w_time: float = _f(0.05, 0.0, 1e6, "selection: metres per second of branch duration")
+    min_branch_steps: int = _f(10, 1, 1000, "selection: only branch ends this deep (or in the goal region) qualify while the tree has any")
+    w_risk_near: float = _f(10.0, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival of the first risk_near_steps levels)")
+    risk_near_steps: int = _f(8, 1, 1000, "levels (from the root) whose survival w_risk_near weighs")
     pose_tolerance: float = _f(0.1, 0.0, 100.0, "re-root on the child within this distance of the measured pose, m")
     angle_tolerance: float = _f(0.2, 0.0, math.pi, "... and within this heading difference, rad")
+    fallback: str = _f("evade", doc="no safe branch: evade (control of widest predicted gap) or brake", choices=("evade", "brake"))
+    evade_steps: int = _f(5, 1, 1000, "evade: look-ahead of the constant-control roll-outs, in steps of dt")
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -272,7 +272,9 @@ class TreePlanner:
         best = self._select()
         if best < 0:
             self.status = Status.STOPPED_NO_SAFE_TRAJECTORY
-            return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info)
+            evade = self.evade_command() if self.config.fallback == "evade" else None
+            info["fallback"] = "brake" if evade is None else "evade"
+            return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info, evade)
         self.status = Status.RUNNING
         path = self.tree.path(best)
         command = self.tree.controls[path[1]].copy()
@@ -297,8 +299,50 @@ class TreePlanner:
         w_new = 0.0 if abs(w) <= dw else w - math.copysign(dw, w)
         return np.array([v_new, w_new])
 
-    def _stop(self, status: Status, t_start: float, info: dict[str, Any] | None = None) -> StepResult:
-        cmd = self.brake_command()
+    def evade_command(self) -> np.ndarray | None:
+        """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest.
+
+        Every control reachable from the last command (``RobotModel.control_set``) is held for
+        ``evade_steps`` steps of ``dt`` from the root. At each step's end its gap is the least of
+        (distance to every predicted pedestrian mean at that time minus the contact radius) and
+        (clearance to obstacles minus the required clearance). The best control keeps a
+        non-negative gap for the most steps, and among those has the widest mean gap (each capped
+        to [-1, 1] m: far people do not matter). Only controls whose first step passes Extend's
+        static checks (arc clearance, ``braking_check``) are eligible. Returns None (the robot then
+        brakes) when none is eligible or nobody is tracked (no one to evade: braking is the stop).
+        """
+        cfg, tree = self.config, self.tree
+        if self._means.shape[0] == 0:
+            return None
+        controls = self._control_set(self._last_command)  # (K, 2)
+        root = tree.states[0]
+        s = cfg.arc_samples
+        times = np.concatenate([cfg.dt * np.arange(1, s + 1) / s, cfg.dt * np.arange(2, cfg.evade_steps + 1)])
+        poses = propagate(root[None, None, :], controls[:, None, :], times[None, :])  # (K, s + steps - 1, 3)
+        first = poses[:, :s, :2]
+        if cfg.braking_check:
+            first = np.concatenate([first, self._braking_points(poses[:, s - 1], controls[:, 0])], axis=1)
+        dist = self._clearance(first)
+        ok = dist[:, :s].min(axis=1) >= self.clearance
+        if cfg.braking_check:
+            ok &= dist[:, s:].min(axis=1) >= self.braking_clearance
+        if not ok.any():
+            return None
+        ends = poses[:, s - 1 :, :2]  # (K, steps, 2): the pose after each whole step
+        k = np.minimum(np.arange(1, cfg.evade_steps + 1), self._means.shape[1] - 1)
+        mu = self._means[:, k]  # (M, steps, 2)
+        d_ped = np.hypot(ends[:, None, :, 0] - mu[None, :, :, 0], ends[:, None, :, 1] - mu[None, :, :, 1]).min(axis=1)
+        gap = np.minimum(d_ped - self.risk.contact_radius, self._clearance(ends) - self.clearance)
+        touch = gap < 0.0
+        contact = np.where(touch.any(axis=1), np.argmax(touch, axis=1), cfg.evade_steps)  # steps before contact
+        # later contact first; among equals, the wider gaps (capped: far people do not matter)
+        score = contact + 0.5 * np.clip(gap, -1.0, 1.0).mean(axis=1)
+        return controls[int(np.argmax(np.where(ok, score, -np.inf)))].copy()
+
+    def _stop(
+        self, status: Status, t_start: float, info: dict[str, Any] | None = None, command: np.ndarray | None = None
+    ) -> StepResult:
+        cmd = self.brake_command() if command is None else command
         self._last_command = cmd
         out = dict(info or {})
         out.update(self._info(t_start))
@@ -525,25 +569,7 @@ class TreePlanner:
         idx = np.flatnonzero(live)
         parent = parent[idx]
         controls = np.stack([self._control_set(tree.controls[i]) for i in parent])  # (b', K, 2)
-        k_cand = controls.shape[1]
-        poses = np.broadcast_to(tree.states[parent][:, None, None, :], (idx.size, k_cand, 1, 3))
-        times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
-        arcs = propagate(poses, controls[:, :, None, :], times)  # (b', K, S, 3)
-        ends = arcs[:, :, -1, :]
-        pts = arcs[..., :2]
-        if cfg.braking_check:
-            pts = np.concatenate([pts, self._braking_points(ends, controls[..., 0])], axis=2)
-        dist = self._clearance(pts)  # one lookup for arcs and braking points
-        ok = dist[..., : cfg.arc_samples].min(axis=2) >= self.clearance
-        if cfg.braking_check:
-            ok &= dist[..., cfg.arc_samples :].min(axis=2) >= self.braking_clearance
-        depth = np.broadcast_to((tree.depths[parent] + 1)[:, None], ok.shape)
-        risk, p_static = self._candidate_risk(ends[..., :2][ok], dist[..., cfg.arc_samples - 1][ok], depth[ok])
-        risk_full = np.full(ok.shape, np.inf)
-        risk_full[ok] = risk
-        static_full = np.zeros(ok.shape)
-        static_full[ok] = p_static
-        ok &= risk_full <= np.maximum(cfg.risk_threshold, tree.static_risks[parent])[:, None]
+        ends, ok, risk_full, static_full = self._candidates(parent, controls)
         gap = np.hypot(ends[..., 0] - targets[idx, 0, None], ends[..., 1] - targets[idx, 1, None])
         gap[~ok] = np.inf
         taken: set[tuple[int, int]] = set()
@@ -560,6 +586,32 @@ class TreePlanner:
                 out[idx[j]] = tree.add(i, ends[j, k], controls[j, k], float(risk_full[j, k]), float(static_full[j, k]))
                 break
         return out
+
+    def _candidates(self, parent: np.ndarray, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Extend's checks for children of ``parent`` ``(b,)`` node indices with ``controls``
+        ``(b, K, 2)``: end poses ``(b, K, 3)``, ``ok`` ``(b, K)`` (arc clearance, braking, risk
+        allowance), ``P_collision`` ``(b, K)`` (inf where a static check failed) and ``P_static``."""
+        cfg, tree = self.config, self.tree
+        b, k_cand = controls.shape[:2]
+        poses = np.broadcast_to(tree.states[parent][:, None, None, :], (b, k_cand, 1, 3))
+        times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+        arcs = propagate(poses, controls[:, :, None, :], times)  # (b, K, S, 3)
+        ends = arcs[:, :, -1, :]
+        pts = arcs[..., :2]
+        if cfg.braking_check:
+            pts = np.concatenate([pts, self._braking_points(ends, controls[..., 0])], axis=2)
+        dist = self._clearance(pts)  # one lookup for arcs and braking points
+        ok = dist[..., : cfg.arc_samples].min(axis=2) >= self.clearance
+        if cfg.braking_check:
+            ok &= dist[..., cfg.arc_samples :].min(axis=2) >= self.braking_clearance
+        depth = np.broadcast_to((tree.depths[parent] + 1)[:, None], ok.shape)
+        risk, p_static = self._candidate_risk(ends[..., :2][ok], dist[..., cfg.arc_samples - 1][ok], depth[ok])
+        risk_full = np.full(ok.shape, np.inf)
+        risk_full[ok] = risk
+        static_full = np.zeros(ok.shape)
+        static_full[ok] = p_static
+        ok &= risk_full <= np.maximum(cfg.risk_threshold, tree.static_risks[parent])[:, None]
+        return ends, ok, risk_full, static_full
 
     def _clearance(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
@@ -611,7 +663,8 @@ class TreePlanner:
 
     # -------------------------------------------------------------- selection
     def _select(self) -> int:
-        """The best branch end: least ``d_goal + w_risk (1 - survival) + w_time * t_branch``.
+        """The best branch end: least ``d_goal + w_risk (1 - survival) + w_risk_near (1 - survival
+        of the first risk_near_steps levels) + w_time * t_branch``.
 
         ``d_goal`` is the distance to the goal (``selection``: straight line, or shortest path in
         the inflated static map) less the goal tolerance, 0 inside the goal region; only nodes of
@@ -630,8 +683,30 @@ class TreePlanner:
         else:
             d = euclid
         d_goal = np.maximum(d - cfg.goal_tolerance, 0.0)
-        score = d_goal + cfg.w_risk * (1.0 - tree.survival[1:]) + cfg.w_time * cfg.dt * tree.depths[1:]
-        return 1 + int(np.argmin(score))
+        depths = tree.depths[1:]
+        score = (
+            d_goal
+            + cfg.w_risk * (1.0 - tree.survival[1:])
+            + cfg.w_risk_near * (1.0 - self._near_survival()[1:])
+            + cfg.w_time * cfg.dt * depths
+        )
+        # a short branch may end just before an unavoidable meeting: prefer branches that show
+        # a safe continuation for min_branch_steps (the deepest ones when the tree is shallower)
+        deep_enough = (depths >= min(cfg.min_branch_steps, int(depths.max()))) | (euclid <= cfg.goal_tolerance)
+        return 1 + int(np.argmin(np.where(deep_enough, score, np.inf)))
+
+    def _near_survival(self) -> np.ndarray:
+        """``(n,)`` survival of each node's branch over its first ``risk_near_steps`` levels: the
+        survival of its ancestor at that depth (its own for shallower nodes)."""
+        tree, near = self.tree, self.config.risk_near_steps
+        depths, parents = tree.depths, tree.parents
+        idx = np.arange(tree.size)
+        for _ in range(int(depths.max(initial=0)) - near):
+            deep = depths[idx] > near
+            if not deep.any():
+                break
+            idx = np.where(deep, parents[idx], idx)
+        return tree.survival[idx]
 
     # ---------------------------------------------------------- introspection
     @property
