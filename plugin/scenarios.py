@@ -6,8 +6,8 @@ fractions of the map side (``(x, y)`` = (column, row) fractions, row 0 at the to
 so every size (300 px base; 500, 600, 700 px in the paper) has the same structure. Resolution
 0.054 m/px: a 300 px map is 16.2 m. The start is near the lower-left corner (heading towards the
 goal), the goal near the upper-right corner; every passage between obstacles (or an obstacle and
-the map border) is at least 1.3 m wide at 300 px and proportionally wider at larger sizes (the
-robot's disc is 0.64 m wide).
+the map border) is at least 1.3 m wide at 300 px (Map-1's aisles: 1.9-2.3 m) and proportionally
+wider at larger sizes (the robot's disc is 0.64 m wide).
 
 Crowds: ``static`` (nobody), ``dynamic1`` / ``dynamic2`` / ``dynamic3`` (6 / 12 / 20 people).
 People walk at their own constant speed (0.5-1.4 m/s) between anchor points of free space
@@ -64,8 +64,8 @@ Obstacle = Rect | Circle
 _START_FRAC = (0.06, 0.94)  # lower-left (row fraction 0.94 is near the bottom)
 _GOAL_FRAC = (0.94, 0.06)  # upper-right
 
-_MAP1 = tuple(  # warehouse: 4 x 3 shelves, aisles 0.10 wide (1.62 m at 300 px), cross aisles 0.08
-    Rect(x0, y0, x0 + 0.10, y0 + 0.20) for y0 in (0.10, 0.38, 0.66) for x0 in (0.14, 0.34, 0.54, 0.74)
+_MAP1 = tuple(  # warehouse: 4 x 3 shelves, aisles and cross aisles 0.13 wide (2.1 m at 300 px)
+    Rect(x0, y0, x0 + 0.08, y0 + 0.16) for y0 in (0.12, 0.41, 0.70) for x0 in (0.13, 0.34, 0.55, 0.76)
 )
 _MAP2 = (  # mall: scattered round obstacles (kiosks, fountains, pillars)
     Circle(0.22, 0.20, 0.06),
