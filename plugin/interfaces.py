@@ -18,7 +18,9 @@ class Status(enum.Enum):
 
     RUNNING = "running"  #: a safe trajectory was found; follow ``StepResult.command``
     REACHED = "reached"  #: the robot is inside the goal region; command is (0, 0)
-    STOPPED_NO_SAFE_TRAJECTORY = "stopped_no_safe_trajectory"  #: no safe branch: robot stops
+    #: no safe branch: the command is the fallback (``evade``: the reachable command that delays
+    #: contact longest; ``brake``: maximal deceleration), see ``StepResult.info["fallback"]``
+    STOPPED_NO_SAFE_TRAJECTORY = "stopped_no_safe_trajectory"
     INVALID_START = "invalid_start"  #: the start pose is inside an obstacle or off the map
     INVALID_GOAL = "invalid_goal"  #: the goal is inside an obstacle or off the map
     GOAL_UNREACHABLE = "goal_unreachable"  #: no collision-free path exists in the static map
@@ -30,7 +32,8 @@ class StepResult:
 
     Attributes:
         status: see :class:`Status`.
-        command: ``(v, w)`` in m/s and rad/s, within the robot's limits; ``(0, 0)`` when stopped.
+        command: ``(v, w)`` in m/s and rad/s, within the robot's speed and acceleration limits
+            (after ``REACHED`` or an invalid status: maximal deceleration towards ``(0, 0)``).
         trajectory: ``(K, 3)`` float64 planned poses ``(x, y, theta)`` in metres/radians, from the
             current root (first row) along the selected branch; empty ``(0, 3)`` when stopped.
         times: ``(K,)`` float64 timestamps of ``trajectory`` in seconds (``now + n * dt``).
