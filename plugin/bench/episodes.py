@@ -74,6 +74,11 @@ class Job:
         """Unique id of the run in ``results.jsonl``: ``map/size/crowd/planner/run``."""
         return f"{self.map}/{self.size}/{self.crowd}/{self.planner}/{self.run}"
 
+    def fields(self) -> dict[str, Any]:
+        """The identifying fields every ``results.jsonl`` line starts with."""
+        return {"key": self.key, "map": self.map, "size": self.size, "crowd": self.crowd,
+                "planner": self.planner, "run": self.run}
+
 
 class EpisodeFactory:
     """Everything needed to run the episodes of one benchmark config, with per-process caches."""
@@ -249,15 +254,7 @@ class EpisodeFactory:
 
     def record(self, job: Job, result: EpisodeResult, extra: dict[str, Any]) -> dict[str, Any]:
         """The ``results.jsonl`` line of a run (trajectory ``[t, x, y]`` rounded to mm / ms)."""
-        rec: dict[str, Any] = {
-            "key": job.key,
-            "map": job.map,
-            "size": job.size,
-            "crowd": job.crowd,
-            "planner": job.planner,
-            "run": job.run,
-            "budget": self.cfg.budget,
-        }
+        rec: dict[str, Any] = {**job.fields(), "budget": self.cfg.budget}
         rec.update(result.summary())
         rec.update(extra)
         rec["shortest_path_m"] = self.bound(job.map, job.size)

@@ -147,12 +147,7 @@ def _bundles(jobs: Iterable[Job]) -> list[list[Job]]:
 
 def _error_record(factory: EpisodeFactory, job: Job, exc: Exception) -> dict[str, Any]:
     return {
-        "key": job.key,
-        "map": job.map,
-        "size": job.size,
-        "crowd": job.crowd,
-        "planner": job.planner,
-        "run": job.run,
+        **job.fields(),
         "budget": factory.cfg.budget,
         "outcome": "setup_error",
         "success": False,
