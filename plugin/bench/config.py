@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from plugin.planners import PLANNER_NAMES
+from plugin.planners.config import config_from_mapping
 from plugin.scenarios import CROWD_SIZES, SCENARIO_MAPS
 
 __all__ = [
@@ -283,19 +284,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _build(cls: type, values: Mapping[str, Any], where: str) -> Any:
-    names = [f.name for f in dataclasses.fields(cls)]
-    unknown = sorted(set(values) - set(names))
-    if unknown:
-        raise ValueError(f"unknown {where} key(s) {unknown}; valid keys: {names}")
-    kwargs = dict(values)
-    for f in dataclasses.fields(cls):
-        v = kwargs.get(f.name)
-        if isinstance(f.default, float) and isinstance(v, int) and not isinstance(v, bool):
-            kwargs[f.name] = float(v)
-    return cls(**kwargs)
-
-
 def _names(value: Any, key: str) -> tuple[Any, ...]:
     if isinstance(value, str) or not isinstance(value, Sequence):
         if isinstance(value, (str, int)):
@@ -318,9 +306,9 @@ def bench_config_from_mapping(values: Mapping[str, Any] | BenchConfig) -> BenchC
     kwargs = dict(values)
     kwargs.pop("hydra", None)
     if "heuristic" in kwargs:
-        kwargs["heuristic"] = _build(HeuristicSettings, kwargs["heuristic"] or {}, "heuristic")
+        kwargs["heuristic"] = config_from_mapping(HeuristicSettings, kwargs["heuristic"] or {}, "heuristic")
     if "pictures" in kwargs:
-        kwargs["pictures"] = _build(PictureSettings, kwargs["pictures"] or {}, "pictures")
+        kwargs["pictures"] = config_from_mapping(PictureSettings, kwargs["pictures"] or {}, "pictures")
     for key in ("planners", "maps", "crowds", "sizes"):
         if key in kwargs:
             kwargs[key] = _names(kwargs[key], key)
@@ -330,4 +318,4 @@ def bench_config_from_mapping(values: Mapping[str, Any] | BenchConfig) -> BenchC
             if not isinstance(v, Mapping):
                 raise ValueError(f"{key} must be a mapping, got {v!r}")
             kwargs[key] = {str(k): (dict(x) if isinstance(x, Mapping) else x) for k, x in v.items()}
-    return _build(BenchConfig, kwargs, "benchmark config")
+    return config_from_mapping(BenchConfig, kwargs, "benchmark config")

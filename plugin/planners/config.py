@@ -18,7 +18,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 __all__ = [
     "BiRiskRRTConfig",
@@ -136,7 +136,11 @@ class NAMRRRTConfig(NeuralConfig):
     waypoint_radius: float = _f(0.4, 1e-3, 100.0, "a root node this close to a waypoint ahead is progress, m")
 
 
-C = TypeVar("C", bound=RiskRRTConfig)
+class _Dataclass(Protocol):
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+
+C = TypeVar("C", bound=_Dataclass)
 
 
 def _validate(cfg: RiskRRTConfig) -> None:
@@ -171,8 +175,13 @@ def default_name(cls: type[RiskRRTConfig]) -> str:
     return str(next(f.default for f in dataclasses.fields(cls) if f.name == "name"))
 
 
-def config_from_mapping(cls: type[C], values: Mapping[str, Any]) -> C:
-    """Build ``cls`` from a mapping (a dict, or an omegaconf DictConfig converted to one).
+def config_from_mapping(cls: type[C], values: Mapping[str, Any], where: str | None = None) -> C:
+    """Build the dataclass ``cls`` from a mapping (a dict, or an omegaconf DictConfig converted to one).
+
+    Args:
+        cls: any dataclass (planner configs, benchmark settings, ...).
+        values: some of its fields; ints are accepted for float fields (YAML writes 1, not 1.0).
+        where: how errors name the config (default: the class name).
 
     Raises:
         ValueError: unknown keys (named, with the valid ones listed) or a bad value (named).
@@ -180,7 +189,7 @@ def config_from_mapping(cls: type[C], values: Mapping[str, Any]) -> C:
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(values) - set(names))
     if unknown:
-        raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; valid fields: {names}")
+        raise ValueError(f"unknown {where or cls.__name__} field(s) {unknown}; valid fields: {names}")
     kwargs = dict(values)
     for f in dataclasses.fields(cls):
         # YAML writes 0.5 as float but 1 as int: accept ints for float fields
