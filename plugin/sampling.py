@@ -11,7 +11,9 @@ knows ONNX exists.
   growth iterations without progress toward the waypoints, and reset to 1.
 * :class:`NeuralGuide`: Algorithm 2 as DESIGN.md reads it: with probability ``bias`` sample the
   region, else the whole free map; re-inference (``heuristic.request``) from the robot position
-  when the robot comes within ``delta`` of a waypoint; the new region and waypoints swap in when
+  when the robot comes within ``delta`` of a waypoint, or (a fallback the paper does not need,
+  since its robot stays on the region) when it strays farther than ``stray_radius`` from the
+  waypoint path, e.g. on a detour around people; the new region and waypoints swap in when
   ``heuristic.poll()`` returns them. With ``adaptive=False`` it is NMR-RRT's fixed region and bias.
 """
 
@@ -27,7 +29,22 @@ from plugin.occupancy import OccupancyMap
 #: Most bias values kept in :attr:`NeuralGuide.bias_history`.
 HISTORY_LIMIT = 100_000
 
-__all__ = ["HISTORY_LIMIT", "AdaptiveBias", "GoalBiasSampler", "NeuralGuide", "RegionSampler", "UniformSampler"]
+__all__ = ["HISTORY_LIMIT", "AdaptiveBias", "GoalBiasSampler", "NeuralGuide", "RegionSampler", "UniformSampler", "polyline_distance"]
+
+
+def polyline_distance(vertices: np.ndarray, xy: np.ndarray) -> float:
+    """Metres from the point ``xy`` ``(2,)`` to the polyline through ``vertices`` ``(K, 2)``, K >= 1."""
+    v = np.asarray(vertices, float).reshape(-1, 2)
+    p = np.asarray(xy, float)
+    if v.shape[0] == 1:
+        return float(np.hypot(*(p - v[0])))
+    a, b = v[:-1], v[1:]
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(length2 > 0, np.einsum("ij,ij->i", p - a, ab) / length2, 0.0)
+    closest = a + np.clip(u, 0.0, 1.0)[:, None] * ab
+    return float(np.min(np.hypot(*(p - closest).T)))
 
 
 class UniformSampler:
@@ -155,6 +172,12 @@ class NeuralGuide:
         delta: metres; the robot within ``delta`` of a waypoint triggers re-inference.
         waypoint_radius: metres; a new root-tree node within it of a waypoint farther along than
             any reached before counts as progress.
+        stray_radius: metres; the robot farther than this from the polyline through the last
+            query point and the waypoints also triggers re-inference (``inf``: never).
+        reach: metres the root tree can reach from its root (``v_max * horizon_steps * dt``);
+            once the tree has reached every waypoint within ``reach`` of the root there is
+            nothing left to progress toward, and the bias is not decayed (``inf``: only the goal
+            counts).
 
     Attributes:
         inference_count: ``infer`` + ``request`` calls made.
@@ -175,6 +198,8 @@ class NeuralGuide:
         patience: int = 20,
         delta: float = 0.5,
         waypoint_radius: float = 0.5,
+        stray_radius: float = float("inf"),
+        reach: float = float("inf"),
     ) -> None:
         if not isinstance(heuristic, RegionHeuristic):
             raise TypeError(f"heuristic must implement RegionHeuristic, got {type(heuristic).__name__}")
@@ -188,6 +213,8 @@ class NeuralGuide:
         self.fixed_bias = float(fixed_bias)
         self.delta = float(delta)
         self.waypoint_radius = float(waypoint_radius)
+        self.stray_radius = float(stray_radius)
+        self.reach = float(reach)
         self.bias_state = AdaptiveBias(decay, floor, patience)
         self.inference_count = 0
         self.bias_history: deque[float] = deque(maxlen=HISTORY_LIMIT)
@@ -196,7 +223,9 @@ class NeuralGuide:
         self.waypoints = self.goal[None, :].copy()
         self._consumed = np.zeros(1, dtype=bool)
         self.frontier = -1
+        self.reachable = 0
         self.pending = False
+        self.stray_requests = 0  # re-inferences triggered by straying (the rest: delta)
 
     @property
     def bias(self) -> float:
@@ -223,6 +252,7 @@ class NeuralGuide:
         d = np.hypot(*(self.waypoints - np.asarray(res.from_xy, float)).T)
         self._consumed = d < self.delta
         self.frontier = -1
+        self.reachable = self.waypoints.shape[0] - 1  # until update_frontier knows the root
         self.pending = False
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
@@ -232,11 +262,15 @@ class NeuralGuide:
         return self.uniform.sample(rng)
 
     def update_frontier(self, root_xy: np.ndarray) -> None:
-        """Recompute the farthest waypoint index the root tree reaches, from all its node positions ``(n, 2)``."""
+        """Recompute the farthest waypoint index the root tree reaches, from all its node positions
+        ``(n, 2)`` (row 0 = the root), and the last waypoint index within :attr:`reach` of the root."""
         pts = np.asarray(root_xy, float).reshape(-1, 2)
         if pts.shape[0] == 0:
             self.frontier = -1
+            self.reachable = self.waypoints.shape[0] - 1
             return
+        within = np.flatnonzero(np.hypot(*(self.waypoints - pts[0]).T) <= self.reach)
+        self.reachable = int(within.max()) if within.size else 0
         best = -1
         for k in range(self.waypoints.shape[0] - 1, -1, -1):
             if np.min(np.hypot(*(pts - self.waypoints[k]).T)) <= self.waypoint_radius:
@@ -248,13 +282,12 @@ class NeuralGuide:
         """After one growth iteration: ``new_xy`` is the new root-tree node ``(2,)`` or None.
 
         Progress = the node is within ``waypoint_radius`` of a waypoint farther along than
-        :attr:`frontier`; once the tree reaches the last waypoint (the goal) there is nothing left to
-        progress toward and the bias is left alone.
+        :attr:`frontier`; once the tree reaches the last waypoint within :attr:`reach` (at the
+        latest the goal) there is nothing left to progress toward and the bias is left alone.
         """
         if not self.adaptive:
             return
-        last = self.waypoints.shape[0] - 1
-        progressed = self.frontier >= last
+        progressed = self.frontier >= min(self.reachable, self.waypoints.shape[0] - 1)
         if new_xy is not None and not progressed:
             ahead = self.waypoints[self.frontier + 1 :]
             d = np.hypot(*(ahead - np.asarray(new_xy, float)).T)
@@ -264,9 +297,15 @@ class NeuralGuide:
                 progressed = True
         self.bias_history.append(self.bias_state.record_growth(progressed))
 
+    def stray_distance(self, robot_xy: np.ndarray) -> float:
+        """Metres from ``robot_xy`` to the polyline through the last query point and the waypoints."""
+        origin = self.goal if self.result is None else np.asarray(self.result.from_xy, float)
+        return polyline_distance(np.vstack([origin[None, :], self.waypoints]), robot_xy)
+
     def observe_robot(self, robot_xy: np.ndarray) -> bool:
-        """Once per cycle: swap in a finished inference, then trigger re-inference when the robot is
-        within ``delta`` of a not yet consumed waypoint (bias back to 1). Returns True when a
+        """Once per cycle: swap in a finished inference, then trigger re-inference (bias back to 1)
+        when the robot is within ``delta`` of a not yet consumed waypoint, or farther than
+        ``stray_radius`` from the waypoint path while no request is pending. Returns True when a
         request was made."""
         if not self.adaptive:
             return False
@@ -277,9 +316,12 @@ class NeuralGuide:
         d = np.hypot(*(self.waypoints - robot_xy).T)
         hit = np.flatnonzero((d < self.delta) & ~self._consumed)
         hit = hit[hit < self.waypoints.shape[0] - 1]  # the goal itself never triggers
-        if hit.size == 0:
+        if hit.size:
+            self._consumed[: int(hit.max()) + 1] = True
+        elif self.pending or self.stray_distance(robot_xy) <= self.stray_radius:
             return False
-        self._consumed[: int(hit.max()) + 1] = True
+        else:
+            self.stray_requests += 1
         self.bias_state.reset()
         self.heuristic.request(robot_xy, self.goal)
         self.inference_count += 1

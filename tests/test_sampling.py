@@ -8,7 +8,7 @@ import pytest
 from plugin.interfaces import RegionHeuristic, RegionResult
 from plugin.occupancy import OccupancyMap
 from plugin.planners.static import cost_to_go, descend
-from plugin.sampling import AdaptiveBias, GoalBiasSampler, NeuralGuide, RegionSampler, UniformSampler
+from plugin.sampling import AdaptiveBias, GoalBiasSampler, NeuralGuide, RegionSampler, UniformSampler, polyline_distance
 from plugin.standin import ShortestPathHeuristic
 
 RES = 0.05
@@ -96,12 +96,12 @@ class _ScriptedHeuristic:
         pass
 
 
-def _guide(adaptive: bool) -> tuple[NeuralGuide, _ScriptedHeuristic]:
+def _guide(adaptive: bool, **kwargs: float) -> tuple[NeuralGuide, _ScriptedHeuristic]:
     h = _ScriptedHeuristic()
     assert isinstance(h, RegionHeuristic)
     g = NeuralGuide(
         h, UniformSampler(_wall_map()), np.array([4.0, 0.0]), jitter=0.0, adaptive=adaptive,
-        fixed_bias=0.5, decay=0.5, floor=0.1, patience=1, delta=0.3, waypoint_radius=0.2,
+        fixed_bias=0.5, decay=0.5, floor=0.1, patience=1, delta=0.3, waypoint_radius=0.2, **kwargs,
     )
     g.start(np.array([0.0, 0.0]))
     return g, h
@@ -145,6 +145,43 @@ def test_neural_guide_reinference_near_a_waypoint_and_swap_at_poll() -> None:
     assert not g.pending
     np.testing.assert_allclose(g.region.points, [[0.8, 0.0], [3.0, 0.0]])
     assert not g.observe_robot(np.array([3.95, 0.0]))  # near the goal waypoint only: no request
+
+
+def test_polyline_distance() -> None:
+    line = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    assert polyline_distance(line, np.array([1.0, 0.5])) == pytest.approx(0.5)
+    assert polyline_distance(line, np.array([3.0, 1.0])) == pytest.approx(1.0)  # beside the 2nd segment
+    assert polyline_distance(line, np.array([-3.0, -4.0])) == pytest.approx(5.0)  # past an end
+    assert polyline_distance(line[:1], np.array([3.0, 4.0])) == pytest.approx(5.0)  # a single vertex
+    assert polyline_distance(np.array([[1.0, 1.0], [1.0, 1.0]]), np.array([1.0, 2.0])) == pytest.approx(1.0)
+
+
+def test_neural_guide_reinfers_when_the_robot_strays_from_the_waypoint_path() -> None:
+    g, h = _guide(adaptive=True, stray_radius=0.5)
+    g.bias_state.bias = 0.2
+    assert not g.observe_robot(np.array([1.5, 0.45]))  # beside the path, within stray_radius
+    assert g.observe_robot(np.array([1.5, 0.6]))  # a detour: re-infer from there
+    assert g.bias == 1.0 and g.stray_requests == 1 and g.pending
+    np.testing.assert_allclose(h.requests[-1], [1.5, 0.6])
+    # the new path starts at the query point, so the robot is on it again: no second request
+    assert not g.observe_robot(np.array([1.5, 0.6])) and g.stray_requests == 1
+    g2, h2 = _guide(adaptive=True)  # default stray_radius inf: only delta triggers
+    assert not g2.observe_robot(np.array([1.5, 3.0])) and h2.requests == []
+
+
+def test_neural_guide_does_not_decay_once_the_waypoints_within_reach_are_reached() -> None:
+    g, _ = _guide(adaptive=True, reach=1.5)
+    g.update_frontier(np.array([[0.0, 0.0]]))  # root at the origin: waypoint 0 (1 m) within reach
+    assert g.reachable == 0
+    g.record_growth(np.array([1.05, 0.0]))  # reaches it
+    for _ in range(5):
+        g.record_growth(None)  # nothing within reach is left: no stall
+    assert g.bias == 1.0 and g.bias_state.stall == 0
+    g.update_frontier(np.array([[1.0, 0.0], [1.05, 0.0]]))  # root moved on: waypoints 0-1 within reach
+    assert g.reachable == 1 and g.frontier == 0
+    g.record_growth(None)
+    g.record_growth(None)
+    assert g.bias == 0.5  # waypoint 1 is reachable but not reached: stalls count again
 
 
 def test_fixed_guide_never_adapts() -> None:

@@ -134,6 +134,7 @@ class NAMRRRTConfig(NeuralConfig):
     bias_patience: int = _f(30, 0, 1_000_000, "stalled growth iterations tolerated before decaying")
     delta: float = _f(0.5, 1e-3, 100.0, "robot within delta of a waypoint: bias 1 and re-inference, m")
     waypoint_radius: float = _f(0.4, 1e-3, 100.0, "a root node this close to a waypoint ahead is progress, m")
+    stray_radius: float = _f(1.0, 1e-3, 1e6, "robot this far from the waypoint path: bias 1 and re-inference, m")
 
 
 class _Dataclass(Protocol):

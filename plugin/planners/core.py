@@ -204,6 +204,8 @@ class TreePlanner:
                     patience=cfg.bias_patience,
                     delta=cfg.delta,
                     waypoint_radius=cfg.waypoint_radius,
+                    stray_radius=cfg.stray_radius,
+                    reach=self.robot.v_max * cfg.horizon_steps * cfg.dt,
                 )
             self.neural = NeuralGuide(
                 self.heuristic,
