@@ -34,6 +34,7 @@ title: NAMR-RRT benchmark
 
 robot: {}                       # plugin.robot.RobotModel fields (default: the paper's 0.45 m robot)
 sim: {}                         # plugin.sim.SimConfig fields: pedestrian_radius, substep_m, max_substep_s, record_every
+prediction: {}                  # plugin.crowd.CrowdConfig fields of the planners' predictor: sigma0, sigma_growth, window, ...
 
 heuristic:
   kind: onnx                    # onnx | standin (shortest-path band, no network) | auto (onnx if the file exists)

@@ -140,6 +140,10 @@ def test_worker_processes_give_the_same_runs(conf_dir, tmp_path):
         ("planners=[rrt_star]", "unknown planner name(s) ['rrt_star']; valid: risk_rrt, bi_risk_rrt"),
         ("budget=fast", "budget must be 'iterations' or 'time'"),
         ("+planner_configs.risk_rrt.speed=3", "unknown RiskRRTConfig field(s) ['speed']"),
+        ("+robot.wmax=2", "unknown robot field(s) ['wmax']"),
+        ("+robot.v_max=-1", "RobotModel.v_max must be > 0"),
+        ("+prediction.sigma_growth=-0.1", "CrowdConfig.sigma_growth must be >= 0"),
+        ("+prediction.pedestrian_radius=0.2", "prediction.pedestrian_radius is not a benchmark setting"),
     ],
 )
 def test_bad_settings_fail_before_any_work(conf_dir, tmp_path, override, message):

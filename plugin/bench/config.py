@@ -35,6 +35,7 @@ RESULT_KEYS = (
     "max_time",
     "robot",
     "sim",
+    "prediction",
     "planner_configs",
     "map_configs",
     "crowd_configs",
@@ -165,6 +166,9 @@ class BenchConfig:
         robot: :class:`plugin.robot.RobotModel` fields.
         sim: :class:`plugin.sim.SimConfig` fields other than ``dt``, ``goal_tolerance`` (taken
             from each planner's config) and ``max_time``.
+        prediction: :class:`plugin.crowd.CrowdConfig` fields of the planners' pedestrian tracker
+            and predictor (``sigma0``, ``sigma_growth``, ...) other than ``pedestrian_radius``,
+            which is ``sim.pedestrian_radius``.
         planner_configs: per planner name, fields of its config dataclass (``conf/planner``).
         map_configs: per map name, ``{scenario: <built-in map>, resolution: m/px}`` (``conf/map``).
         crowd_configs: per crowd name, ``{kind: builtin, name: <built-in crowd>, spec: {CrowdSpec
@@ -189,6 +193,7 @@ class BenchConfig:
     title: str = "NAMR-RRT benchmark"
     robot: dict[str, Any] = field(default_factory=dict)
     sim: dict[str, Any] = field(default_factory=dict)
+    prediction: dict[str, Any] = field(default_factory=dict)
     planner_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
     map_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
     crowd_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -312,7 +317,7 @@ def bench_config_from_mapping(values: Mapping[str, Any] | BenchConfig) -> BenchC
     for key in ("planners", "maps", "crowds", "sizes"):
         if key in kwargs:
             kwargs[key] = _names(kwargs[key], key)
-    for key in ("robot", "sim", "planner_configs", "map_configs", "crowd_configs"):
+    for key in ("robot", "sim", "prediction", "planner_configs", "map_configs", "crowd_configs"):
         if key in kwargs:
             v = kwargs[key] or {}
             if not isinstance(v, Mapping):

@@ -85,11 +85,7 @@ class EpisodeFactory:
 
     def __init__(self, cfg: BenchConfig, crowd_cache: int = 4) -> None:
         self.cfg = cfg
-        robot_keys = [f.name for f in dataclasses.fields(RobotModel)]
-        unknown_robot = sorted(set(cfg.robot) - set(robot_keys))
-        if unknown_robot:
-            raise ValueError(f"unknown robot key(s) {unknown_robot}; valid keys: {robot_keys}")
-        self.robot = RobotModel(**cfg.robot)
+        self.robot = config_from_mapping(RobotModel, cfg.robot, "robot")
         sim_extra = dict(cfg.sim)
         for key in ("dt", "goal_tolerance", "max_time"):
             if key in sim_extra:
@@ -100,6 +96,11 @@ class EpisodeFactory:
             raise ValueError(f"unknown sim key(s) {unknown}; valid keys: {valid}")
         self._sim_extra = sim_extra
         self.pedestrian_radius = float(SimConfig(**sim_extra).pedestrian_radius)
+        if "pedestrian_radius" in cfg.prediction:
+            raise ValueError("prediction.pedestrian_radius is not a benchmark setting (the planners use sim.pedestrian_radius)")
+        self.crowd_config = config_from_mapping(
+            CrowdConfig, {**cfg.prediction, "pedestrian_radius": self.pedestrian_radius}, "prediction"
+        )
         self.heuristic_kind = cfg.heuristic.resolved_kind()
         self._scenarios: dict[tuple[str, int], Scenario] = {}
         self._file_crowds: dict[str, TrajectoryCrowd] = {}
@@ -230,7 +231,7 @@ class EpisodeFactory:
                 heuristic=heuristic,
                 config=self._planner_cfgs.get(job.planner) or self.planner_config(job.planner),
                 rng=np.random.default_rng(self.planner_seed(job)),
-                crowd_config=CrowdConfig(pedestrian_radius=self.pedestrian_radius),
+                crowd_config=self.crowd_config,
             )
             tic = time.perf_counter()
             result = run_episode(planner, sc.map, self.robot, crowd, sc.start_pose, sc.goal_xy, sim_cfg, on_cycle)
