@@ -25,8 +25,12 @@ def wrap_angle(theta: np.ndarray | float) -> np.ndarray:
 class RobotModel:
     """Limits and footprint of a differential-drive (unicycle) robot.
 
-    Defaults describe the paper's robot (0.45 m x 0.45 m footprint) with the speed limits of a
-    typical indoor base; the accelerations bound how far the control may change in one step.
+    Defaults describe the paper's robot (0.45 m x 0.45 m footprint; the paper gives no speed
+    limits) with the limits of a typical indoor base (1 m/s, 2 rad/s, 1.5 m/s^2, 4 rad/s^2, about
+    those of a TurtleBot 2 or a Jackal at reduced speed); the accelerations bound how far the
+    control may change in one step. ``docs/benchmark.md`` ("Safety among people") measures why the
+    turn rate matters among people: with 1 rad/s, 1 m/s^2 and 2 rad/s^2 the robot could not turn
+    out of a walker's way in time.
 
     Attributes:
         v_min: lowest linear speed, m/s (0: the robot does not reverse).
@@ -42,9 +46,9 @@ class RobotModel:
 
     v_min: float = 0.0
     v_max: float = 1.0
-    w_max: float = 1.0
-    a_max: float = 1.0
-    alpha_max: float = 2.0
+    w_max: float = 2.0
+    a_max: float = 1.5
+    alpha_max: float = 4.0
     length: float = 0.45
     width: float = 0.45
     nv: int = 5

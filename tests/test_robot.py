@@ -12,7 +12,7 @@ from plugin.robot import RobotModel, arc_points, propagate, wrap_angle
 
 def test_defaults_and_radius() -> None:
     r = RobotModel()
-    assert (r.v_min, r.v_max, r.w_max, r.a_max, r.alpha_max) == (0.0, 1.0, 1.0, 1.0, 2.0)
+    assert (r.v_min, r.v_max, r.w_max, r.a_max, r.alpha_max) == (0.0, 1.0, 2.0, 1.5, 4.0)
     assert (r.length, r.width, r.nv, r.nw) == (0.45, 0.45, 5, 5)
     assert r.radius == pytest.approx(0.45 / math.sqrt(2.0))
 
@@ -37,7 +37,7 @@ def test_invalid_fields_are_named(kwargs: dict, field: str) -> None:
 
 
 def test_control_set_hand_values() -> None:
-    r = RobotModel(nv=3, nw=3)
+    r = RobotModel(nv=3, nw=3, a_max=1.0, alpha_max=2.0)
     u = r.control_set(0.5, 0.0, dt=0.2)  # v window [0.3, 0.7], w window [-0.4, 0.4]
     assert u.shape == (9, 2)
     np.testing.assert_allclose(np.unique(u[:, 0]), [0.3, 0.5, 0.7])
@@ -46,7 +46,7 @@ def test_control_set_hand_values() -> None:
     # at rest: no reversing, window clipped at v_min = 0
     np.testing.assert_allclose(np.unique(r.control_set(0.0, 0.0, 0.2)[:, 0]), [0.0, 0.1, 0.2])
     # a single value per axis is the window's centre
-    one = RobotModel(nv=1, nw=1).control_set(1.0, 0.0, 0.2)
+    one = RobotModel(nv=1, nw=1, a_max=1.0).control_set(1.0, 0.0, 0.2)
     np.testing.assert_allclose(one, [[0.9, 0.0]])
 
 
@@ -90,7 +90,7 @@ def test_control_set_never_exceeds_limits_property() -> None:
 
 def test_clip_control() -> None:
     r = RobotModel()
-    np.testing.assert_allclose(r.clip_control([[2.0, -3.0], [-1.0, 0.5]]), [[1.0, -1.0], [0.0, 0.5]])
+    np.testing.assert_allclose(r.clip_control([[2.0, -3.0], [-1.0, 0.5]]), [[1.0, -r.w_max], [0.0, 0.5]])
 
 
 def test_propagate_straight_and_quarter_circle() -> None:
