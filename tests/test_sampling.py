@@ -207,6 +207,18 @@ def test_cost_to_go_is_octile_without_corner_cutting() -> None:
     assert steps.max() == 1
 
 
+def test_cost_to_go_memo_matches_a_fresh_search_and_is_read_only() -> None:
+    free = np.ones((30, 40), dtype=bool)
+    free[5:25, 20] = False
+    first = cost_to_go(free, (2, 2))
+    again = cost_to_go(free.copy(), (2, 2))  # an equal mask hits the memo
+    assert again is first and not first.flags.writeable
+    other = free.copy()
+    other[5:25, 20] = True  # the wall removed: a different mask, a new search
+    assert cost_to_go(other, (2, 2))[15, 30] < first[15, 30]
+    assert cost_to_go(free, (3, 2))[2, 2] == 1.0  # another goal, another search
+
+
 def test_standin_region_waypoints_and_async_contract() -> None:
     m = _wall_map()
     h = ShortestPathHeuristic(m, robot_radius=0.2, band_m=0.3, waypoint_spacing_m=0.5)
