@@ -185,6 +185,8 @@ class EpisodeResult:
         inference_count: network (or stand-in) inferences in the episode, from the planner's info.
         stopped_cycles: cycles in which the planner found no safe trajectory and stopped the robot.
         info: the last cycle's ``StepResult.info`` (scalars only).
+        contact_speed: the robot's linear speed at a collision, m/s (None without one): tells a
+            person walking into a stopped robot from the robot running into someone.
     """
 
     outcome: Outcome
@@ -199,6 +201,7 @@ class EpisodeResult:
     inference_count: int
     stopped_cycles: int
     info: dict[str, Any] = field(default_factory=dict)
+    contact_speed: float | None = None
 
     @property
     def success(self) -> bool:
@@ -225,6 +228,7 @@ class EpisodeResult:
             "tree_size_mean": float(trees.mean()) if trees.size else None,
             "tree_size_max": float(trees.max()) if trees.size else None,
             "inference_count": self.inference_count,
+            "contact_speed_mps": None if self.contact_speed is None else round(self.contact_speed, 6),
         }
 
 
@@ -339,7 +343,9 @@ def run_episode(
     stopped = 0
     last_info: dict[str, Any] = {}
 
-    def finish(outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray) -> EpisodeResult:
+    def finish(
+        outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray, contact_speed: float | None = None
+    ) -> EpisodeResult:
         if traj[-1][0] != t:
             traj.append((t, *pose.tolist()))
         return EpisodeResult(
@@ -355,6 +361,7 @@ def run_episode(
             inference_count=inferences,
             stopped_cycles=stopped,
             info={k: v for k, v in last_info.items() if isinstance(v, (int, float, str, bool))},
+            contact_speed=contact_speed,
         )
 
     if check.obstacle(start):
@@ -429,10 +436,11 @@ def run_episode(
                     tk,
                     here,
                     path[k],
+                    abs(v),
                 )
             hit, msg = check.pedestrian(path[k], tk)
             if hit:
-                return finish(Outcome.COLLISION_PEDESTRIAN, f"robot hits {msg} (v={v:.2f} m/s)", tk, here, path[k])
+                return finish(Outcome.COLLISION_PEDESTRIAN, f"robot hits {msg} (v={v:.2f} m/s)", tk, here, path[k], abs(v))
             if math.hypot(xy[0] - goal[0], xy[1] - goal[1]) <= cfg.goal_tolerance:
                 return finish(Outcome.REACHED, "", tk, here, path[k])
         pose = path[-1].copy()

@@ -38,6 +38,17 @@ def test_means_and_stds_are_over_successes_only():
     assert s.outcomes == {"collision_pedestrian": 1, "reached": 2, "timeout": 1}
 
 
+def test_pedestrian_contacts_with_the_robot_stopped_are_counted_and_reported():
+    records = [rec("risk_rrt", "collision_pedestrian", 5.0, 2.0, run=k) for k in range(3)]
+    for r, speed in zip(records, (0.0, 0.05, 0.8)):
+        r["contact_speed_mps"] = speed
+    records.append(rec("risk_rrt", "collision_obstacle", 5.0, 2.0, run=3) | {"contact_speed_mps": 0.0})
+    records.append(rec("risk_rrt", "reached", 20.0, 12.0, run=4) | {"contact_speed_mps": None})
+    stats = aggregate(records)
+    assert stats[("map1", 300, "static", "risk_rrt")].stopped_contacts == 2
+    assert "collision_pedestrian 3 (2 robot stopped)" in render_report(stats)
+
+
 def test_no_success_gives_nan_not_zero():
     s = aggregate([rec("risk_rrt", "timeout", 720.0, 50.0)])[("map1", 300, "static", "risk_rrt")]
     assert s.success_rate == 0.0 and math.isnan(s.time_mean) and math.isnan(s.length_ratio)

@@ -117,6 +117,7 @@ def test_fast_robot_through_thin_wall_between_cycle_ends_is_a_collision():
     assert res.cycles == 1
     assert 0.0 < res.execution_time < 0.2
     assert 5.3 < res.trajectory[-1, 1] < 5.45  # stopped at the wall, not beyond it
+    assert res.contact_speed == pytest.approx(10.0)
 
 
 def test_pedestrian_crossing_between_cycle_ends_is_a_collision():
@@ -129,6 +130,8 @@ def test_pedestrian_crossing_between_cycle_ends_is_a_collision():
     assert res.outcome is Outcome.COLLISION_PEDESTRIAN
     assert "pedestrian 0" in res.message
     assert not math.isclose(res.execution_time % 0.4, 0.0, abs_tol=1e-9)
+    assert res.contact_speed is not None and res.contact_speed > 0.1  # the robot was driving
+    assert res.summary()["contact_speed_mps"] == pytest.approx(res.contact_speed, abs=1e-6)
 
 
 def test_footprint_rectangle_is_exact_and_the_disc_conservative():

@@ -28,6 +28,9 @@ PLANNER_LABELS: dict[str, str] = {
     "namr_rrt": "NAMR-RRT",
 }
 
+#: m/s; a pedestrian collision with the robot slower than this counts as "robot stopped".
+STOPPED_SPEED = 0.1
+
 CellKey = tuple[str, int, str, str]  # (map, size_px, crowd, planner)
 GroupKey = tuple[str, int, str]  # (map, size_px, crowd)
 
@@ -49,6 +52,8 @@ class CellStats:
     grid discretisation); ``time_ratio`` is execution time over ``shortest / v_max`` (>= 1).
     Both are means over successful runs with a known bound. ``cpu_mean_s`` is CPU seconds per
     cycle (all threads of the worker), less sensitive than wall clock to a shared machine.
+    ``stopped_contacts`` counts the pedestrian collisions with the robot slower than
+    :data:`STOPPED_SPEED` (a person walking into a robot that had stopped or nearly so).
     """
 
     map: str
@@ -72,6 +77,7 @@ class CellStats:
     tree_size_mean: float
     inference_mean: float
     outcomes: dict[str, int] = field(default_factory=dict)
+    stopped_contacts: int = 0
 
     @property
     def key(self) -> CellKey:
@@ -155,6 +161,12 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
             tree_size_mean=_mean_std([float(r.get("tree_size_mean", math.nan)) for r in ran])[0],
             inference_mean=_mean_std([float(r.get("inference_count", 0)) for r in recs])[0],
             outcomes=dict(sorted(outcomes.items())),
+            stopped_contacts=sum(
+                1
+                for r in recs
+                if r["outcome"] == "collision_pedestrian" and r.get("contact_speed_mps") is not None
+                and float(r["contact_speed_mps"]) < STOPPED_SPEED
+            ),
         )
     return stats
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from plugin.bench.metrics import (
     PAPER_ORDER,
+    STOPPED_SPEED,
     PLANNER_LABELS,
     CellKey,
     CellStats,
@@ -41,6 +42,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "tree_size_mean",
     "inference_mean",
     "outcomes",
+    "stopped_contacts",
 )
 
 
@@ -79,9 +81,13 @@ def _label(planner: str) -> str:
     return PLANNER_LABELS.get(planner, planner)
 
 
-def _failure_text(outcomes: dict[str, int]) -> str:
+def _failure_text(outcomes: dict[str, int], stopped_contacts: int = 0) -> str:
     fails = {k: v for k, v in outcomes.items() if k != "reached"}
-    return ", ".join(f"{k} {v}" for k, v in fails.items()) or "-"
+    parts = []
+    for k, v in fails.items():
+        stopped = f" ({stopped_contacts} robot stopped)" if k == "collision_pedestrian" and stopped_contacts else ""
+        parts.append(f"{k} {v}{stopped}")
+    return ", ".join(parts) or "-"
 
 
 def _describe_metric(invs: list[Inversion], n_planners: int) -> str:
@@ -144,7 +150,9 @@ def render_report(
         f"{total} runs in {len(stats)} cells. Time (simulated seconds) and length (metres) are "
         "mean ± std over successful runs; `len/opt` is trajectory length over the shortest "
         "collision-free path (A* at the robot's clearance), `time/opt` is execution time over that "
-        "length divided by v_max (both >= 1; means over successes).",
+        "length divided by v_max (both >= 1; means over successes). A pedestrian collision counts "
+        f"as `robot stopped` when the robot moved slower than {STOPPED_SPEED:g} m/s at contact (the "
+        "replayed person walked into it).",
         "",
     ]
     groups: dict[tuple[str, int, str], list[CellStats]] = defaultdict(list)
@@ -166,7 +174,7 @@ def render_report(
             lines.append(
                 f"| {_label(s.planner)} | {100 * s.success_rate:.0f}% ({s.successes}/{s.runs}) | "
                 f"{_pm(s.time_mean, s.time_std)} | {_pm(s.length_mean, s.length_std, 2)} | "
-                f"{_num(s.length_ratio)} | {_num(s.time_ratio)} | {_failure_text(s.outcomes)} |"
+                f"{_num(s.length_ratio)} | {_num(s.time_ratio)} | {_failure_text(s.outcomes, s.stopped_contacts)} |"
             )
         lines.append("")
         invs = inv_by_group.get((map_name, size, crowd), [])
