@@ -198,3 +198,52 @@ def test_cli_lists_valid_names_and_plugin_never_imports_hydra(repo_root):
     assert proc.stderr.strip() == "plugin.bench: error: unknown map name(s) ['nowhere']; valid: map1, map2, map3"
     code = "import sys, plugin.bench, plugin.sim, plugin.draw; assert 'hydra' not in sys.modules and 'omegaconf' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], cwd=repo_root, check=True, timeout=120)
+
+
+def _children(pid: int) -> set[int]:
+    """Pids whose parent is ``pid`` (from /proc)."""
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.add(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
+    import signal
+    import time
+
+    cmd = [sys.executable, "-m", "plugin.bench", *[t for t in TINY if not t.startswith(("workers", "runs", "max_time"))],
+           "runs=40", "max_time=30", "workers=2", "pictures.bars=false", "pictures.trajectories=false",
+           "pictures.snapshots=false", f"out_dir={tmp_path / 'out'}"]
+    proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[1], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        workers: set[int] = set()
+        while time.monotonic() < deadline and len(workers) < 2:
+            # the spawn start method adds a resource tracker beside the two workers
+            workers = {p for p in _children(proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text(errors="ignore")}
+            time.sleep(0.2)
+        assert len(workers) >= 2, "the sweep did not start its workers"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(_alive(p) for p in workers):
+            time.sleep(0.2)
+        assert not any(_alive(p) for p in workers), "workers outlived the killed sweep"
+    finally:
+        if proc.poll() is None:
+            proc.kill()

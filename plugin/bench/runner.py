@@ -21,6 +21,7 @@ import multiprocessing as mp
 import os
 import queue
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Iterable, Iterator, Mapping
@@ -179,7 +180,25 @@ def _run_bundle(factory: EpisodeFactory, bundle: list[Job], snap_key: str | None
         yield "record", rec
 
 
-def _worker_main(cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], tasks: Any, results: Any) -> None:
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+    """Start a daemon thread that ends this process once ``parent_pid`` is no longer its parent.
+
+    A sweep's main process killed by a signal cannot stop its workers; without this they would
+    run their remaining episodes for nobody (and hold the cores).
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(period_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _worker_main(
+    cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], tasks: Any, results: Any, parent_pid: int
+) -> None:
+    _exit_with_parent(parent_pid)
     try:
         factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
         factory.set_bounds(bounds)
@@ -211,7 +230,7 @@ def _execute(
     tasks, results = ctx.Queue(), ctx.Queue()
     n = min(workers, len(bundles))
     procs = [
-        ctx.Process(target=_worker_main, args=(factory.cfg.to_dict(), bounds, tasks, results), daemon=True)
+        ctx.Process(target=_worker_main, args=(factory.cfg.to_dict(), bounds, tasks, results, os.getpid()), daemon=True)
         for _ in range(n)
     ]
     for b in bundles:
