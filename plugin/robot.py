@@ -26,9 +26,8 @@ class RobotModel:
     """Limits and footprint of a differential-drive (unicycle) robot.
 
     Defaults describe the paper's robot (0.45 m x 0.45 m footprint; the paper gives no speed
-    limits) with the limits of a typical indoor base (1 m/s, 2 rad/s, 1.5 m/s^2, 4 rad/s^2, about
-    those of a TurtleBot 2 or a Jackal at reduced speed); the accelerations bound how far the
-    control may change in one step. ``docs/benchmark.md`` ("Safety among people") measures why the
+    limits, so 1 m/s, 2 rad/s, 1.5 m/s^2 and 4 rad/s^2 are this project's choice for an indoor
+    base); the accelerations bound how far the control may change in one step. ``docs/benchmark.md`` ("Safety among people") measures why the
     turn rate matters among people: with 1 rad/s, 1 m/s^2 and 2 rad/s^2 the robot could not turn
     out of a walker's way in time.
 

@@ -12,8 +12,8 @@ from typing import Any
 
 from plugin.bench.metrics import (
     PAPER_ORDER,
-    STOPPED_SPEED,
     PLANNER_LABELS,
+    STOPPED_SPEED,
     CellKey,
     CellStats,
     Inversion,

@@ -321,13 +321,7 @@ class TreePlanner:
         s = cfg.arc_samples
         times = np.concatenate([cfg.dt * np.arange(1, s + 1) / s, cfg.dt * np.arange(2, cfg.evade_steps + 1)])
         poses = propagate(root[None, None, :], controls[:, None, :], times[None, :])  # (K, s + steps - 1, 3)
-        first = poses[:, :s, :2]
-        if cfg.braking_check:
-            first = np.concatenate([first, self._braking_points(poses[:, s - 1], controls[:, 0])], axis=1)
-        dist = self._clearance(first)
-        ok = dist[:, :s].min(axis=1) >= self.clearance
-        if cfg.braking_check:
-            ok &= dist[:, s:].min(axis=1) >= self.braking_clearance
+        ok, _ = self._static_ok(poses[:, :s, :2], poses[:, s - 1], controls[:, 0])
         if not ok.any():
             return None
         ends = poses[:, s - 1 :, :2]  # (K, steps, 2): the pose after each whole step
@@ -599,21 +593,30 @@ class TreePlanner:
         times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
         arcs = propagate(poses, controls[:, :, None, :], times)  # (b, K, S, 3)
         ends = arcs[:, :, -1, :]
-        pts = arcs[..., :2]
-        if cfg.braking_check:
-            pts = np.concatenate([pts, self._braking_points(ends, controls[..., 0])], axis=2)
-        dist = self._clearance(pts)  # one lookup for arcs and braking points
-        ok = dist[..., : cfg.arc_samples].min(axis=2) >= self.clearance
-        if cfg.braking_check:
-            ok &= dist[..., cfg.arc_samples :].min(axis=2) >= self.braking_clearance
+        ok, end_clearance = self._static_ok(arcs[..., :2], ends, controls[..., 0])
         depth = np.broadcast_to((tree.depths[parent] + 1)[:, None], ok.shape)
-        risk, p_static = self._candidate_risk(ends[..., :2][ok], dist[..., cfg.arc_samples - 1][ok], depth[ok])
+        risk, p_static = self._candidate_risk(ends[..., :2][ok], end_clearance[ok], depth[ok])
         risk_full = np.full(ok.shape, np.inf)
         risk_full[ok] = risk
         static_full = np.zeros(ok.shape)
         static_full[ok] = p_static
         ok &= risk_full <= np.maximum(cfg.risk_threshold, tree.static_risks[parent])[:, None]
         return ends, ok, risk_full, static_full
+
+    def _static_ok(self, arc_xy: np.ndarray, end_pose: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Extend's static checks of motions: ``arc_xy`` ``(..., S, 2)`` poses along each arc,
+        ``end_pose`` ``(..., 3)`` its end, ``v`` ``(...)`` its linear speed. Returns ``ok`` ``(...)``
+        (every arc pose keeps the robot clearance and, with ``braking_check``, braking straight
+        ahead keeps ``braking_clearance``) and the end pose's clearance ``(...)`` metres."""
+        s = arc_xy.shape[-2]
+        pts = arc_xy
+        if self.config.braking_check:
+            pts = np.concatenate([arc_xy, self._braking_points(end_pose, v)], axis=-2)
+        dist = self._clearance(pts)  # one lookup for arcs and braking points
+        ok = dist[..., :s].min(axis=-1) >= self.clearance
+        if self.config.braking_check:
+            ok &= dist[..., s:].min(axis=-1) >= self.braking_clearance
+        return ok, dist[..., s - 1]
 
     def _clearance(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
