@@ -18,6 +18,10 @@ maps:                   # NIRRT*-style random maps; sizes in px at reference_siz
   min_start_goal_dist: 90   # Euclidean start-goal distance (120 px at 300 px)
   max_draws: 100        # maps drawn per sample before giving up (a draw without a path is redrawn)
 
+# families: a config group (conf/families/): paper (default: random maps only), mixed (the
+# shipped network's training mix; offices held out), offices, all. Weights need not sum to 1:
+# `families=mixed families.maze=0.3`. Family names and what they draw: datagen/families.py.
+
 splits:                 # contiguous index blocks; fractions sum to 1
   train: 0.8
   val: 0.1
@@ -42,4 +46,5 @@ hydra:                  # no outputs/ clutter: run in the current directory, log
 
 defaults:
   - _self_
+  - families: paper
   - override hydra/job_logging: stdout

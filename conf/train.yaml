@@ -36,6 +36,8 @@ threads: null             # torch.set_num_threads; null = torch default
 workers: 0                # processes for the feature/index pre-pass (0 = in process)
 cache_dir: ${out_dir}/prepared   # features+indices of each split, computed once (null = no cache); resume reuses them; an unreadable file is rebuilt
 progress: true            # tqdm bars
+init: null                # a checkpoint whose weights start this run (fine-tuning; same model config); optimizer and schedule start anew
+patience: null            # stop when val IoU has not risen for this many epochs (null = run all epochs)
 resume: false             # true = <out_dir>/last.pt, or a checkpoint path
 overwrite: false          # true = replace an earlier run in out_dir (refused otherwise, unless resume)
 

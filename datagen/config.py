@@ -9,9 +9,10 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from datagen.families import FAMILY_NAMES
 from datagen.maps import MapSpec
 
 #: Fields that change how a run executes, not what it writes: ignored when an existing output is
@@ -61,6 +62,7 @@ class DatagenConfig:
     clearance: float = 3.0
     label_radius: float = 10.0
     maps: MapsConfig = MapsConfig()
+    families: dict[str, float] = field(default_factory=lambda: {"random": 1.0})
     splits: SplitsConfig = SplitsConfig()
     out_dir: str = "data/dataset"
     num_shards: int = 10
@@ -93,6 +95,12 @@ class DatagenConfig:
         splits = SplitsConfig(**splits_raw)
         if "shard" in raw:
             raw["shard"] = _shard_tuple(raw["shard"])
+        if "families" in raw:
+            if not isinstance(raw["families"], Mapping):
+                raise ConfigError(
+                    f"config field 'families' must be a mapping of family name to weight, got {raw['families']!r}"
+                )
+            raw["families"] = dict(raw["families"])
         out = cls(maps=maps, splits=splits, **raw)
         out.validate()
         return out
@@ -130,6 +138,14 @@ class DatagenConfig:
                 f"exceeds the diagonal of a {self.map_size} px map"
             )
         _int("maps.max_draws", m.max_draws, 1)
+        for name, weight in self.families.items():
+            if name not in FAMILY_NAMES:
+                raise ConfigError(
+                    f"config field 'families.{name}' is not a map family; known: {', '.join(FAMILY_NAMES)}"
+                )
+            _num(f"families.{name}", weight, 0.0)
+        if not any(w > 0 for w in self.families.values()):
+            raise ConfigError(f"config field 'families' needs a family of weight > 0, got {self.families!r}")
         for name, value in zip(("train", "val", "test"), self.splits.as_tuple()):
             _num(f"splits.{name}", value, 0.0)
             if value > 1:
@@ -174,6 +190,11 @@ class DatagenConfig:
             reference_size=int(m.reference_size),
             min_start_goal_dist=float(m.min_start_goal_dist),
         )
+
+    def family_weights(self) -> tuple[tuple[str, float], ...]:
+        """``(name, probability)`` of the families of weight > 0, in :data:`FAMILY_NAMES` order."""
+        total = sum(self.families.values())
+        return tuple((n, self.families[n] / total) for n in FAMILY_NAMES if self.families.get(n, 0) > 0)
 
     def shards(self) -> tuple[int, ...]:
         """The shard numbers this run produces (all when ``shard`` is null)."""

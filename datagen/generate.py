@@ -183,6 +183,7 @@ def sample_spec(config: DatagenConfig) -> SampleSpec:
         clearance=float(config.clearance),
         label_radius=float(config.label_radius),
         max_draws=config.maps.max_draws,
+        families=config.family_weights(),
     )
 
 

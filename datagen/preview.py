@@ -1,4 +1,6 @@
-"""``python -m datagen.preview [DATASET] [--out PNG] [--num N] [--split S]``: a picture of samples.
+"""``python -m datagen.preview [DATASET] [--out PNG] [--num N] [--split S] [--per-family]``: a picture of samples.
+
+``--per-family`` draws the first ``N`` samples of each map family in the split, one family a row.
 
 Each panel: obstacles (dark), the A* path (blue), points coloured by label (orange = 1, grey =
 0), start (green) and goal (red).
@@ -10,6 +12,7 @@ import argparse
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -35,7 +38,7 @@ def render_preview(ds: Dataset, rows: list[int], out: Path, columns: int = 3) ->
         ax.plot(s.path[:, 0], s.path[:, 1], c="#1f5fd1", lw=1.2)
         ax.scatter(*s.start, s=40, c="#1fa31f", edgecolors="k", zorder=3)
         ax.scatter(*s.goal, s=40, c="#d11f1f", edgecolors="k", zorder=3)
-        ax.set_title(f"#{s.index} {s.split}  cost {s.cost:.1f} px  {int(near.sum())}/{near.size} near", fontsize=9)
+        ax.set_title(f"#{s.index} {s.family} {s.split}  cost {s.cost:.1f} px  {int(near.sum())}/{near.size} near", fontsize=9)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
@@ -50,14 +53,22 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="data/preview.png", help="PNG to write")
     parser.add_argument("--num", type=int, default=6, help="samples to draw (>= 1)")
     parser.add_argument("--split", default="val", choices=("train", "val", "test"))
+    parser.add_argument("--per-family", action="store_true", help="--num samples of each family, a row each")
     args = parser.parse_args(argv)
     if args.num < 1:
         parser.error(f"--num must be >= 1, got {args.num}")
     with open_dataset(args.dataset) as ds:
-        rows = ds.indices(args.split)[: args.num].tolist()
-        if not rows:
+        rows = ds.indices(args.split)
+        columns = 3
+        if args.per_family:
+            codes = ds.family_codes[rows]
+            rows = np.concatenate([rows[codes == c][: args.num] for c in np.unique(codes)])
+            columns = args.num
+        else:
+            rows = rows[: args.num]
+        if not rows.size:
             parser.error(f"split {args.split!r} of {args.dataset} is empty")
-        out = render_preview(ds, rows, Path(args.out))
+        out = render_preview(ds, rows.tolist(), Path(args.out), columns=columns)
     print(f"wrote {out}")
 
 

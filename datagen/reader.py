@@ -15,7 +15,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from datagen.schema import DTYPES, FIELDS, FORMAT, FORMAT_VERSION, MERGED_NAME, SPLITS
+from datagen.families import FAMILY_NAMES
+from datagen.schema import DTYPES, FIELDS, FORMAT, FORMAT_VERSION, MERGED_NAME, OPTIONAL_FIELDS, SPLITS
 from plugin.guidance.features import featurise
 
 
@@ -37,6 +38,8 @@ class Sample:
         cost: A* path cost in pixels (octile length).
         split: "train", "val" or "test".
         seed: dataset seed; ``numpy.random.SeedSequence([seed, index])`` regenerates the sample.
+        family: the map family (:data:`datagen.families.FAMILY_NAMES`), "random" in files
+            written before families existed.
     """
 
     index: int
@@ -49,6 +52,7 @@ class Sample:
     cost: float
     split: str
     seed: int
+    family: str = "random"
 
     def features(self) -> np.ndarray:
         """Network input features of this sample, ``(N, NUM_FEATURES)`` float32.
@@ -89,6 +93,8 @@ def _check_attrs(path: Path, handle: h5py.File) -> None:
         raise DatasetError(f"{path} has format_version {version!r}; this reader reads {FORMAT_VERSION}")
     num = int(handle.attrs.get("num_samples", -1))
     for name in FIELDS:
+        if name not in handle and name in OPTIONAL_FIELDS:
+            continue
         if name not in handle:
             raise DatasetError(f"{path} lacks the dataset {name!r} (incomplete or foreign file)")
         if handle[name].shape[0] != num or handle[name].dtype != DTYPES[name]:
@@ -130,7 +136,12 @@ class Dataset:
             self._split = handle["split"][()]
             self._index = handle["index"][()]
             # opening a (virtual) dataset by name costs ~1 ms; open each once
-            self._data: dict[str, h5py.Dataset] = {name: handle[name] for name in FIELDS}
+            self._data: dict[str, h5py.Dataset] = {name: handle[name] for name in FIELDS if name in handle}
+            self._filled: dict[str, np.ndarray] = {
+                name: np.full(len(self._split), value, dtype=DTYPES[name])
+                for name, value in OPTIONAL_FIELDS.items()
+                if name not in handle
+            }
         except DatasetError:
             handle.close()
             raise
@@ -183,6 +194,13 @@ class Dataset:
             raise DatasetError(f"{self.path} is closed")
         return self._data
 
+    @property
+    def family_codes(self) -> np.ndarray:
+        """``(S,)`` uint8 family code of every row (index into :data:`FAMILY_NAMES`)."""
+        if "family" in self._filled:
+            return self._filled["family"]
+        return self._datasets()["family"][()]
+
     def indices(self, split: str) -> np.ndarray:
         """Rows of one split, ``(n,)`` int64 ascending; split is "train", "val" or "test"."""
         return np.flatnonzero(self._split == _split_code(split)).astype(np.int64)
@@ -210,6 +228,7 @@ class Dataset:
                 cost=float(f["cost"][row]),
                 split=SPLITS[int(self._split[row])],
                 seed=int(f["seed"][row]),
+                family=FAMILY_NAMES[int(self.family_codes[row])],
             )
         except OSError as err:
             raise DatasetError(f"{self.path}: cannot read row {row}: {err}") from err
@@ -232,6 +251,8 @@ class Dataset:
         return {name: self._read_rows(name, rows) for name in FIELDS}
 
     def _read_rows(self, name: str, rows: np.ndarray) -> np.ndarray:
+        if name in self._filled:
+            return self._filled[name][rows]
         data = self._datasets()[name]
         try:
             if rows.size == 0:
@@ -285,7 +306,8 @@ class LazyRows:
         self.name = name
         self.rows = rows
         self.dtype: np.dtype = DTYPES[name]
-        self.shape: tuple[int, ...] = (rows.size, *dataset._datasets()[name].shape[1:])
+        inner = () if name in dataset._filled else dataset._datasets()[name].shape[1:]
+        self.shape: tuple[int, ...] = (rows.size, *inner)
 
     def __len__(self) -> int:
         return int(self.rows.size)

@@ -9,7 +9,8 @@ import numpy as np
 
 from datagen.astar import passable_mask, shortest_path_masked
 from datagen.labels import label_points
-from datagen.maps import MapSpec, draw_start_goal, random_map
+from datagen.families import draw_map, family_code
+from datagen.maps import MapSpec, draw_start_goal
 from plugin.guidance.features import sample_points
 
 
@@ -23,6 +24,9 @@ class SampleSpec:
         clearance: A* clearance, pixels.
         label_radius: pixels.
         max_draws: maps drawn (from the sample's generator) before giving up on a solvable one.
+        families: ``((name, weight), ...)`` map families (:mod:`datagen.families`) and their
+            probabilities (summing to 1). With one family no draw picks it, so a dataset of the
+            paper's ``random`` family alone has the bytes it had before families existed.
     """
 
     map: MapSpec
@@ -30,6 +34,14 @@ class SampleSpec:
     clearance: float
     label_radius: float
     max_draws: int
+    families: tuple[tuple[str, float], ...] = (("random", 1.0),)
+
+    def pick_family(self, rng: np.random.Generator) -> str:
+        """The family of one sample: the only one, or one draw from ``rng`` by weight."""
+        if len(self.families) == 1:
+            return self.families[0][0]
+        weights = np.array([w for _, w in self.families], dtype=np.float64)
+        return self.families[int(rng.choice(len(self.families), p=weights / weights.sum()))][0]
 
 
 class UnsolvableError(RuntimeError):
@@ -57,7 +69,7 @@ def make_sample(
     Returns:
         One row of every per-sample dataset of :data:`datagen.schema.DTYPES` except ``split``:
         ``maps (H, W) uint8``, ``points (N, 2)``, ``labels (N,)``, ``start (2,)``, ``goal (2,)``,
-        ``path (K, 2)`` (unpadded), ``path_len``, ``cost``, ``seed``, ``index`` (0-d arrays).
+        ``path (K, 2)`` (unpadded), ``path_len``, ``cost``, ``seed``, ``index``, ``family`` (0-d arrays).
 
     Raises:
         UnsolvableError: after ``spec.max_draws`` maps without a path.
@@ -65,9 +77,10 @@ def make_sample(
     rng = sample_rng(seed, index)
     min_dist = spec.map.min_start_goal_dist * spec.map.scale
     clock = time.perf_counter
+    family = spec.pick_family(rng)
     for _ in range(spec.max_draws):
         t0 = clock()
-        free = random_map(spec.map, rng)
+        free = draw_map(family, spec.map, rng)
         passable = passable_mask(free, spec.clearance)
         ends = draw_start_goal(passable, min_dist, rng)
         t1 = clock()
@@ -97,8 +110,9 @@ def make_sample(
             "cost": np.array(cost, dtype=np.float64),
             "seed": np.array(seed, dtype=np.int64),
             "index": np.array(index, dtype=np.int64),
+            "family": np.array(family_code(family), dtype=np.uint8),
         }
     raise UnsolvableError(
-        f"sample {index} (seed {seed}): no map with a start-goal path in {spec.max_draws} draws; "
+        f"sample {index} (seed {seed}, family {family}): no map with a start-goal path in {spec.max_draws} draws; "
         f"lower the obstacle counts/sizes, clearance or min_start_goal_dist"
     )

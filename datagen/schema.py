@@ -49,8 +49,12 @@ DTYPES: Final[dict[str, np.dtype]] = {
     "split": np.dtype(np.uint8),  # (S,)
     "seed": np.dtype(np.int64),  # (S,)
     "index": np.dtype(np.int64),  # (S,)
+    "family": np.dtype(np.uint8),  # (S,) code of the map family (datagen.families.FAMILY_NAMES)
 }
 FIELDS: Final = tuple(DTYPES)
+#: Fields that files written before they existed lack; the reader fills them with these values
+#: (files without ``family`` hold only the paper's random maps, code 0).
+OPTIONAL_FIELDS: Final[dict[str, int]] = {"family": 0}
 
 
 def shard_name(shard: int, num_shards: int) -> str:

@@ -25,6 +25,7 @@ import h5py
 import numpy as np
 
 from datagen.config import DatagenConfig
+from datagen.families import FAMILY_NAMES
 from datagen.schema import (
     DTYPES,
     FIELDS,
@@ -104,6 +105,7 @@ def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, An
         "generator_version": GENERATOR_VERSION,
         "config": json.dumps(cfg.content_dict(), sort_keys=True),
         "units": json.dumps(UNITS, sort_keys=True),
+        "families": json.dumps(list(FAMILY_NAMES)),
         "num_samples": num_samples,
         "shard": shard,
         "num_shards": cfg.num_shards,
@@ -144,6 +146,7 @@ class ShardWriter:
             "split": (),
             "seed": (),
             "index": (),
+            "family": (),
         }
         compression: dict[str, Any] = {}
         if cfg.compression == "gzip":

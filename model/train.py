@@ -132,6 +132,12 @@ def _check_cfg(cfg: DictConfig) -> None:
         raise ValueError(f"config field 'overwrite' must be true or false, got {cfg.overwrite!r}")
     if cfg.overwrite and cfg.resume not in (None, False, "false", ""):
         raise ValueError("config fields 'resume' and 'overwrite' exclude each other: continue the run or replace it")
+    patience = cfg.get("patience")
+    if patience is not None and (isinstance(patience, bool) or not isinstance(patience, int) or patience < 1):
+        raise ValueError(f"config field 'patience' must be null or an integer >= 1, got {patience!r}")
+    init = cfg.get("init")
+    if init not in (None, "") and not Path(str(init)).is_file():
+        raise ValueError(f"config field 'init' = {init!r}: no such checkpoint file")
 
 
 def _refuse_earlier_run(cfg: DictConfig, out_dir: Path, resume_path: Path | None) -> None:
@@ -337,12 +343,18 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         diff = config_difference(checkpoint_json(resume_ckpt, "model_config"), config.to_dict())
         if diff:
             raise CheckpointError(f"resume checkpoint {resume_path} has another model config: {', '.join(diff)}")
+    init_ckpt = None
+    if resume_ckpt is None and cfg.get("init") not in (None, ""):
+        init_ckpt = load_checkpoint(Path(str(cfg.init)))
+        diff = config_difference(checkpoint_json(init_ckpt, "model_config"), config.to_dict())
+        if diff:
+            raise CheckpointError(f"init checkpoint {cfg.init} has another model config: {', '.join(diff)}")
 
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
     env = _setup_env(str(cfg.device))
     try:
-        return _train(cfg, config, out_dir, resume_path, resume_ckpt, env)
+        return _train(cfg, config, out_dir, resume_path, resume_ckpt, env, init_ckpt)
     finally:
         if env.world > 1 and dist.is_initialized():
             dist.destroy_process_group()
@@ -355,6 +367,7 @@ def _train(
     resume_path: Path | None,
     resume_ckpt: dict[str, Any] | None,
     env: Env,
+    init_ckpt: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     if env.device.type == "cpu":
         torch.use_deterministic_algorithms(True)
@@ -369,6 +382,8 @@ def _train(
 
     torch.manual_seed(int(cfg.seed))
     model = PointNet2Seg(config).to(env.device)
+    if init_ckpt is not None:  # fine-tuning: weights only; optimizer, schedule and epochs start anew
+        model.load_state_dict(init_ckpt["model"])
     net: torch.nn.Module = model
     if env.world > 1:
         net = torch.nn.parallel.DistributedDataParallel(
@@ -423,7 +438,13 @@ def _train(
         )
     train_set, val_set = sets["train"], sets["val"]
     record: dict[str, Any] = checkpoint_json(resume_ckpt, "metrics") if resume_ckpt is not None else {}
+    patience = cfg.get("patience")
     for epoch in range(start_epoch + 1, int(cfg.epochs) + 1):
+        best_epoch = int(best_metrics.get("epoch", 0)) if best_metrics else 0
+        if patience is not None and best_epoch and epoch - 1 - best_epoch >= int(patience):
+            if env.main:
+                print(f"stopping after epoch {epoch - 1}: val_iou has not risen for {patience} epochs (best {best_iou:.4f} at epoch {best_epoch})", flush=True)
+            break
         net.train()
         order = np.random.default_rng([int(cfg.seed), epoch, env.rank]).permutation(len(train_set))
         aug = torch.Generator().manual_seed(int(cfg.seed) * 1_000_003 + epoch * 101 + env.rank)

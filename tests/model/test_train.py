@@ -151,3 +151,26 @@ def test_cosine_schedule_with_warmup() -> None:
     assert lr_factor(10, 100, 10, cfg) == pytest.approx(1.0)
     assert lr_factor(100, 100, 10, cfg) == pytest.approx(0.1)
     assert lr_factor(55, 100, 10, cfg) == pytest.approx(0.55)
+
+
+def test_init_starts_from_weights_and_patience_stops(conf_dir: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+    base = tmp_path / "base"
+    train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={base}", "epochs=1"))
+    cache = f"cache_dir={base / 'prepared'}"
+    # one epoch at lr ~0 keeps the initial weights (batch-norm running statistics still move)
+    tuned = tmp_path / "tuned"
+    train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tuned}", "epochs=1", f"init={base / 'last.pt'}",
+               "optimizer.lr=1e-12", cache))
+    a, b = load_checkpoint(base / "last.pt")["model"], load_checkpoint(tuned / "last.pt")["model"]
+    assert all(torch.allclose(a[k].float(), b[k].float(), atol=1e-6) for k in a if "running" not in k and a[k].is_floating_point())
+    assert load_checkpoint(tuned / "last.pt")["epoch"] == 1  # a new run: epochs count from 1
+    # patience: at lr ~0 the val IoU cannot rise after epoch 1, so the run stops after 1 + patience
+    stopped = tmp_path / "stopped"
+    train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={stopped}", "epochs=6", "patience=2",
+               f"init={base / 'last.pt'}", "optimizer.lr=1e-12", cache))
+    lines = (stopped / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 3
+    with pytest.raises(ValueError, match="'patience'"):
+        train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'x'}", "patience=0"))
+    with pytest.raises(ValueError, match="'init'"):
+        train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'y'}", f"init={tmp_path / 'none.pt'}"))
