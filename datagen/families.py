@@ -252,7 +252,8 @@ def thin_walls(size: int, rng: np.random.Generator) -> np.ndarray:
         y0, x0 = int(rng.integers(0, size - h2)), int(rng.integers(0, size - w2))
         free[y0 : y0 + h2, x0 : x0 + w2] &= trap
     for _ in range(int(rng.integers(0, 4))):
-        _disc(free, *(float(v) for v in rng.uniform(0, size, size=2)), _span(5, 12, size, rng))
+        cx, cy = (float(v) for v in rng.uniform(0, size, size=2))
+        _disc(free, cx, cy, _span(5, 12, size, rng))
     return free
 
 
