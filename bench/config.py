@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from executors import EXECUTORS
 from plugin.planners import PLANNER_NAMES
 from plugin.planners.config import config_from_mapping
 from bench.recorded import axis_matrix
@@ -158,7 +159,14 @@ class BenchConfig:
             exactly) or ``time`` (wall-clock growth per cycle, as on a robot). Overrides the
             planners' ``budget`` field.
         max_time: simulated seconds before a run is a timeout (the paper: 720).
-        workers: worker processes; 0 = all CPU cores; 1 = in this process.
+        workers: worker processes; 0 = all CPU cores; 1 = in this process. With ``executor: ray``,
+            Ray workers (one CPU each): 0 = one per CPU of the cluster, and a local cluster started
+            for the sweep gets ``workers`` CPUs (0: every core).
+        executor: ``local`` (worker processes on this machine) or ``ray`` (Ray workers on a
+            cluster, :mod:`executors`; the same runs, records and resume).
+        ray_address: with ``executor: ray``, the cluster to connect to (``host:6379`` of a
+            ``ray start --head``, ``ray://host:10001``, ``auto``); null = the ``RAY_ADDRESS``
+            environment variable when set, else a local cluster started for the sweep.
         out_dir: output folder (``results.jsonl``, ``summary.csv``, ``report.md``, ``pictures/``).
         resume: keep the finished runs of ``out_dir/results.jsonl`` and run only the missing ones
             (False: start over, discarding that file).
@@ -194,6 +202,8 @@ class BenchConfig:
     budget: str = "iterations"
     max_time: float = 720.0
     workers: int = 0
+    executor: str = "local"
+    ray_address: str | None = None
     out_dir: str = "outputs/bench"
     resume: bool = True
     progress: bool = True
@@ -229,6 +239,10 @@ class BenchConfig:
         _check_number("BenchConfig", "seed", self.seed, 0, 2**63 - 1, integer=True)
         _check_number("BenchConfig", "max_time", self.max_time, 1e-6)
         _check_number("BenchConfig", "workers", self.workers, 0, 4096, integer=True)
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}; got {self.executor!r}")
+        if self.ray_address is not None and (not isinstance(self.ray_address, str) or not self.ray_address):
+            raise ValueError(f"ray_address must be null or a Ray cluster address (host:6379), got {self.ray_address!r}")
         if self.pictures.run >= self.runs:
             raise ValueError(f"pictures.run must be < runs ({self.runs}), got {self.pictures.run}")
         if self.budget not in ("iterations", "time"):

@@ -14,11 +14,14 @@ end, ``bench/cli.py``). Output folder ``cfg.out_dir``:
 
 Work is split by run: the planners of one ``(map, size, crowd, run)`` go to the same worker so
 the crowd (several seconds to build) is built once for all of them; each finished run is sent
-back at once.
+back at once. ``executor: local`` runs them in worker processes of this machine, ``executor: ray``
+in Ray workers (:mod:`executors`, :class:`RayBenchWorker`): the same split, the same records, and
+a worker that dies loses only the run it was on (the rest of its bundle is submitted again).
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing as mp
 import os
@@ -27,7 +30,8 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Generator, Iterable, Iterator, Mapping
+from contextlib import ExitStack, closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +41,7 @@ from tqdm import tqdm
 from bench import draw
 from bench.config import BenchConfig, BenchSetupError, MissingInputError, bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
+from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ray_session
 from plugin.filelock import FileLock, LockHeldError
 from bench.metrics import CellKey, CellStats, aggregate
 from bench.report import render_report, write_report, write_summary_csv
@@ -237,14 +242,56 @@ def _worker_main(
         raise
 
 
+class RayBenchWorker:
+    """What a Ray worker of ``executor: ray`` holds: an :class:`EpisodeFactory` built once (as a
+    local worker process's), called with one ``(job, snap_key)`` at a time; the runs of one bundle
+    come in order to the same worker, so its crowd cache builds their crowd once.
+
+    Args:
+        cfg_dict: :meth:`BenchConfig.to_dict` of the sweep.
+        bounds: the shortest-path bounds computed by the main process.
+        cwd: the main process's working directory, entered when this node has it, so relative
+            paths (model, map and crowd files) mean what they mean there.
+    """
+
+    def __init__(self, cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], cwd: str) -> None:
+        if os.path.isdir(cwd):
+            os.chdir(cwd)
+        self.factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
+        self.factory.set_bounds(bounds)
+
+    def __call__(self, item: tuple[Job, str | None]) -> list[tuple[str, Any]]:
+        """The messages of one run, as :func:`_run_bundle` gives them."""
+        job, snap_key = item
+        return list(_run_bundle(self.factory, [job], snap_key))
+
+
+def _execute_ray(
+    cluster: RaySession,
+    factory: EpisodeFactory,
+    bundles: list[list[Job]],
+    workers: int,
+    bounds: dict[tuple[str, int], float | None],
+    snap_key: str | None,
+) -> Iterator[tuple[str, Any]]:
+    make = functools.partial(RayBenchWorker, factory.cfg.to_dict(), bounds, os.getcwd())
+    groups = [[(job, snap_key) for job in b] for b in bundles]
+    for _item, messages in cluster.run_groups(make, groups, workers):
+        yield from messages
+
+
 def _execute(
     factory: EpisodeFactory,
     todo: list[Job],
     workers: int,
     bounds: dict[tuple[str, int], float | None],
     snap_key: str | None,
-) -> Iterator[tuple[str, Any]]:
+    cluster: RaySession | None = None,
+) -> Generator[tuple[str, Any], None, None]:
     bundles = _bundles(todo)
+    if cluster is not None:
+        yield from _execute_ray(cluster, factory, bundles, workers, bounds, snap_key)
+        return
     if workers <= 1 or len(bundles) <= 1:
         for b in bundles:
             yield from _run_bundle(factory, b, snap_key)
@@ -307,6 +354,8 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
     """
     try:
         config = bench_config_from_mapping(cfg)
+        if config.executor == "ray" and not ray_available():
+            raise BenchSetupError(f"executor=ray needs the ray package: {INSTALL_HINT}")
         factory = EpisodeFactory(config)
         _validate_inputs(factory)
     except BenchSetupError:
@@ -353,10 +402,22 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
     snapshots: dict[str, list[Any]] = {}
     pc = config.pictures
     snap_key = Job(config.maps[0], config.sizes[0], config.crowds[0], pc.run, pc.snapshot_planner).key if pc.snapshots else None
-    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="runs", unit="run",
-               disable=not config.progress, file=sys.stderr, dynamic_ncols=True)
-    with results_path.open("a") as fh, bar:
-        for kind, rec in _execute(factory, todo, workers, bounds, snap_key):
+    workers_note = f"{workers} ({os.cpu_count()} CPU cores)"
+    with ExitStack() as stack:
+        cluster: RaySession | None = None
+        if config.executor == "ray" and todo:  # nothing to run: no cluster to start
+            try:
+                cluster = stack.enter_context(ray_session(config.ray_address, num_cpus=config.workers or None))
+            except ExecutorError as exc:
+                raise BenchSetupError(f"executor=ray: {exc}") from None
+            workers = cluster.worker_count(config.workers)
+            workers_note = f"{workers} Ray workers ({cluster.describe()})"
+        bar = stack.enter_context(tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="runs", unit="run",
+                                       disable=not config.progress, file=sys.stderr, dynamic_ncols=True))
+        fh = stack.enter_context(results_path.open("a"))
+        # closed (workers stopped) before the cluster is, also when this loop fails
+        messages = stack.enter_context(closing(_execute(factory, todo, workers, bounds, snap_key, cluster)))
+        for kind, rec in messages:
             if kind == "snapshots":
                 snapshots[rec[0]] = rec[1]
                 continue
@@ -381,7 +442,7 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
         "budget": config.budget + (" (deterministic)" if config.budget == "iterations" else " (wall clock)"),
         "max time": f"{config.max_time:g} s",
         "heuristic (NMR/NAMR)": factory.heuristic_label(),
-        "workers": f"{workers} ({os.cpu_count()} CPU cores)",
+        "workers": workers_note,
         "code": _code_version(),
         "this call": f"{len(fresh)} runs in {wall:.0f} s wall clock ({len(done)} resumed)",
     }

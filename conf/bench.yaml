@@ -27,6 +27,8 @@ seed: 0
 budget: iterations              # iterations (deterministic, default) | time (wall clock per cycle)
 max_time: 720.0                 # simulated seconds before a run is a timeout (the paper: 720)
 workers: 0                      # worker processes; 0 = all CPU cores, 1 = in-process
+executor: local                 # local (worker processes here) | ray (Ray workers on a cluster: pip install '.[cluster]')
+ray_address: null               # executor=ray: null = $RAY_ADDRESS if set, else a local cluster of `workers` CPUs; or host:6379
 out_dir: outputs/bench          # results.jsonl, summary.csv, report.md, pictures/ (git-ignored)
 resume: true                    # skip runs already in out_dir/results.jsonl
 progress: true

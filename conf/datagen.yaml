@@ -33,7 +33,8 @@ shard: null             # null = all shards; an int or a list ([0,3]) = only tho
 merge: false            # true = only build dataset.h5 from the shards present
 compression: gzip       # maps, points, labels, path: gzip | lzf | none
 compression_level: 1    # gzip level 0-9 (1: 2.7 kB per 300 px map at 0.3 ms; 4: 2.1 kB at 0.65 ms)
-workers: null           # worker processes; null = every core
+workers: null           # worker processes; null = every core (executor=ray: the local cluster's CPUs)
+executor: local         # local (a process pool here) | ray (one Ray task per shard; $RAY_ADDRESS or a local cluster)
 chunksize: 8            # samples per task sent to a worker
 progress: true          # tqdm progress bar
 

@@ -10,9 +10,10 @@ from datagen.config import ConfigError
 from datagen.generate import OutputConflictError, generate
 from datagen.sampling import UnsolvableError
 from datagen.writer import NoSpaceError
+from executors import ExecutorError
 
 #: The errors that are the user's to fix: one line ``datagen: error: ...``, exit status 1.
-USER_ERRORS = (ConfigError, OutputConflictError, FileNotFoundError, UnsolvableError, NoSpaceError)
+USER_ERRORS = (ConfigError, OutputConflictError, FileNotFoundError, UnsolvableError, NoSpaceError, ExecutorError)
 
 
 @hydra.main(config_path="../conf", config_name="datagen", version_base=None)

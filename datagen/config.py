@@ -14,10 +14,11 @@ from typing import Any
 
 from datagen.families import FAMILY_NAMES
 from datagen.maps import MapSpec
+from executors import EXECUTORS
 
 #: Fields that change how a run executes, not what it writes: ignored when an existing output is
 #: compared with the requested config (a resume may use other workers or another out_dir path).
-RUNTIME_FIELDS = frozenset({"out_dir", "shard", "merge", "workers", "chunksize", "progress"})
+RUNTIME_FIELDS = frozenset({"out_dir", "shard", "merge", "workers", "executor", "chunksize", "progress"})
 COMPRESSIONS = ("gzip", "lzf", "none")
 
 
@@ -71,6 +72,7 @@ class DatagenConfig:
     compression: str = "gzip"
     compression_level: int = 1
     workers: int | None = None
+    executor: str = "local"
     chunksize: int = 8
     progress: bool = True
 
@@ -176,6 +178,8 @@ class DatagenConfig:
             raise ConfigError(f"config field 'compression_level' must be in [0, 9], got {self.compression_level}")
         if self.workers is not None:
             _int("workers", self.workers, 1)
+        if self.executor not in EXECUTORS:
+            raise ConfigError(f"config field 'executor' must be one of {EXECUTORS}, got {self.executor!r}")
         _int("chunksize", self.chunksize, 1)
 
     def map_spec(self) -> MapSpec:

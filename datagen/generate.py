@@ -2,7 +2,9 @@
 
 Checks the config and any existing output first, then produces the missing shards of this run
 (parallel workers, ordered results, so the bytes do not depend on the worker count), then
-merges when every shard is present. A run holds a lock on each shard it produces
+merges when every shard is present. With ``executor: ray`` each shard is one Ray task
+(:func:`shard_file`, a pure function of the config and the shard) whose file this process
+writes as the task finishes; the merge stays here. A run holds a lock on each shard it produces
 (``<shard>.lock`` in ``out_dir``, :class:`datagen.lock.FileLock`) from before that check to the
 end, so a second run on the same shards is refused at once, naming the holder's pid, while
 job-array tasks with other shards share the directory.
@@ -13,10 +15,12 @@ from __future__ import annotations
 import json
 import logging
 import multiprocessing as mp
+import os
 import re
+import tempfile
 import time
-from collections.abc import Iterator, Mapping
-from contextlib import ExitStack
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import ExitStack, closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,11 +30,12 @@ import h5py
 import numpy as np
 from tqdm import tqdm
 
-from datagen.config import DatagenConfig, config_differences
+from datagen.config import ConfigError, DatagenConfig, config_differences
 from plugin.filelock import FileLock, LockHeldError
 from datagen.sampling import SampleSpec, make_sample
 from datagen.schema import FORMAT, GENERATOR_VERSION, MERGED_NAME, shard_bounds, shard_name
-from datagen.writer import ShardWriter, merge_shards, no_space_as
+from datagen.writer import TMP_SUFFIX, ShardWriter, merge_shards, no_space_as
+from executors import INSTALL_HINT, ray_available, ray_session
 
 log = logging.getLogger(__name__)
 
@@ -79,6 +84,8 @@ def generate(cfg: Mapping[str, Any] | DatagenConfig) -> GenerateResult:
     """
     config = cfg if isinstance(cfg, DatagenConfig) else DatagenConfig.from_dict(cfg)
     config.validate()
+    if config.executor == "ray" and not config.merge and not ray_available():
+        raise ConfigError(f"config field 'executor' = 'ray' needs the ray package: {INSTALL_HINT}")
     out_dir = Path(config.out_dir).resolve()
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputConflictError(f"out_dir {out_dir} exists and is not a directory")
@@ -159,20 +166,80 @@ def _produce(out_dir: Path, config: DatagenConfig, shards: list[int]) -> int:
     spec = sample_spec(config)
     bounds = [shard_bounds(k, config.num_shards, config.num_maps) for k in shards]
     total = sum(end - begin for begin, end in bounds)
+    bar = tqdm(total=total, unit="samples", desc="datagen", disable=not config.progress, smoothing=0.1)
+    if config.executor == "ray":
+        _produce_on_ray(out_dir, config, shards, bar)
+        bar.close()
+        return total
     indices = (i for begin, end in bounds for i in range(begin, end))
     workers = min(config.num_workers(), total)
-    bar = tqdm(total=total, unit="samples", desc="datagen", disable=not config.progress, smoothing=0.1)
     with _results(spec, config.seed, indices, workers, config.chunksize) as results:
         for shard in shards:
-            final = out_dir / shard_name(shard, config.num_shards)
-            with no_space_as(final), ShardWriter(out_dir, config, shard) as writer:
-                while not writer.complete:
-                    writer.add(next(results))
-                    bar.update(1)
-                writer.commit()
-            log.info("wrote %s", writer.final.name)
+            final = _write_shard(out_dir, config, shard, results, lambda: bar.update(1))
+            log.info("wrote %s", final.name)
     bar.close()
     return total
+
+
+def _write_shard(
+    out_dir: Path, config: DatagenConfig, shard: int, samples: Iterator[dict[str, np.ndarray]],
+    on_sample: Callable[[], object] | None = None,
+) -> Path:
+    """Write shard ``shard`` into ``out_dir`` from the next samples of ``samples``; returns its path."""
+    final = out_dir / shard_name(shard, config.num_shards)
+    with no_space_as(final), ShardWriter(out_dir, config, shard) as writer:
+        while not writer.complete:
+            writer.add(next(samples))
+            if on_sample is not None:
+                on_sample()
+        writer.commit()
+    return final
+
+
+def shard_file(config: DatagenConfig, shard: int) -> bytes:
+    """The content of shard ``shard``'s file, a pure function of ``(config, shard)``: the task of
+    one shard with ``executor: ray``. The local run's code writes it, into a temporary folder of
+    the worker's machine."""
+    cv2.setNumThreads(1)  # one CPU per task
+    spec = sample_spec(config)
+    begin, end = shard_bounds(shard, config.num_shards, config.num_maps)
+    with tempfile.TemporaryDirectory(prefix="datagen-shard-") as tmp:
+        samples = (make_sample(spec, config.seed, i) for i in range(begin, end))
+        return _write_shard(Path(tmp), config, shard, samples).read_bytes()
+
+
+def _produce_on_ray(out_dir: Path, config: DatagenConfig, shards: list[int], bar: Any) -> None:
+    """One Ray task per shard (:func:`shard_file`); each file is written here as its task finishes
+    (a task whose worker dies is run again by Ray)."""
+    with ray_session(num_cpus=config.workers) as cluster:
+        log.info("datagen: %d shard task(s) on the %s", len(shards), cluster.describe())
+        # closed (the tasks left cancelled) before the session ends, also on an error here
+        with closing(cluster.map(shard_file, [(config, k) for k in shards])) as finished:
+            for i, data in finished:
+                final = out_dir / shard_name(shards[i], config.num_shards)
+                with no_space_as(final):
+                    _write_durably(final, data)
+                begin, end = shard_bounds(shards[i], config.num_shards, config.num_maps)
+                bar.update(end - begin)
+                log.info("wrote %s", final.name)
+
+
+def _write_durably(final: Path, data: bytes) -> None:
+    """``final`` holds ``data`` (through ``<final>.tmp``, fsync'ed, renamed into place), or is untouched."""
+    tmp = final.with_name(final.name + TMP_SUFFIX)
+    try:
+        with tmp.open("wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    finally:
+        tmp.unlink(missing_ok=True)
+    dir_fd = os.open(final.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
 
 
 def sample_spec(config: DatagenConfig) -> SampleSpec:
