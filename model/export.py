@@ -3,7 +3,10 @@
 The network is rebuilt from the checkpoint alone (its stored config). The graph takes
 ``features (B, N, F)`` float32 and every ``compute_indices`` array batched as ``(B, ...)`` under its
 own name, and outputs ``prob (B, N)`` float32, the region-class probability; the batch dimension is
-dynamic. ``metadata_props`` carry what the planner plugin needs (``docs/INTERFACES.md``, "ONNX
+dynamic. What is exported is the inference form :class:`model.deploy.DeployGraph` (BatchNorm folded
+into the linear layers, the interpolation as three gathers, a sigmoid of the logit difference):
+the same function with fewer and cheaper onnxruntime nodes; the parity check compares it with the
+training module itself. ``metadata_props`` carry what the planner plugin needs (``docs/INTERFACES.md``, "ONNX
 model"). Every export ends with a parity check: onnxruntime vs PyTorch on real dataset samples.
 The graph is written to ``<out>.tmp`` in the same folder and renamed onto ``out`` only once it
 passed, so a failed export never replaces a good file.
@@ -30,6 +33,7 @@ from torch import Tensor, nn
 from datagen.cli import check_config_keys, run_stage
 from model.checkpoint import checkpoint_json, code_version, load_checkpoint, model_from_checkpoint
 from model.data import open_checked, prepare_split
+from model.deploy import DeployGraph
 from model.pointnet2 import PointNet2Config, PointNet2Seg
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
 
@@ -42,7 +46,8 @@ class ParityError(RuntimeError):
 
 
 class ProbGraph(nn.Module):
-    """``(features, fps_1, group_1, interp_1, weight_1, ...) -> prob (B, N)``: the exported signature."""
+    """``(features, fps_1, group_1, interp_1, weight_1, ...) -> prob (B, N)``: the exported signature
+    on the training module itself (what export wrote before :class:`model.deploy.DeployGraph`)."""
 
     def __init__(self, model: PointNet2Seg) -> None:
         super().__init__()
@@ -127,7 +132,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     if features.shape[0] < 2:
         raise ValueError("the parity dataset needs at least 2 test clouds (batch-2 export example)")
     names = config.index_names()
-    graph = ProbGraph(model).eval()
+    graph = DeployGraph(model).eval()
     example = (torch.from_numpy(features[:2]), *(torch.from_numpy(indices[name][:2]) for name in names))
     batch = torch.export.Dim("batch", min=1, max=4096)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -160,6 +165,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         "metrics": json.dumps(best),
         "input_names": json.dumps(["features", *names]),
         "output_names": json.dumps(["prob"]),
+        "export_graph": "model.deploy.DeployGraph",
         "checkpoint_epoch": str(int(ckpt["epoch"])),
         "train_code_version": str(ckpt["code_version"]),
         "export_code_version": code_version(),

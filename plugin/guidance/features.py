@@ -35,12 +35,19 @@ START_INDEX = 0
 GOAL_INDEX = 1
 
 
+def free_cells(free: np.ndarray) -> np.ndarray:
+    """Row-major flat indices (int64) of the free cells of ``free``: the ``cells`` argument of
+    :func:`sample_points`, computed once per map instead of once per cloud."""
+    return np.flatnonzero(np.asarray(free, dtype=bool).ravel())
+
+
 def sample_points(
     free: np.ndarray,
     num_points: int,
     start: tuple[int, int],
     goal: tuple[int, int],
     rng: np.random.Generator,
+    cells: np.ndarray | None = None,
 ) -> np.ndarray:
     """Draw a point cloud in free space.
 
@@ -52,6 +59,7 @@ def sample_points(
         num_points: cloud size N >= 2.
         start, goal: ``(x, y)`` pixels, both free.
         rng: the generator to draw from.
+        cells: optional :func:`free_cells` of ``free`` (a speed-up only: the same points are drawn).
 
     Returns:
         ``(N, 2)`` int32 array of ``(x, y)`` pixels.
@@ -63,8 +71,15 @@ def sample_points(
     for name, (px, py) in (("start", start), ("goal", goal)):
         if not (0 <= px < width and 0 <= py < height) or not free[py, px]:
             raise ValueError(f"{name} {(px, py)} is not a free cell of the {width}x{height} map")
-    flat = np.flatnonzero(free.ravel())
-    flat = flat[(flat != start[1] * width + start[0]) & (flat != goal[1] * width + goal[0])]
+    if cells is None:
+        flat = np.flatnonzero(free.ravel())
+        flat = flat[(flat != start[1] * width + start[0]) & (flat != goal[1] * width + goal[0])]
+    else:
+        if cells.ndim != 1 or cells.shape[0] != np.count_nonzero(free):
+            raise ValueError("cells must be free_cells(free) of this map")
+        # the same array as the filter above: start and goal are free, so each is in the sorted list once
+        at = np.searchsorted(cells, [start[1] * width + start[0], goal[1] * width + goal[0]])
+        flat = np.delete(cells, np.unique(at))
     want = num_points - 2
     if flat.size == 0:
         chosen = np.full(want, start[1] * width + start[0], dtype=np.int64)

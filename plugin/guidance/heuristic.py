@@ -17,11 +17,11 @@ from collections import deque
 import cv2
 import numpy as np
 
-from plugin.guidance.features import clearance_map
+from plugin.guidance.features import clearance_map, free_cells
 from plugin.guidance.onnx_model import REQUIRED_METADATA, ModelError, OnnxRegionModel
 
 __all__ = ["DEFAULT_LINK_RADIUS_PX", "DEFAULT_MAX_ITER", "REQUIRED_METADATA", "ModelError", "NeuralHeuristic", "OnnxRegionModel", "resample_free"]
-from plugin.guidance.region import GridRegion, net_infer, segments_free
+from plugin.guidance.region import GridRegion, net_infer, segment_groups_free
 from plugin.interfaces import RegionResult
 from plugin.world.occupancy import OccupancyMap
 
@@ -97,12 +97,9 @@ def _robust_segments_free(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.
     """:func:`segments_free` of each segment on its own (its sample spacing follows the longest
     segment of a batch), holding also with both endpoints moved by 1e-6 px, so the rounding in
     px -> metres -> px cannot flip the answer at a wall's edge."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    ok = np.zeros(a.shape[0], dtype=bool)
-    for i in range(a.shape[0]):
-        ok[i] = bool(segments_free(free, a[i] + _JIGGLE, b[i] + _JIGGLE).all())
-    return ok
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 1, 2)
+    return segment_groups_free(free, a + _JIGGLE, b + _JIGGLE)  # one pass, as one call per segment
 
 
 def _grid_path(free: np.ndarray, a: np.ndarray, b: np.ndarray, margin: int) -> np.ndarray | None:
@@ -204,6 +201,7 @@ class NeuralHeuristic:
         self.free_small = small
         self.scale = scale
         self._clearance = clearance_map(small)
+        self._cells = free_cells(small)
         self._labels_small = cv2.connectedComponents(small.astype(np.uint8), connectivity=8)[1]
         self._labels_map = cv2.connectedComponents(occupancy_map.free.astype(np.uint8), connectivity=8)[1]
 
@@ -319,6 +317,7 @@ class NeuralHeuristic:
             link_radius_px=self.link_radius_px,
             rng=rng,
             clearance=self._clearance,
+            cells=self._cells,
         )
         m = self.occupancy_map
         waypoints = goal_xy[None, :].copy()

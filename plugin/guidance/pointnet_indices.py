@@ -104,11 +104,15 @@ def farthest_point_sampling(xy: np.ndarray, npoint: int) -> tuple[np.ndarray, np
         by the ball query and the interpolation, so no distance is computed twice).
     """
     dist = np.empty((npoint, xy.shape[0]), dtype=np.float32)
-    return _fps(xy, dist), dist
+    return _fps(xy, dist)[0], dist
 
 
-def _fps(xy: np.ndarray, dist: np.ndarray) -> np.ndarray:
-    """:func:`farthest_point_sampling` writing the distances into ``dist`` ``(S, M)`` float32."""
+def _fps(xy: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`farthest_point_sampling` writing the distances into ``dist`` ``(S, M)`` float32.
+
+    Returns ``(fps, cover)``: the indices and the covering radius, the largest distance from any
+    point to its nearest centroid (the distance the next centroid would have had).
+    """
     # complex coordinates: |z - z0| is one subtraction and one abs per step (the loop is call-bound:
     # four ufunc calls per centroid into preallocated rows, the ufuncs bound to locals)
     num_points = xy.shape[0]
@@ -126,7 +130,7 @@ def _fps(xy: np.ndarray, dist: np.ndarray) -> np.ndarray:
         absolute(diff, out=row)
         minimum(nearest, row, out=nearest)
         far = nearest.argmax()
-    return fps
+    return fps, float(nearest[far])
 
 
 def ball_query(dist: np.ndarray, radius: float, nsample: int) -> np.ndarray:
@@ -199,6 +203,103 @@ def _three_nn(dist: np.ndarray, per_point: np.ndarray) -> tuple[np.ndarray, np.n
     return interp, weight.astype(np.float32, copy=False)
 
 
+#: Candidate reach of the fused neighbour search, in covering radii of the level's centroids
+#: (a speed setting only: any value gives the same indices; 2 leaves almost no point with fewer
+#: than three centroids in reach, see :func:`_neighbours`).
+_REACH_COVERS = 2.0
+
+#: Levels with fewer centroid-point pairs use the dense ball query and 3-NN passes (fewer numpy
+#: calls; the same result).
+_SPARSE_MIN_PAIRS = 1 << 16
+
+
+def _neighbours(
+    dist: np.ndarray, radius: float, nsample: int, reach: float, inside: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`ball_query` and :func:`three_nn_weights` of one level from one sparse pass over ``dist``.
+
+    Both only need the small distances: the pairs within ``tau = max(radius, reach)`` are
+    extracted once (row-major, so by centroid, then point index, as the ball query wants) and
+    sorted by (point, distance, centroid) as one int64 key (non-negative float32 distances order
+    like their bit patterns), so the first three entries of a point are its three nearest
+    centroids with ties to the lower index, exactly as the dense argmin passes pick them: any
+    centroid outside ``tau`` is farther than all three. A point with fewer than three centroids
+    within ``tau`` gets the dense passes over its own column. The result does not depend on
+    ``reach``; the float values come from ``dist`` unchanged, so the weights are the same floats.
+
+    Args:
+        dist: ``(S, M)`` C-contiguous float32 centroid -> point distances.
+        radius, nsample: the ball query's.
+        reach: candidate distance for the 3-NN (e.g. a multiple of the covering radius).
+        inside: scratch ``(S, M)`` bool.
+
+    Returns:
+        ``(group (S, K), interp (M, 3), weight (M, 3))`` as the two public functions return them.
+    """
+    num_centroids, num_points = dist.shape
+    centroid_bits = max((num_centroids - 1).bit_length(), 1)
+    if dist.size < _SPARSE_MIN_PAIRS or (num_points - 1).bit_length() + 31 + centroid_bits > 63:
+        # small levels: the dense passes are fewer calls; huge ones: the key does not fit
+        group = _ball_query(dist, radius, nsample, inside)
+        return (group, *_three_nn(dist, _WORK.get("per_point", dist.shape[::-1], np.float32)))
+    r32 = np.float32(radius)
+    tau = max(r32, np.float32(reach))
+    np.less_equal(dist, tau, out=inside)
+    hits = np.flatnonzero(inside)  # row-major: by centroid, then point index
+    values = dist.reshape(-1)[hits]
+    if num_points & (num_points - 1) == 0:  # a power of two (the usual cloud sizes): shift and mask
+        shift = num_points.bit_length() - 1
+        rows, cols = hits >> shift, hits & (num_points - 1)
+    else:
+        rows, cols = np.divmod(hits, num_points)
+
+    # ball query: the hits within the radius, in the same order
+    if tau > r32:
+        in_ball = np.flatnonzero(values <= r32)
+        ball_rows, ball_cols = rows[in_ball], cols[in_ball]
+    else:
+        ball_rows, ball_cols = rows, cols
+    counts = np.bincount(ball_rows, minlength=num_centroids)
+    if not counts.all():
+        raise ValueError("ball_query: a centroid has no point within its radius (is it one of the points?)")
+    starts = np.cumsum(counts) - counts
+    rank = np.arange(ball_rows.shape[0]) - starts[ball_rows]
+    keep = rank < nsample
+    group = np.empty((num_centroids, nsample), dtype=np.int64)
+    group[ball_rows[keep], rank[keep]] = ball_cols[keep]
+    slots = np.arange(nsample)[None, :]
+    group = np.where(slots < counts[:, None], group, ball_cols[starts][:, None])
+
+    # three nearest centroids of every point: sort the hits by (point, distance bits, centroid)
+    key = (cols << (31 + centroid_bits)) | (values.view(np.int32).astype(np.int64) << centroid_bits) | rows
+    key.sort()
+    per_point = np.bincount(cols, minlength=num_points)
+    first = np.cumsum(per_point) - per_point
+    interp = np.empty((num_points, NUM_INTERP), dtype=np.int64)
+    near = np.empty((num_points, NUM_INTERP), dtype=np.float32)
+    short = per_point < NUM_INTERP
+    if short.any():
+        full = np.flatnonzero(~short)
+        chosen = key[first[full][:, None] + np.arange(NUM_INTERP)]
+        interp[full] = chosen & ((1 << centroid_bits) - 1)
+        near[full] = ((chosen >> centroid_bits) & 0x7FFFFFFF).astype(np.int32).view(np.float32)
+        lone = np.flatnonzero(short)
+        columns = np.ascontiguousarray(dist[:, lone].T)  # (F, S)
+        at = np.arange(lone.shape[0])
+        for k in range(NUM_INTERP):
+            nearest = columns.argmin(axis=1)  # first minimum: ties to the lower index
+            interp[lone, k] = nearest
+            near[lone, k] = columns[at, nearest]
+            columns[at, nearest] = np.inf
+    else:
+        chosen = key[first[:, None] + np.arange(NUM_INTERP)]
+        np.bitwise_and(chosen, (1 << centroid_bits) - 1, out=interp)
+        near[:] = ((chosen >> centroid_bits) & 0x7FFFFFFF).astype(np.int32).view(np.float32)
+    recip = 1.0 / (near * near + np.float32(_WEIGHT_EPS))
+    weight = recip / recip.sum(axis=1, keepdims=True)
+    return group, interp, weight.astype(np.float32, copy=False)
+
+
 def compute_indices(xy: np.ndarray, levels: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
     """Sampling, grouping and interpolation indices of every set abstraction level.
 
@@ -228,10 +329,11 @@ def compute_indices(xy: np.ndarray, levels: Sequence[Mapping[str, Any]]) -> dict
     for number, level in enumerate(checked, start=1):
         shape = (level["npoint"], current.shape[0])
         dist = _WORK.get("dist", shape, np.float32)
-        fps = _fps(current, dist)
+        fps, cover = _fps(current, dist)
         out[f"fps_{number}"] = fps
-        out[f"group_{number}"] = _ball_query(dist, level["radius"], level["nsample"], _WORK.get("inside", shape, bool))
-        out[f"interp_{number}"], out[f"weight_{number}"] = _three_nn(dist, _WORK.get("per_point", shape[::-1], np.float32))
+        out[f"group_{number}"], out[f"interp_{number}"], out[f"weight_{number}"] = _neighbours(
+            dist, level["radius"], level["nsample"], _REACH_COVERS * cover, _WORK.get("inside", shape, bool)
+        )
         current = current[fps]
     return out
 

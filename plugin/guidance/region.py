@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from plugin.guidance.features import GOAL_INDEX, START_INDEX, clearance_map, featurise, sample_points
+from plugin.guidance.features import GOAL_INDEX, START_INDEX, clearance_map, featurise, free_cells, sample_points
 
 #: Spacing of the points tested along a segment, in pixels. Each tested point stands for the
 #: ``SEGMENT_STEP_PX``-wide square around it, so the test sweeps a half-pixel-wide segment with no
@@ -153,6 +153,64 @@ def segments_free(
         y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
         ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
         out[sel] = np.logical_and.reduce(ok, axis=0)
+    return out
+
+
+def segment_groups_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = SEGMENT_STEP_PX) -> np.ndarray:
+    """``segments_free(free, a[e], b[e], step).all()`` for every group ``e``, in one vectorised pass.
+
+    Each group is a batch of its own: its ``G`` segments are sampled at the spacing that
+    :func:`segments_free` picks for that batch alone (from the group's longest segment), so the
+    answer is exactly that of one :func:`segments_free` call per group, without the per-call cost.
+
+    Args:
+        free: ``(H, W)`` bool map, True = passable.
+        a, b: ``(E, G, 2)`` float ``(x, y)`` px endpoints, ``G`` segments per group.
+        step: as in :func:`segments_free`.
+
+    Returns:
+        ``(E,)`` bool.
+    """
+    if step <= 0:
+        raise ValueError(f"step must be > 0, got {step}")
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.ndim != 3 or a.shape[2] != 2 or a.shape != b.shape:
+        raise ValueError(f"a and b must both have shape (E, G, 2), got {a.shape} and {b.shape}")
+    height, width = free.shape
+    ax, ay = a[..., 0], a[..., 1]
+    dx, dy = b[..., 0] - ax, b[..., 1] - ay  # as segments_free: the far end is a + (b - a)
+    bx, by = ax + dx, ay + dy
+    inside = (
+        (ax >= -0.5) & (ax < width - 0.5) & (ay >= -0.5) & (ay < height - 0.5)
+        & (bx >= -0.5) & (bx < width - 0.5) & (by >= -0.5) & (by < height - 0.5)
+    )
+    out: np.ndarray = inside.all(axis=1)
+    todo = np.flatnonzero(out)
+    if todo.size == 0:
+        return out
+    group_size = a.shape[1]
+    length = np.sqrt(dx[todo] * dx[todo] + dy[todo] * dy[todo])
+    samples = np.maximum(np.ceil(length.max(axis=1) / step).astype(np.int64) + 1, 2)  # per group
+    per_segment = np.repeat(samples, group_size)
+    total = int(per_segment.sum())
+    segment = np.repeat(np.arange(per_segment.shape[0]), per_segment)
+    k = np.arange(total) - np.repeat(np.cumsum(per_segment) - per_segment, per_segment)
+    # np.linspace(0, 1, n): k * (1 / (n - 1)), the last sample exactly 1
+    t = k * np.repeat(1.0 / (per_segment - 1), per_segment)
+    t[k == per_segment[segment] - 1] = 1.0
+    sx, sy = ax[todo].reshape(-1)[segment], ay[todo].reshape(-1)[segment]
+    x = sx + t * dx[todo].reshape(-1)[segment]
+    y = sy + t * dy[todo].reshape(-1)[segment]
+    half = 0.5 * step
+    flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
+    x0 = np.clip(np.rint(x - half), 0, width - 1).astype(np.int64)
+    x1 = np.clip(np.rint(x + half), 0, width - 1).astype(np.int64)
+    y0 = np.clip(np.rint(y - half), 0, height - 1).astype(np.int64) * width
+    y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
+    ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
+    blocked = np.bincount(segment[~ok] // group_size, minlength=todo.size) > 0
+    out[todo[blocked]] = False
     return out
 
 
@@ -326,6 +384,7 @@ def net_infer(
     link_radius_px: float,
     rng: np.random.Generator,
     clearance: np.ndarray | None = None,
+    cells: np.ndarray | None = None,
 ) -> GridRegion:
     """Infer a heuristic region and its waypoints (paper Algorithm 3, iterative generation).
 
@@ -345,6 +404,8 @@ def net_infer(
         link_radius_px: longest BFS link, px (> 0).
         rng: generator for the point clouds.
         clearance: optional precomputed :func:`plugin.guidance.features.clearance_map` of ``free``.
+        cells: optional precomputed :func:`plugin.guidance.features.free_cells` of ``free``
+            (computed once per call otherwise; the clouds are the same either way).
 
     Returns:
         A :class:`GridRegion`.
@@ -366,6 +427,8 @@ def net_infer(
         clearance = clearance_map(free)
     elif clearance.shape != free.shape:
         raise ValueError(f"clearance must have the map's shape {free.shape}, got {clearance.shape}")
+    if cells is None:
+        cells = free_cells(free)  # once for all passes
 
     timings = {"featurise": 0.0, "predict": 0.0, "bfs": 0.0}
     clouds: list[np.ndarray] = []
@@ -375,7 +438,7 @@ def net_infer(
     iterations = 0
     while iterations < max_iter:
         t0 = time.perf_counter()
-        cloud = sample_points(free, num_points, origin, goal, rng)
+        cloud = sample_points(free, num_points, origin, goal, rng, cells)
         feats = featurise(free, cloud, origin, goal, clearance)
         t1 = time.perf_counter()
         probs = np.asarray(predict(feats, cloud), dtype=np.float32).reshape(-1)

@@ -49,6 +49,16 @@ def test_signature_metadata_and_parity(exported: tuple[Path, dict], tiny_checkpo
     assert "val_iou" in json.loads(meta["metrics"])
 
 
+def test_exported_graph_is_the_folded_inference_form(exported: tuple[Path, dict]) -> None:
+    out, summary = exported
+    import onnx
+
+    ops = {node.op_type for node in onnx.load(str(out)).graph.node}
+    assert not ops & {"BatchNormalization", "Softmax", "ReduceSum", "GatherND"}, ops
+    assert {"Gather", "MatMul", "Sigmoid", "ReduceMax"} <= ops
+    assert summary["metadata"]["export_graph"] == "model.deploy.DeployGraph"
+
+
 def test_dynamic_batch_and_plugin_model_agree_with_torch(exported: tuple[Path, dict], tiny_checkpoint: Path, tiny_dataset: Path) -> None:
     out, _ = exported
     model, config = model_from_checkpoint(load_checkpoint(tiny_checkpoint))
