@@ -1,24 +1,30 @@
-# python -m model.evaluate checkpoint=<.pt> [dataset=...]   (model.evaluate.evaluate(cfg))
-checkpoint: ???
-dataset: null                 # null = the dataset recorded in the checkpoint
-out_dir: reports/${now:%Y-%m-%d_%H-%M-%S}   # metrics.json, report.md, regions.png
-splits: [val, test]
-max_samples: null             # per split; null = all
+# python -m model.evaluate checkpoint=<.pt|.onnx> [dataset=...]   (model.evaluate.evaluate(cfg); docs/model.md)
+checkpoint: ???               # a .pt from model.train (PyTorch) or a .onnx from model.export (the plugin's onnxruntime model)
+dataset: null                 # null = the dataset recorded in the .pt; required for a .onnx (the export records none)
+out_dir: null                 # metrics.json, report.md, regions.png; null = reports/<YYYY-MM-DD_HH-MM-SS> under the current directory
+splits: [val, test]           # splits the dataset lacks (0 samples) are skipped with a note; all of them empty = an error
+max_samples: null             # per split (its first rows); null = all
 batch_size: 64
-threshold: null               # null = the checkpoint's
+threshold: null               # null = the file's (checkpoint threshold / ONNX metadata)
 coverage_radius_px: 10.0      # A* path cell counts as covered within this distance of a region point
-connectivity_samples: 200     # per split, samples run through plugin.guidance.region.net_infer (null = all)
+connectivity_samples: 200     # per map family per split: its first samples run through plugin.guidance.region.net_infer (null = all, 0 = none)
 max_iter: 5                   # inferences with iterative re-inference (plugin default)
 link_radius_px: 15.0          # BFS link radius (plugin default, px of the training map)
 seed: 0                       # clouds drawn by net_infer: default_rng([seed, row])
-grid_split: test
+grid_split: test              # split drawn in regions.png (the first evaluated one when it is skipped or not in splits)
 grid_samples: 6               # maps in regions.png
-device: auto
-workers: 0
+device: auto                  # PyTorch only (auto = cuda if present); ONNX runs on the CPU
+threads: 1                    # CPU threads of the network (torch / onnxruntime intra-op; 1 = the plugin's default, fastest for netInfer's one-cloud runs); null = torch's default, every core for onnxruntime
+workers: 0                    # processes for the feature + index pre-pass (0 = this process)
 progress: true
 
-hydra:
+hydra:                        # no outputs/ clutter: run in the current directory, log to stdout only
   run:
-    dir: outputs/evaluate/${now:%Y-%m-%d_%H-%M-%S}
+    dir: .
+  output_subdir: null
   job:
     chdir: false
+
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout
