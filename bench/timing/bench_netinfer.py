@@ -7,7 +7,8 @@ Runs in a process without torch (checked at the end). Maps are the training dist
 
 Prints a markdown table of medians (ms) per stage: ``featurise`` (sampling + features),
 ``indices`` (``compute_indices``), ``ort`` (``session.run``), ``net/pass`` (indices + ort per network
-pass: one pass of the network; ``net_cpu/pass`` the same in CPU time of this thread), ``bfs``, ``total`` (wall time of the whole
+pass: one pass of the network; ``indices_cpu``, ``ort_cpu`` and ``net_cpu/pass`` the same in CPU time
+of this thread, from a wrapper around the model's ``compute_indices``), ``bfs``, ``total`` (wall time of the whole
 :func:`plugin.guidance.region.net_infer` call), ``total_cpu`` (CPU time of this thread for the same
 call: on a shared machine it is much less inflated by other processes than wall time; onnxruntime
 with one intra-op thread runs on the calling thread), for one network pass (``max_iter=1``), for the
@@ -45,6 +46,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+import plugin.guidance.onnx_model as onnx_model
+
 from datagen.astar import passable_mask, shortest_path
 from datagen.config import DatagenConfig
 from datagen.labels import label_points
@@ -54,7 +57,7 @@ from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, 
 from plugin.guidance.region import net_infer
 from plugin.world.occupancy import OccupancyMap
 
-STAGES = ("featurise", "indices", "ort", "net/pass", "net_cpu/pass", "bfs", "total", "total_cpu")
+STAGES = ("featurise", "indices", "ort", "net/pass", "indices_cpu", "ort_cpu", "net_cpu/pass", "bfs", "total", "total_cpu")
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -97,6 +100,27 @@ def time_net_infer(
     """
     label_radius = DatagenConfig().label_radius
     rows: dict[str, list[float]] = {name: [] for name in (*STAGES, "iterations", "connected", "region")}
+    indices_cpu = [0.0]
+    compute_indices = onnx_model.compute_indices  # looked up by the model at every call: wrap it
+
+    def timed_indices(*args: Any, **kwargs: Any) -> dict[str, np.ndarray]:
+        c0 = time.thread_time()
+        out = compute_indices(*args, **kwargs)
+        indices_cpu[0] += time.thread_time() - c0
+        return out
+
+    onnx_model.compute_indices = timed_indices
+    try:
+        _run_queries(model, queries, max_iter, seed, desc, label_region, label_radius, rows, indices_cpu)
+    finally:
+        onnx_model.compute_indices = compute_indices
+    return {name: np.asarray(values) for name, values in rows.items()}
+
+
+def _run_queries(
+    model: OnnxRegionModel, queries: list[Query], max_iter: int, seed: int, desc: str, label_region: bool,
+    label_radius: float, rows: dict[str, list[float]], indices_cpu: list[float],
+) -> None:
     for k, (free, start, goal, path) in enumerate(tqdm(queries, desc=desc, leave=False)):
         clearance = clearance_map(free)  # per map, not per query: NeuralHeuristic caches it
         labelling = [0.0]
@@ -114,6 +138,7 @@ def time_net_infer(
             return labels
 
         before = model.stats()
+        indices_cpu[0] = 0.0
         c0 = time.thread_time()
         t0 = time.perf_counter()
         region = net_infer(
@@ -129,6 +154,8 @@ def time_net_infer(
         rows["indices"].append(indices)
         rows["ort"].append(ort)
         rows["net/pass"].append((indices + ort) / region.iterations)
+        rows["indices_cpu"].append(indices_cpu[0])
+        rows["ort_cpu"].append(net_cpu[0] - indices_cpu[0])  # the rest of predict: onnxruntime's run
         rows["net_cpu/pass"].append(net_cpu[0] / region.iterations)
         rows["bfs"].append(region.timings["bfs"])
         rows["total"].append(total)
@@ -136,7 +163,6 @@ def time_net_infer(
         rows["iterations"].append(region.iterations)
         rows["connected"].append(float(region.connected))
         rows["region"].append(float(region.mask.mean()))
-    return {name: np.asarray(values) for name, values in rows.items()}
 
 
 def time_heuristic(
@@ -232,6 +258,8 @@ def _figures(result: dict[str, Any], max_iter: int) -> dict[str, float]:
         "one pass: indices": one["indices"],
         "one pass: ort": one["ort"],
         "one pass: indices + ort": one["net/pass"],
+        "one pass: indices, CPU": one["indices_cpu"],
+        "one pass: ort, CPU": one["ort_cpu"],
         "one pass: indices + ort, CPU": one["net_cpu/pass"],
         "netInfer max_iter=1: total wall": one["total"],
         "netInfer max_iter=1: total CPU": one["total_cpu"],
