@@ -1,6 +1,7 @@
 """Time a planner's reset on big maps: map load, distance field, planner construction, reset.
 
     .venv/bin/python -m bench.timing.bench_reset [--sizes 300 1000 2000 5000 10000] [--planner risk_rrt]
+        [--repeat N] [--vs OTHER_CHECKOUT] [--no-parts] [--traced] [--json FILE]
 
 Every size runs in a fresh subprocess (so each peak memory is its own): a random rectangle map
 of ``size x size`` cells (0.054 m each, rectangles 0.5-3 m, ~20 % of the area, seed 0) is written
@@ -14,10 +15,17 @@ as a PNG, then the subprocess times
   goal near opposite corners, more than 0.9 map widths apart in a straight line;
 * ``reset again``: the same reset once more (the goal-distance field memoised per map and goal);
 
-and the peak resident memory (``ru_maxrss``) after each stage. A second table times the parts of
-a reset one by one (connectivity test, goal-distance field, uniform sampler); ``--traced`` adds the
-peak of each part's numpy allocations (``tracemalloc``), ``--no-parts`` skips it. Wall times on the
-machine as it is.
+and the peak resident memory (``ru_maxrss``) after each stage. ``reset CPU s`` is the first reset's
+CPU time (``time.process_time``: user + system of this process, every thread): on a shared machine
+it moves far less with the load than the wall time, so compare it (and the wall times in the same
+run) before and after a change. A second table times the parts of a reset one by one (connectivity
+test, goal-distance field, uniform sampler; wall / CPU seconds); ``--traced`` adds the peak of each
+part's numpy allocations (``tracemalloc``), ``--no-parts`` skips it. ``--repeat N`` runs every
+size N times (fresh processes, the map drawn once) and prints the median of each figure;
+``--vs DIR`` pairs every run with one that imports ``plugin`` from another checkout ``DIR`` (for
+example ``git archive HEAD plugin bench | tar -x -C DIR`` before a change), run in turn (which
+one goes first alternates: use an even ``--repeat``), and prints both tables and the ratios of
+their medians. Wall times on the machine as it is.
 """
 
 from __future__ import annotations
@@ -38,6 +46,8 @@ import numpy as np
 
 RESOLUTION = 0.054
 STAGES = ("load png", "from array", "distance field", "make_planner", "reset", "reset again")
+#: printed after the stages (CPU seconds of the first reset)
+EXTRA = ("reset CPU",)
 
 
 def rectangle_map(size: int, seed: int = 0, coverage: float = 0.2) -> np.ndarray:
@@ -110,9 +120,10 @@ def run_one(png: Path, planner_name: str, parts: bool = True, traced: bool = Fal
     start, goal = _corner_points(occ, planner.robot.radius + 0.3)
     out["start_goal_m"] = [start.tolist(), goal.tolist()]
     pose = np.array([start[0], start[1], 0.0])
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     status = planner.reset(pose, goal)
     secs["reset"] = time.perf_counter() - t
+    secs["reset CPU"] = time.process_time() - c
     peak["reset"] = _peak_mb()
     out["status"] = status.name
 
@@ -147,9 +158,9 @@ def _reset_parts(occ, planner, start: np.ndarray, goal: np.ndarray, traced: bool
     out: dict[str, list[float]] = {}
     for name, job in jobs.items():
         geodesic._cost_cache.clear()
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         kept = job()
-        out[name] = [time.perf_counter() - t]
+        out[name] = [time.perf_counter() - t, time.process_time() - c]
         del kept
     if traced:
         tracemalloc.start()
@@ -172,6 +183,14 @@ def main(argv: list[str] | None = None) -> list[dict[str, object]]:
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
     parser.add_argument("--no-parts", action="store_true", help="skip the per-part table (saves a reset's time)")
     parser.add_argument("--traced", action="store_true", help="per-part peak memory too (tracemalloc; one more reset)")
+    parser.add_argument("--repeat", type=int, default=1, help="runs per size (fresh processes); the median is printed")
+    parser.add_argument(
+        "--vs",
+        type=Path,
+        default=None,
+        help="a second checkout (e.g. a snapshot of the code before a change): each run is paired with one of its "
+        "plugin/, in turn, and the ratios of the medians are printed",
+    )
     parser.add_argument("--one", type=Path, default=None, help=argparse.SUPPRESS)  # subprocess: time
     parser.add_argument("--make", type=Path, default=None, help=argparse.SUPPRESS)  # subprocess: draw
     parser.add_argument("--size", type=int, default=0, help=argparse.SUPPRESS)
@@ -184,55 +203,99 @@ def main(argv: list[str] | None = None) -> list[dict[str, object]]:
         cv2.imwrite(str(args.make), np.where(free, 255, 0).astype(np.uint8))
         print(json.dumps({"obstacles": 1.0 - float(free.mean())}))
         return []
+    if args.repeat < 1:
+        raise SystemExit("--repeat must be >= 1")
 
-    rows = []
     root = Path(__file__).resolve().parents[2]
-    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    codes = {"this": root} if args.vs is None else {"this": root, "vs": args.vs.resolve()}
+    rows: dict[str, list[dict[str, object]]] = {name: [] for name in codes}
     with tempfile.TemporaryDirectory() as tmp:
         for size in args.sizes:
             png = Path(tmp) / f"map{size}.png"
             # both in fresh processes from this lean one (ru_maxrss survives fork + exec)
-            made = _child(["--make", str(png), "--size", str(size)], root, env)
-            t = time.perf_counter()
+            made = _child(["--make", str(png), "--size", str(size)], root)
             flags = ["--one", str(png), "--planner", args.planner]
             flags += (["--no-parts"] if args.no_parts else []) + (["--traced"] if args.traced else [])
-            row = _child(flags, root, env)
-            row.update(size=size, obstacles=made["obstacles"], total_s=time.perf_counter() - t)
-            rows.append(row)
+            runs: dict[str, list[dict[str, object]]] = {name: [] for name in codes}
+            for i in range(args.repeat):
+                # in turn, and first one then the other first: a drift of the machine's speed, or a
+                # slow first run after the map was drawn, hits both
+                for name, code in list(codes.items())[:: 1 if i % 2 == 0 else -1]:
+                    t = time.perf_counter()
+                    run = _child(flags, code)
+                    run["total_s"] = time.perf_counter() - t
+                    runs[name].append(run)
             png.unlink()
-            _print_row(row, header=len(rows) == 1)
-    if any("parts" in row for row in rows):
-        names = list(rows[0]["parts"])  # type: ignore[call-overload]
-        print()
-        unit = " s / traced peak MB" if args.traced else " s"
-        print("| size (cells) | " + " | ".join(f"{n}{unit}" for n in names) + " |")
-        print("|---|" + "---|" * len(names))
-        for row in rows:
-            got: dict[str, list[float]] = row["parts"]  # type: ignore[assignment]
-            cells = [f"{got[n][0]:.3f}" + (f" / {got[n][1]:.0f}" if len(got[n]) > 1 else "") for n in names]
-            print(f"| {row['size']} x {row['size']} | " + " | ".join(cells) + " |")
+            for name in codes:
+                row = _median(runs[name])
+                row.update(size=size, obstacles=made["obstacles"], runs=len(runs[name]))
+                rows[name].append(row)
+            if args.vs is None:
+                _print_row(rows["this"][-1], header=len(rows["this"]) == 1)
+    if args.vs is not None:
+        for name, label in (("this", f"this checkout ({root})"), ("vs", f"--vs {codes['vs']}")):
+            print(f"\n{label}, median of {args.repeat}:")
+            for i, row in enumerate(rows[name]):
+                _print_row(row, header=i == 0)
+        print("\nratio this / vs of the medians:\n")
+        print("| size (cells) | reset s | reset CPU s | reset again s | peak RSS after reset |")
+        print("|---|---|---|---|---|")
+        for a, b in zip(rows["this"], rows["vs"]):
+            sa, sb = a["s"], b["s"]
+            pa, pb = a["peak_mb"], b["peak_mb"]
+            cells = [sa[k] / max(sb[k], 1e-9) for k in ("reset", "reset CPU", "reset again")]  # type: ignore[index]
+            cells.append(pa["reset"] / max(pb["reset"], 1e-9))  # type: ignore[index]
+            print(f"| {a['size']} x {a['size']} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
+    _print_parts(rows["this"], args.traced)
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=2))
-    return rows
+        args.json.write_text(json.dumps(rows if args.vs is not None else rows["this"], indent=2))
+    return rows["this"]
 
 
-def _child(flags: list[str], root: Path, env: dict[str, str]) -> dict[str, object]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "bench.timing.bench_reset", *flags], capture_output=True, text=True, cwd=root, env=env
-    )
+def _median(runs: list[dict[str, object]]) -> dict[str, object]:
+    """The first run's fields, every number in ``s``, ``peak_mb`` and ``parts`` the median over ``runs``."""
+    out = dict(runs[0])
+    for key in ("s", "peak_mb"):
+        out[key] = {k: float(np.median([r[key][k] for r in runs])) for k in runs[0][key]}  # type: ignore[index, attr-defined]
+    if "parts" in runs[0]:
+        parts: dict[str, list[float]] = runs[0]["parts"]  # type: ignore[assignment]
+        out["parts"] = {n: [float(np.median([r["parts"][n][i] for r in runs])) for i in range(len(v))] for n, v in parts.items()}  # type: ignore[index]
+    out["total_s"] = float(np.median([float(r["total_s"]) for r in runs]))  # type: ignore[arg-type]
+    return out
+
+
+def _print_parts(rows: list[dict[str, object]], traced: bool) -> None:
+    if not any("parts" in row for row in rows):
+        return
+    names = list(rows[0]["parts"])  # type: ignore[call-overload]
+    print()
+    unit = " s / CPU s / traced peak MB" if traced else " s / CPU s"
+    print("| size (cells) | " + " | ".join(f"{n}{unit}" for n in names) + " |")
+    print("|---|" + "---|" * len(names))
+    for row in rows:
+        got: dict[str, list[float]] = row["parts"]  # type: ignore[assignment]
+        cells = [f"{got[n][0]:.3f} / {got[n][1]:.3f}" + (f" / {got[n][2]:.0f}" if len(got[n]) > 2 else "") for n in names]
+        print(f"| {row['size']} x {row['size']} | " + " | ".join(cells) + " |")
+
+
+def _child(flags: list[str], code: Path) -> dict[str, object]:
+    """This script in a fresh process, importing ``plugin`` from the checkout ``code``."""
+    env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), *flags], capture_output=True, text=True, cwd=code, env=env)
     if proc.returncode != 0:
         raise SystemExit(f"bench_reset {' '.join(flags)} failed:\n{proc.stderr}")
     return dict(json.loads(proc.stdout.strip().splitlines()[-1]))
 
 
 def _print_row(row: dict[str, object], header: bool) -> None:
+    names = STAGES + EXTRA
     if header:
-        print("| size (cells) | obstacles | " + " | ".join(f"{s} s" for s in STAGES) + " | status | peak RSS after each stage (MB) |")
-        print("|---|---|" + "---|" * (len(STAGES) + 2))
+        print("| size (cells) | obstacles | " + " | ".join(f"{s} s" for s in names) + " | status | peak RSS after each stage (MB) |")
+        print("|---|---|" + "---|" * (len(names) + 2))
     secs: dict[str, float] = row["s"]  # type: ignore[assignment]
     peak: dict[str, float] = row["peak_mb"]  # type: ignore[assignment]
     size = row["size"]
-    cells = " | ".join(f"{secs[s]:.3f}" for s in STAGES)
+    cells = " | ".join(f"{secs[s]:.3f}" for s in names)
     mem = " / ".join(f"{peak[s]:.0f}" for s in STAGES)
     print(f"| {size} x {size} | {row['obstacles']:.0%} | {cells} | {row['status']} | {mem} |", flush=True)
 

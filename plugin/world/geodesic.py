@@ -14,7 +14,11 @@ band and the number of rounds is about the largest cost (in cells), not the numb
 cell's cost is the same float64 sum, in the same order along the same paths, as in a one-cell-at-a-
 time heap Dijkstra: the result is bit-identical to the pure-Python implementation it replaced
 (tested on random grids). It only touches the goal's connected component and needs ~10 bytes per
-map cell (the float64 field, a byte of allowed moves, the padded mask).
+map cell (the float64 field, a byte of allowed moves, the padded mask). A round costs ~20 numpy
+calls on front-sized arrays, so their constant matters: ``intp`` indices with ``take`` /
+``compress`` (int32 fancy indices are cast on every call), all 8 moves of a band cell laid out
+move-major with ``inf`` for the moves it may not make (no mask to compress), and the allowed moves
+packed by one OpenCV 3 x 3 filter and a table (issue 13: 2000 x 2000 reset 0.53 -> 0.34 s).
 """
 
 from __future__ import annotations
@@ -140,29 +144,65 @@ def cost_to_go(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
     return hit[0]
 
 
+def _move_tables() -> tuple[np.ndarray, np.ndarray]:
+    """The 3 x 3 kernel that gives bit ``k`` to neighbour ``_MOVES[k]`` and the ``(256,)`` uint8
+    table from those 8 neighbour bits to the moves they allow (the neighbour passable, and for a
+    diagonal both side cells too: no corner cutting)."""
+    kernel = np.zeros((3, 3), np.float32)
+    for k, (dx, dy) in enumerate(_MOVES):
+        kernel[1 + dy, 1 + dx] = 1 << k
+    bit = {move: k for k, move in enumerate(_MOVES)}
+    codes = np.arange(256)
+    table = np.zeros(256, np.uint8)
+    for k, (dx, dy) in enumerate(_MOVES):
+        ok = (codes >> k) & 1
+        if dx and dy:
+            ok &= (codes >> bit[(dx, 0)]) & (codes >> bit[(0, dy)]) & 1
+        table |= (ok << k).astype(np.uint8)
+    return kernel, table
+
+
+_NEIGHBOUR_KERNEL, _ALLOWED_TABLE = _move_tables()
+
+
 def _allowed_moves(padded: np.ndarray) -> np.ndarray:
     """``(H + 2, W + 2)`` uint8: bit ``k`` set when move ``_MOVES[k]`` from the cell is allowed
-    (both cells passable, and for a diagonal both side cells: no corner cutting); 0 on the ring."""
-    hp, wp = padded.shape
-    bits = np.zeros((hp, wp), np.uint8)
-    block = max(1, (1 << 22) // wp)  # rows per block: bounded temporaries on big maps
-    for r0 in range(1, hp - 1, block):
-        r1 = min(r0 + block, hp - 1)
-        here = padded[r0:r1, 1:-1]
-        out = bits[r0:r1, 1:-1]
-        ok = np.empty(here.shape, bool)
-        for k, (dx, dy) in enumerate(_MOVES):
-            np.logical_and(here, padded[r0 + dy : r1 + dy, 1 + dx : wp - 1 + dx], out=ok)
-            if dx and dy:
-                ok &= padded[r0:r1, 1 + dx : wp - 1 + dx]
-                ok &= padded[r0 + dy : r1 + dy, 1:-1]
-            out |= ok.view(np.uint8) << np.uint8(k)
-    return bits
+    (both cells passable, and for a diagonal both side cells: no corner cutting); 0 on the ring.
+
+    Two OpenCV passes: a 3 x 3 filter packs the 8 neighbours' passability into a byte (sums of
+    distinct powers of two, exact), a table maps it to the allowed moves; 0 where the cell is
+    blocked.
+    """
+    cells = np.ascontiguousarray(padded, dtype=bool).view(np.uint8)
+    code = cv2.filter2D(cells, cv2.CV_8U, _NEIGHBOUR_KERNEL, borderType=cv2.BORDER_CONSTANT)
+    bits = cv2.LUT(code, _ALLOWED_TABLE)
+    del code
+    np.multiply(bits, cells, out=bits)
+    return np.asarray(bits)
 
 
 def _dijkstra_padded(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
     """:func:`cost_to_go` without the memo, on the grid padded by one impassable ring:
     ``(H + 2, W + 2)`` float64 (inf on the ring)."""
+    return _search(passable, goal)[0]
+
+
+#: ``(256, 8)`` bool: the moves (bits of :func:`_allowed_moves`) one byte allows.
+_MOVE_BITS = np.unpackbits(np.arange(256, dtype=np.uint8)[:, None], axis=1, count=8, bitorder="little").view(bool)
+#: ``(8, 256)`` float64: each move's step where the byte allows it, inf where it does not.
+_STEP_OR_INF = np.ascontiguousarray(np.where(_MOVE_BITS, _STEPS, np.inf).T)
+
+
+def _search(passable: np.ndarray, goal: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The banded Dijkstra: ``(field, bits)``, the padded ``(H + 2, W + 2)`` float64 cost-to-go
+    (inf on the ring and wherever unreachable) and the flat ``(H + 2) * (W + 2)`` uint8
+    :func:`_allowed_moves` of the padded grid (the relaxation sweeps start from its cells).
+
+    Every open cell below ``m + 1`` (``m`` the cheapest open cost) is final, as moves cost >= 1: one
+    round settles that band and relaxes its allowed moves. The index arrays are ``intp`` and the
+    gathers ``take`` / ``compress`` (numpy casts int32 indices on every fancy index: ~1.5 us a
+    call over ~3000 rounds at 2000 x 2000); front-sized, so the width costs no memory.
+    """
     h, w = passable.shape
     gx, gy = int(goal[0]), int(goal[1])
     if not (0 <= gx < w and 0 <= gy < h) or not passable[gy, gx]:
@@ -172,28 +212,28 @@ def _dijkstra_padded(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
     wp = w + 2
     bits = _allowed_moves(padded).ravel()
     del padded
-    index = np.int32 if bits.size < 2**31 - 2 * wp else np.int64
     dist = np.full(bits.size, np.inf)
-    offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=index)
+    offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=np.intp)[:, None]
     start = (gy + 1) * wp + gx + 1
     dist[start] = 0.0
-    open_cells = np.array([start], dtype=index)
+    open_cells = np.array([start], dtype=np.intp)
     open_cost = np.zeros(1)
     while open_cells.size:
         # every open cell below m + 1 is final (edges cost >= 1): settle the band, relax it
         band = open_cost < open_cost.min() + 1.0
-        cells = open_cells[band]
-        cost = open_cost[band]
-        open_cells = open_cells[~band]
-        moves = np.unpackbits(bits[cells][:, None], axis=1, count=8, bitorder="little").view(bool)
-        nbr = (cells[:, None] + offsets)[moves]
-        cand = (cost[:, None] + _STEPS)[moves]
-        fresh = nbr[dist[nbr] == np.inf]  # reached for the first time (duplicates removed below)
-        np.minimum.at(dist, nbr, cand)  # settled cells cost < m + 1 <= cand: left alone
-        if fresh.size:
-            open_cells = np.concatenate([open_cells, _unique_sorted(fresh)])
-        open_cost = dist[open_cells]
-    return dist.reshape(h + 2, w + 2)
+        cells = open_cells.compress(band)
+        cost = open_cost.compress(band)
+        open_cells = open_cells.compress(~band)
+        # all 8 moves of every band cell, move-major; a move the cell may not make costs inf
+        nbr = (offsets + cells).ravel()
+        cand = (_STEP_OR_INF.take(bits.take(cells), axis=1) + cost).ravel()
+        fresh = dist.take(nbr) == np.inf  # reached for the first time (duplicates removed below) ...
+        fresh &= cand != np.inf  # ... by an allowed move
+        np.minimum.at(dist, nbr, cand)  # settled cells cost < m + 1 <= cand: left alone; inf: no move
+        if fresh.any():
+            open_cells = np.concatenate([open_cells, _unique_sorted(nbr.compress(fresh))])
+        open_cost = dist.take(open_cells)
+    return dist.reshape(h + 2, w + 2), bits
 
 
 def _dijkstra(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
@@ -235,69 +275,90 @@ def _unique_sorted(a: np.ndarray) -> np.ndarray:
         first = np.empty(a.size, bool)
         first[0] = True
         np.not_equal(a[1:], a[:-1], out=first[1:])
-        a = a[first]
+        a = a.compress(first)
     return a
 
 
-def _extend_to_free(cost: np.ndarray, free: np.ndarray, inflated: np.ndarray) -> np.ndarray:
+def _extend_to_free(cost: np.ndarray, free: np.ndarray, inflated: np.ndarray, bits: np.ndarray) -> np.ndarray:
     """:data:`_SWEEPS` Jacobi sweeps ``cost = where(free, min(cost, min over the 8 moves of
     (neighbour + step)), inf)`` (no corner rule) in place on the padded ``cost`` ``(H + 2, W + 2)``.
 
-    The same values as full-map sweeps, computed only where one can change. In the first sweep a
-    cell drops only when it has a finite neighbour and is free outside ``inflated``, or is inside
-    it with a diagonal neighbour inside it across a corner that is not (a move the Dijkstra may not
-    make; every other move it already satisfies). In a later sweep only a free cell next to (or at)
-    one the previous sweep changed.
+    The same values as full-map sweeps, pushed from the only cells whose value can lower a
+    neighbour's. The Dijkstra's field already satisfies every move it allows, so in the first sweep
+    only a finite cell of ``inflated`` along a move it does not allow (``bits``: to a cell outside
+    ``inflated``, or across a corner it may not cut) can lower a neighbour; in a later sweep only a
+    cell the previous sweep lowered, along any move. Each sweep gathers its sources' values first
+    and then lowers their free neighbours to ``value + step`` where that is less
+    (``minimum.at``): a Jacobi sweep, as on the whole map.
+
+    Args:
+        cost: ``(H + 2, W + 2)`` float64, the Dijkstra's padded field (changed in place).
+        free: ``(H, W)`` bool, the map's free cells.
+        inflated: ``(H, W)`` bool, the Dijkstra's passable cells.
+        bits: flat ``(H + 2) * (W + 2)`` uint8, their :func:`_allowed_moves`.
 
     Returns:
-        Sorted flat indices (into the padded field) of the cells the sweeps made finite.
+        Sorted flat indices (into the padded field) of the cells of ``inflated`` that the sweeps made
+        finite (the Dijkstra did not reach them; cells outside ``inflated`` are left out).
     """
     hp, wp = cost.shape
+    w = wp - 2
     flat = cost.reshape(-1)
-    kernel = np.ones((3, 3), np.uint8)
-    free_p = np.zeros((hp, wp), np.uint8)
-    free_p[1:-1, 1:-1] = free  # 0 on the ring
-    inside = np.zeros((hp, wp), bool)
-    inside[1:-1, 1:-1] = inflated
-    mark = np.empty((hp, wp), bool)
-    np.logical_not(inside, out=mark)  # outside the inflated map ...
-    core = (slice(1, hp - 1), slice(1, wp - 1))
-    cut = np.empty((hp - 2, wp - 2), bool)
-    for dx, dy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):  # ... or across a corner it may not cut
-        np.logical_and(inside[1 + dy : hp - 1 + dy, 1 : wp - 1], inside[1 : hp - 1, 1 + dx : wp - 1 + dx], out=cut)
-        np.logical_not(cut, out=cut)
-        cut &= inside[core]
-        cut &= inside[1 + dy : hp - 1 + dy, 1 + dx : wp - 1 + dx]
-        mark[core] |= cut
-    del inside, cut
-    marks = mark.view(np.uint8)
-    np.bitwise_and(marks, cv2.dilate(np.isfinite(cost).view(np.uint8), kernel), out=marks)
-    index = np.int32 if flat.size < 2**31 - 2 * wp else np.int64
-    offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=index)
+    free_p = np.zeros((hp, wp), bool)
+    free_p[1:-1, 1:-1] = free  # False on the ring
+    free_flat = free_p.reshape(-1)
+    edge = np.not_equal(bits.reshape(hp, wp)[1:-1, 1:-1], 255)
+    edge &= inflated
+    src = np.flatnonzero(edge)
+    del edge
+    src += 2 * (src // w) + wp + 1  # (r, c) -> (r + 1, c + 1) of the padded grid
+    val = flat.take(src)
+    finite = np.isfinite(val)
+    src, val = src.compress(finite), val.compress(finite)
+    offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=np.intp)[:, None]
+    steps = _STEPS[:, None]
+    first: np.ndarray | None = np.invert(bits.take(src))  # the moves the Dijkstra did not make
+    lowered = np.zeros(flat.size, bool)  # the cells one sweep lowers, deduplicated by a dense scan
+    # sources a chunk at a time into buffers made once (fresh pages fault in slowly on big maps)
+    chunk = min(_SWEEP_CHUNK, max(src.size, 1))
+    at_buf = np.empty((8, chunk), np.intp)
+    cand_buf = np.empty((8, chunk))
+    now_buf = np.empty((8, chunk))
+    lower_buf = np.empty((8, chunk), bool)
     gained = []
     for sweep in range(_SWEEPS):
-        np.bitwise_and(marks, free_p, out=marks)
-        cells = np.flatnonzero(marks).astype(index)
-        if cells.size == 0:
-            break
-        old = flat[cells]
-        best = old.copy()
-        at = np.empty_like(cells)
-        val = np.empty_like(old)
-        for off, step in zip(offsets, _STEPS):  # preallocated: big maps fault in fresh pages slowly
-            np.add(cells, off, out=at)
-            np.take(flat, at, out=val)
-            np.add(val, step, out=val)
-            np.minimum(best, val, out=best)
-        changed = best < old
-        flat[cells] = best
-        moved = cells[changed]
-        gained.append(moved[old[changed] == np.inf].astype(np.int64))
+        for c0 in range(0, src.size, chunk):
+            s, v = src[c0 : c0 + chunk], val[c0 : c0 + chunk]
+            n = s.size
+            at, cand = at_buf[:, :n], cand_buf[:, :n]
+            np.add(offsets, s, out=at)  # move-major: (8, n)
+            np.add(steps, v, out=cand)  # from the values before the sweep: a Jacobi sweep
+            if first is not None:  # the first sweep: only the moves the Dijkstra did not make
+                allowed = _MOVE_BITS.T.take(first[c0 : c0 + chunk], axis=1).ravel()
+                at, cand = at.compress(allowed), cand.compress(allowed)
+            else:
+                at, cand = at.ravel(), cand.ravel()
+            now = np.take(flat, at, out=now_buf.reshape(-1)[: at.size])
+            lower = np.less(cand, now, out=lower_buf.reshape(-1)[: at.size])
+            lower &= free_flat.take(at)
+            hit = at.compress(lower)
+            was_inf = hit.compress(now.compress(lower) == np.inf)
+            if was_inf.size:  # before this sweep (an earlier chunk of it only lowers what it finds)
+                r, c = np.divmod(was_inf, wp)
+                gained.append(was_inf.compress(inflated[r - 1, c - 1]))
+            np.minimum.at(flat, hit, cand.compress(lower))
+            if sweep + 1 < _SWEEPS:
+                lowered.put(hit, True)
+        first = None
         if sweep + 1 < _SWEEPS:
-            marks[:] = 0
-            marks.reshape(-1)[moved] = 1
-            marks = np.asarray(cv2.dilate(marks, kernel))  # the changed cells and their neighbours
-    return np.sort(np.concatenate(gained)) if gained else np.zeros(0, np.int64)
+            src = np.flatnonzero(lowered)  # sorted, distinct: the next sweep's sources
+            lowered.put(src, False)
+            val = flat.take(src)
+    return _unique_sorted(np.concatenate(gained)) if gained else np.zeros(0, np.intp)
+
+
+#: Sources per chunk of :func:`_extend_to_free` (8 moves each: 256 kB buffers).
+_SWEEP_CHUNK = 1 << 12
 
 
 class GoalDistance:
@@ -342,8 +403,9 @@ class GoalDistance:
             hit = _cache_get(key)
             if hit is None:
                 _cache_trim(_field_bytes(mask.shape))
-                padded = _dijkstra_padded(mask, goal)
-                swept = _extend_to_free(padded, free, mask)
+                padded, bits = _search(mask, goal)
+                swept = _extend_to_free(padded, free, mask, bits)
+                del bits
                 padded.setflags(write=False)
                 hit = (padded, swept)
                 _cost_cache[key] = hit

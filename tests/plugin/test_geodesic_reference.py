@@ -270,3 +270,73 @@ def test_goal_distance_bit_identical_on_noisy_maps_full_of_cut_corners() -> None
         np.testing.assert_array_equal(new.cost_m, cost_m)
         cases += 1
     assert cases > 25
+
+
+# ------------------------------------------------- the parts the faster reset rewrote (issue 13)
+
+
+def old_allowed_moves(padded: np.ndarray) -> np.ndarray:
+    """The numpy move bits the OpenCV filter + table replaced (frozen)."""
+    hp, wp = padded.shape
+    bits = np.zeros((hp, wp), np.uint8)
+    here = padded[1:-1, 1:-1]
+    out = bits[1:-1, 1:-1]
+    for k, (dx, dy) in enumerate(_MOVES):
+        ok = here & padded[1 + dy : hp - 1 + dy, 1 + dx : wp - 1 + dx]
+        if dx and dy:
+            ok &= padded[1 : hp - 1, 1 + dx : wp - 1 + dx] & padded[1 + dy : hp - 1 + dy, 1 : wp - 1]
+        out |= ok.view(np.uint8) << np.uint8(k)
+    return bits
+
+
+def test_allowed_moves_match_the_numpy_ones() -> None:
+    rng = np.random.default_rng(5)
+    shapes = [(1, 1), (1, 7), (9, 1), (2, 2)] + [tuple(int(v) for v in rng.integers(1, 70, 2)) for _ in range(300)]
+    for k, (h, w) in enumerate(shapes):
+        density = (0.0, 1.0)[k % 2] if k < 8 else rng.uniform(0.1, 1.0)
+        padded = np.zeros((h + 2, w + 2), bool)
+        padded[1:-1, 1:-1] = rng.random((h, w)) < density
+        got = geodesic._allowed_moves(padded)
+        assert got.dtype == np.uint8 and got.shape == padded.shape
+        np.testing.assert_array_equal(got, old_allowed_moves(padded))
+
+
+def _swept_inflated(occupancy_map: OccupancyMap, radius: float, goal_xy: np.ndarray) -> np.ndarray:
+    """Flat padded indices of the inflated cells the old sweeps made finite (the Dijkstra did not)."""
+    mask = inflated_free(occupancy_map, radius)
+    goal = nearest_cell(mask, occupancy_map, goal_xy)
+    assert goal is not None
+    cost = old_dijkstra(mask, goal)
+    _, swept = old_goal_distance(occupancy_map, radius, goal_xy, goal_xy, radius)
+    made = mask & np.isinf(cost) & np.isfinite(swept)
+    rows, cols = np.nonzero(made)
+    return (rows + 1) * (mask.shape[1] + 2) + cols + 1
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 64])
+def test_sweeps_in_small_chunks_give_the_same_fields(monkeypatch: pytest.MonkeyPatch, chunk: int) -> None:
+    """The sweeps push from their sources a chunk at a time (4096 on big maps): any chunk size gives
+    the full-map sweeps' values and the same set of inflated cells only the sweeps reached."""
+    monkeypatch.setattr(geodesic, "_SWEEP_CHUNK", chunk)
+    rng = np.random.default_rng(6)
+    cases = swept = 0
+    for k in range(30):
+        h, w = (int(v) for v in rng.integers(8, 45, 2))
+        grid = rng.random((h, w)) < rng.uniform(0.6, 0.95) if k % 2 else _rect_map(h, w, rng, 8)
+        occ = OccupancyMap(grid, resolution=0.05)
+        cells = np.argwhere(occ.free)[:, ::-1].astype(float)
+        if len(cells) < 2:
+            continue
+        goal = occ.grid_to_world(cells[rng.integers(len(cells))])
+        radius = float(rng.choice([0.01, 0.03, 0.06]))
+        if nearest_cell(inflated_free(occ, radius), occ, goal) is None:
+            continue
+        geodesic._cost_cache.clear()
+        new = GoalDistance(occ, radius, goal, goal, radius)
+        np.testing.assert_array_equal(new.cost_m, old_goal_distance(occ, radius, goal, goal, radius)[1])
+        (field, gained), = geodesic._cost_cache.values()
+        assert gained is not None
+        np.testing.assert_array_equal(gained, _swept_inflated(occ, radius, goal))
+        cases += 1
+        swept += gained.size > 0
+    assert cases > 20 and swept > 0
