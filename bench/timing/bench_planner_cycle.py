@@ -14,13 +14,26 @@ how the cycle time grows with the per-cycle budget (tree size) and the number of
     .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 60 --scaling risk_rrt namr_rrt
     .venv/bin/python bench/timing/bench_planner_cycle.py --time-budget 0.04 --json out.json
     .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 2 --episodes 0 1   # full episodes, contacts
+    .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 60 --compare-tree /tmp/base --rounds 3
+
+``--compare-tree`` runs the main table alternately on the other checkout's ``plugin`` and ``bench``
+(``PYTHONPATH``) and on this one, ``--rounds`` times each, and prints per planner the median over
+the rounds of the mean and p95 cycle time (wall clock and CPU) with the median after/before ratio
+of the paired rounds (on a shared machine only ratios of alternated runs compare), whether every
+round grew the very same trees (iterations and tree sizes of every cycle: the iteration budget is
+deterministic), and the load average.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -100,6 +113,14 @@ def reference_us() -> float:
     return (time.perf_counter() - t0) / 2000 * 1e6
 
 
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages (other jobs on the machine inflate wall-clock figures)."""
+    try:
+        return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:  # not available on this platform
+        return "n/a"
+
+
 def summarise(r: dict[str, Any]) -> dict[str, float]:
     c = np.asarray(r["compute_s"]) * 1e3
     cpu = np.asarray(r["cpu_s"]) * 1e3
@@ -107,6 +128,7 @@ def summarise(r: dict[str, Any]) -> dict[str, float]:
     return {
         "mean_ms": float(c.mean()),
         "cpu_ms": float(cpu.mean()),
+        "cpu_p95_ms": float(np.percentile(cpu, 95)),
         "p50_ms": float(np.percentile(c, 50)),
         "p95_ms": float(np.percentile(c, 95)),
         "max_ms": float(c.max()),
@@ -117,6 +139,49 @@ def summarise(r: dict[str, Any]) -> dict[str, float]:
         "iters": float(it.mean()),
         "us_per_iter": float(1e3 * c.sum() / max(it.sum(), 1)),
     }
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def compare(args: argparse.Namespace) -> dict[str, Any]:
+    """The main table alternately on ``args.compare_tree`` (before) and this checkout (after)."""
+    other = Path(args.compare_tree).resolve()
+    if not (other / "plugin").is_dir() or not (other / "bench").is_dir():
+        raise SystemExit(f"--compare-tree {other} needs plugin/ and bench/ folders")
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--planners", *args.planners, "--map", args.map, "--size", str(args.size),
+           "--crowd", args.crowd, "--cycles", str(args.cycles), "--seed", str(args.seed)]
+    runs: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
+    loads = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.rounds):
+            order = (("before", other), ("after", REPO)) if r % 2 == 0 else (("after", REPO), ("before", other))
+            for name, tree in order:
+                out = Path(tmp) / f"{name}{r}.json"
+                loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+                env = {**os.environ, "PYTHONPATH": str(tree)}
+                done = subprocess.run([*cmd, "--json", str(out)], env=env, cwd=tmp, capture_output=True, text=True)
+                if done.returncode:
+                    raise SystemExit(f"the {name} run failed:\n{done.stderr[-4000:]}")
+                runs[name].append({m["planner"]: m for m in json.loads(out.read_text())["main"]})
+    print(f"## Before ({other}) and after ({REPO}): {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, {args.rounds} alternated rounds\n")
+    print(f"load average (1 min) at the starts of the runs: {min(loads):.2f}-{max(loads):.2f}\n")
+    print("| planner | before mean ms | before p95 | after mean ms | after p95 | mean ratio | p95 ratio | CPU mean before / after | CPU p95 before / after | CPU ratio | same trees |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    table = {}
+    for name in args.planners:
+        s = {k: [summarise(run[name]) for run in v] for k, v in runs.items()}
+        fields = ("mean_ms", "p95_ms", "cpu_ms", "cpu_p95_ms")
+        med = {k: {f: float(np.median([x[f] for x in v])) for f in fields} for k, v in s.items()}
+        ratio = {f: float(np.median([a[f] / b[f] for a, b in zip(s["after"], s["before"])])) for f in fields}
+        ref = runs["before"][0][name]
+        same = all(run[name]["iterations"] == ref["iterations"] and run[name]["tree_size"] == ref["tree_size"] for v in runs.values() for run in v)
+        b, a = med["before"], med["after"]
+        print(f"| {name} | {b['mean_ms']:.1f} | {b['p95_ms']:.1f} | {a['mean_ms']:.1f} | {a['p95_ms']:.1f} | {ratio['mean_ms']:.2f} | "
+              f"{ratio['p95_ms']:.2f} | {b['cpu_ms']:.1f} / {a['cpu_ms']:.1f} | {b['cpu_p95_ms']:.1f} / {a['cpu_p95_ms']:.1f} | {ratio['cpu_ms']:.2f} | "
+              f"{'yes' if same else 'NO'} |")
+        table[name] = {"before": med["before"], "after": med["after"], "ratio": ratio, "same_trees": same}
+    return {"args": vars(args), "loads": loads, "compare": table, "runs": runs}
 
 
 def main() -> None:
@@ -132,11 +197,18 @@ def main() -> None:
     ap.add_argument("--time-budget", type=float, default=None, help="also run every planner with budget=time and this many seconds per cycle")
     ap.add_argument("--episodes", nargs="*", type=int, default=[], help="also run full episodes (<= 1000 cycles) for these seeds")
     ap.add_argument("--json", default=None, help="write every raw result here")
+    ap.add_argument("--compare-tree", default=None, help="another checkout (plugin/, bench/) to time alternately with this one")
+    ap.add_argument("--rounds", type=int, default=3, help="alternated runs per version with --compare-tree")
     args = ap.parse_args()
+    if args.compare_tree is not None:
+        result = compare(args)
+        if args.json:
+            Path(args.json).write_text(json.dumps(result))
+        return
     raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": [], "time": [], "episodes": []}
 
     print(f"## Compute per cycle: {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, seed {args.seed}\n")
-    print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core)\n")
+    print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core); load average {load_average()}\n")
     print("| planner | mean ms | CPU ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in tqdm(args.planners, desc="planners", leave=False):
@@ -184,6 +256,7 @@ def main() -> None:
                 raw["episodes"].append({"seed": seed, **r})
                 s = summarise(r)
                 print(f"| {name} | {seed} | {r['statuses'][-1]} | {r['sim_time_s']:.1f} | {r['contacts']} | {r['contacts_moving']} | {s['cpu_ms']:.1f} |")
+    print(f"\nload average at the end: {load_average()}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(raw, fh)

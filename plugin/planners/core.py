@@ -36,7 +36,7 @@ import numpy as np
 from plugin.interfaces import PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import brake_command, evade_command
-from plugin.planners.growth import TreeGrowth
+from plugin.planners.growth import CandidateStore, TreeGrowth
 from plugin.planners.selection import ancestors_at, select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
 from plugin.planners.tree import TimeTree
@@ -110,6 +110,7 @@ class TreePlanner(TreeGrowth):
         self._goal_node = -1
         self._goal_distance: GoalDistance | None = None
         self._control_cache: dict[tuple[float, float], np.ndarray] = {}
+        self._candidates = CandidateStore()
 
     # ================================================================= parts
     def make_base_sampler(self) -> PositionSampler:
@@ -224,6 +225,7 @@ class TreePlanner(TreeGrowth):
         self.crowd.update(t_now, peds)
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
+        self.checker.prepare_crowd(self._means, self._sigmas)
         info["pruned"] = self._recheck()
         assert self.sampler is not None
         info["requested"] = self.sampler.begin_cycle(pose[:2], self.tree.states[:, :2])

@@ -19,7 +19,56 @@ from plugin.planners.validity import MotionChecker
 from plugin.world.risk import transition_cost
 from plugin.world.robot import RobotModel
 
-__all__ = ["TreeGrowth"]
+__all__ = ["CandidateStore", "TreeGrowth"]
+
+
+class CandidateStore:
+    """Extend's checked candidates of root-tree nodes, kept while the node and the prediction are.
+
+    Within a cycle the nearest node of many samples is the same (the root, a frontier node), and
+    its candidates (:meth:`plugin.planners.validity.MotionChecker.check_motions`) depend only on the
+    node and the crowd prediction: they are checked once and looked up afterwards. The store is
+    valid for one :attr:`plugin.planners.tree.TimeTree.version` and one prediction (the very
+    ``means`` / ``sigmas`` arrays); anything else starts it over.
+    """
+
+    def __init__(self) -> None:
+        self.version = -1
+        self.means: np.ndarray | None = None
+        self.sigmas: np.ndarray | None = None
+        self.done = np.zeros(0, dtype=bool)
+        self.arrays: list[np.ndarray] = []  # controls, ends, ok, P_collision, P_static: (cap, K, ...)
+
+    def start(self, version: int, means: np.ndarray, sigmas: np.ndarray) -> None:
+        """Forget everything unless already valid for ``version`` and this prediction."""
+        if self.version != version or self.means is not means or self.sigmas is not sigmas:
+            self.version, self.means, self.sigmas = version, means, sigmas
+            self.done[:] = False
+
+    def missing(self, nodes: np.ndarray, size: int) -> np.ndarray:
+        """The distinct ``nodes`` (of a tree of ``size`` nodes) not checked yet, ascending."""
+        if self.done.shape[0] < size:
+            done = np.zeros(max(2 * self.done.shape[0], size, 64), dtype=bool)
+            done[: self.done.shape[0]] = self.done
+            self.done = done
+        todo = nodes[~self.done[nodes]]
+        return np.unique(todo) if todo.size > 1 else todo
+
+    def put(self, nodes: np.ndarray, *values: np.ndarray) -> None:
+        """Store the candidates (``values``: controls, ends, ok, P_collision, P_static of ``nodes``)."""
+        cap = self.done.shape[0]
+        if not self.arrays or self.arrays[0].shape[0] < cap:
+            grown = [np.empty((cap,) + v.shape[1:], dtype=v.dtype) for v in values]
+            for new, old in zip(grown, self.arrays):
+                new[: old.shape[0]] = old
+            self.arrays = grown
+        for arr, v in zip(self.arrays, values):
+            arr[nodes] = v
+        self.done[nodes] = True
+
+    def get(self, nodes: np.ndarray) -> list[np.ndarray]:
+        """Controls, ends, ok, P_collision, P_static of ``nodes`` ``(b,)``: ``(b, K, ...)`` copies."""
+        return [arr[nodes] for arr in self.arrays]
 
 
 class TreeGrowth:
@@ -38,6 +87,7 @@ class TreeGrowth:
     _means: np.ndarray
     _sigmas: np.ndarray
     _control_cache: dict[tuple[float, float], np.ndarray]
+    _candidates: CandidateStore
 
     def grow_subtree(self, xy: np.ndarray) -> int:
         raise NotImplementedError
@@ -106,14 +156,20 @@ class TreeGrowth:
         forest, guide = self.forest, self.guide
         targets = []
         assert self.sampler is not None
+        root: tuple[np.ndarray, ...] | None = None  # the root tree does not change within the batch
         for _ in range(n):
             x_rand = self.sampler.sample(self.rng)
-            if forest is None or forest.full or self._root_is_closest(x_rand):
+            if forest is None or forest.full:
+                targets.append(x_rand)
+                continue
+            if root is None:
+                root = self._root_xy()
+            if self._root_is_closest(x_rand, root):
                 targets.append(x_rand)
                 continue
             sub = self.grow_subtree(x_rand)
             if sub >= 0 and guide is not None and not guide.active:
-                self._meet_from_subtree(sub)
+                self._meet_from_subtree(sub, root)
             self.sampler.record_growth(None)
         if targets:
             for new in self.extend_many(np.array(targets)):
@@ -129,14 +185,20 @@ class TreeGrowth:
         assert self.sampler is not None
         self.sampler.record_growth(self.tree.states[new, :2] if new >= 0 else None)
 
-    def _root_is_closest(self, xy: np.ndarray) -> bool:
-        """``findClosestTree``: True when the root tree's nearest node is at least as close as any sub-tree's."""
+    def _root_xy(self) -> tuple[np.ndarray, ...]:
+        """``(x, y)`` of the root-tree nodes below the horizon depth, then of all of them."""
+        st = self.tree.states
+        below = self.tree.depths < self.config.horizon_steps
+        return st[below, 0], st[below, 1], st[:, 0].copy(), st[:, 1].copy()
+
+    def _root_is_closest(self, xy: np.ndarray, root: tuple[np.ndarray, ...] | None = None) -> bool:
+        """``findClosestTree``: True when the root tree's nearest node (below the horizon depth) is
+        at least as close as any sub-tree's (``root``: :meth:`_root_xy` of the tree as it is)."""
         assert self.forest is not None
         _, d_sub = self.forest.nearest(xy)
-        st = self.tree.states
-        d = np.hypot(st[:, 0] - xy[0], st[:, 1] - xy[1])
-        d[self.tree.depths >= self.config.horizon_steps] = np.inf
-        return float(d.min()) <= d_sub
+        x, y = (root or self._root_xy())[:2]
+        d = np.hypot(x - xy[0], y - xy[1])
+        return (float(d.min()) if d.size else np.inf) <= d_sub
 
     def _check_meet(self, root_xy: np.ndarray) -> None:
         assert self.forest is not None and self.guide is not None
@@ -144,17 +206,35 @@ class TreeGrowth:
         if node >= 0:
             self.guide.start(node)
 
-    def _meet_from_subtree(self, sub: int) -> None:
-        """``Meet`` tested from a new sub-tree node against the root tree."""
+    def _meet_from_subtree(self, sub: int, root: tuple[np.ndarray, ...] | None = None) -> None:
+        """``Meet`` tested from a new sub-tree node against the root tree (``root``: :meth:`_root_xy`)."""
         assert self.forest is not None and self.guide is not None
         p = self.forest.positions[sub]
-        d = np.hypot(*(self.tree.states[:, :2] - p).T)
+        x, y = (root or self._root_xy())[2:]
+        d = np.hypot(x - p[0], y - p[1])
         if float(d.min()) <= self.forest.meet_radius:
             self.guide.start(sub)
 
     def extend(self, x_rand: np.ndarray) -> int:
-        """Risk-RRT Extend toward ``x_rand`` ``(2,)`` metres; returns the new node or -1 (see :meth:`extend_many`)."""
-        return int(self.extend_many(np.asarray(x_rand, float).reshape(1, 2))[0])
+        """Risk-RRT Extend toward ``x_rand`` ``(2,)`` metres; returns the new node or -1: :meth:`extend_many`
+        of one target, with the single row's bookkeeping done directly (the same node)."""
+        tree = self.tree
+        if tree.full:
+            return -1
+        target = np.asarray(x_rand, float).reshape(1, 2)
+        i = int(self._nearest(target)[0])
+        if i < 0:
+            return -1
+        controls, ends, ok, risk, static = self._checked_one(i)  # (K, ...)
+        gap = np.hypot(ends[:, 0] - target[0, 0], ends[:, 1] - target[0, 1])
+        kids = np.flatnonzero(tree.parents == i)
+        if kids.size:  # the parent keeps one child per control
+            ok = ok & ~(np.abs(controls - tree.controls[kids][:, None, :]).max(axis=2) < 1e-9).any(axis=0)
+        gap[~ok] = np.inf
+        k = int(np.argmin(gap))
+        if not np.isfinite(gap[k]):
+            return -1
+        return tree.add(i, ends[k], controls[k], float(risk[k]), float(static[k]))
 
     def extend_many(self, targets: np.ndarray) -> np.ndarray:
         """Risk-RRT Extend toward each of ``targets`` ``(b, 2)`` metres, vectorised over them.
@@ -165,7 +245,8 @@ class TreeGrowth:
         radius + ``clearance_margin``, when braking straight ahead at ``a_max`` is not free
         (``braking_check``), when ``P_collision`` at the child's timestamp exceeds
         ``max(risk_threshold, P_static of the parent)``, or when the parent already has a child with
-        that control (also within the batch); the candidate ending nearest to the target is added.
+        that control (also within the batch); the candidate ending nearest to the target is added
+        (the first control of the set among equally near ones).
 
         Returns:
             ``(b,)`` int64 new node indices, -1 where nothing was added.
@@ -175,35 +256,77 @@ class TreeGrowth:
         out = np.full(b, -1, dtype=np.int64)
         if tree.full:
             return out
-        cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
-        cost[:, tree.depths >= cfg.horizon_steps] = np.inf
-        parent = np.argmin(cost, axis=1)
-        live = np.isfinite(cost[np.arange(b), parent])
+        parent = self._nearest(targets)
+        live = parent >= 0
         if not live.any():
             return out
         idx = np.flatnonzero(live)
         parent = parent[idx]
-        controls = np.stack([self._control_set(tree.controls[i]) for i in parent])  # (b', K, 2)
-        ends, ok, risk_full, static_full = self.checker.candidates(
-            tree.states[parent], tree.depths[parent], tree.static_risks[parent], tree.controls[parent, 0],
-            controls, self._means, self._sigmas,
-        )
+        controls, ends, ok, risk_full, static_full = self._checked(parent)  # (b', K, ...)
         gap = np.hypot(ends[..., 0] - targets[idx, 0, None], ends[..., 1] - targets[idx, 1, None])
-        gap[~ok] = np.inf
-        taken: set[tuple[int, int]] = set()
-        for j in range(idx.size):
-            i = int(parent[j])
-            kids = tree.children(i)
-            used = tree.controls[kids]
-            for k in np.argsort(gap[j], kind="stable"):
-                if not np.isfinite(gap[j, k]):
-                    break
-                if (i, int(k)) in taken or (kids.size and (np.abs(used - controls[j, k]).max(axis=1) < 1e-9).any()):
+        gap[~ok | self._used_controls(parent, controls)] = np.inf
+        best = np.argmin(gap, axis=1)  # the first of the nearest: a stable sort's first
+        rows = np.flatnonzero(np.isfinite(gap[np.arange(idx.size), best]))  # rows that add a node
+        repeated = len(set(parent[rows].tolist())) < rows.size
+        added: dict[int, list[np.ndarray]] = {}  # controls given to a parent earlier in this batch
+        for j in rows.tolist():
+            i, k = int(parent[j]), int(best[j])
+            if repeated and i in added:
+                row = gap[j].copy()
+                for c in added[i]:
+                    row[np.abs(controls[j] - c).max(axis=1) < 1e-9] = np.inf
+                k = int(np.argmin(row))
+                if not np.isfinite(row[k]):
                     continue
-                taken.add((i, int(k)))
-                out[idx[j]] = tree.add(i, ends[j, k], controls[j, k], float(risk_full[j, k]), float(static_full[j, k]))
-                break
+            if repeated:
+                added.setdefault(i, []).append(controls[j, k])
+            out[idx[j]] = tree.add(i, ends[j, k], controls[j, k], float(risk_full[j, k]), float(static_full[j, k]))
         return out
+
+    def _nearest(self, targets: np.ndarray) -> np.ndarray:
+        """``(b,)`` the node of least eq.-5 cost (:func:`plugin.world.risk.transition_cost`) to each
+        of ``targets`` ``(b, 2)`` among the nodes below the horizon depth (the first such node
+        among equal costs), -1 where there is none."""
+        cfg, tree = self.config, self.tree
+        cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
+        cost[:, tree.depths >= cfg.horizon_steps] = np.inf
+        parent = np.argmin(cost, axis=1)
+        return np.where(np.isfinite(cost[np.arange(targets.shape[0]), parent]), parent, -1)
+
+    def _checked(self, nodes: np.ndarray) -> list[np.ndarray]:
+        """Extend's candidates of ``nodes`` ``(b,)``: controls ``(b, K, 2)``, end poses ``(b, K, 3)``,
+        ok, ``P_collision`` and ``P_static`` ``(b, K)`` (:meth:`MotionChecker.check_motions`), each
+        node checked once while it and the prediction stay the same (:class:`CandidateStore`)."""
+        tree, store = self.tree, self._candidates
+        store.start(tree.version, self._means, self._sigmas)
+        todo = store.missing(nodes, tree.size)
+        if todo.size:
+            motions = self.checker.motions.gather(tree.controls[todo])
+            checked = self.checker.check_motions(
+                tree.states[todo], tree.depths[todo], tree.static_risks[todo], tree.controls[todo, 0],
+                motions, self._means, self._sigmas,
+            )
+            store.put(todo, motions.controls, *checked)
+        return store.get(nodes)
+
+    def _checked_one(self, node: int) -> list[np.ndarray]:
+        """:meth:`_checked` of one node: its rows ``(K, ...)`` (views into the store: read only)."""
+        store = self._candidates
+        store.start(self.tree.version, self._means, self._sigmas)
+        if node >= store.done.shape[0] or not store.done[node]:
+            self._checked(np.array([node], dtype=np.int64))
+        return [arr[node] for arr in store.arrays]
+
+    def _used_controls(self, parent: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """``(b, K)`` bool: control ``k`` of row ``j`` (``controls`` ``(b, K, 2)``) is within 1e-9 of
+        the control of a child that ``parent[j]`` already has."""
+        tree = self.tree
+        rows, kids = np.nonzero(tree.parents[None, :] == parent[:, None])
+        used = np.zeros(controls.shape[:2], dtype=bool)
+        if rows.size:
+            hit = np.abs(controls[rows] - tree.controls[kids][:, None, :]).max(axis=2) < 1e-9
+            np.logical_or.at(used, rows, hit)
+        return used
 
     def _control_set(self, control: np.ndarray) -> np.ndarray:
         """``RobotModel.control_set`` of one control, memoised (controls repeat across nodes)."""

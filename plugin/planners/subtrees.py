@@ -9,7 +9,10 @@ in the inflated grid. A goal sub-tree rooted at the goal exists from the start.
   label, alive flag) and implements ``multiSearch`` (Algorithm 3: a sample near exactly one
   sub-tree extends it, near several merges them, near none seeds a new one), the goal-tree RRT
   extension used by Bi-Risk-RRT, ``findClosestTree`` distances and ``Meet`` (a root-tree node
-  within ``meet_radius`` of a sub-tree node, found through a coarse lookup grid).
+  within ``meet_radius`` of a sub-tree node, found through a coarse lookup grid). Its nodes are
+  also kept in square buckets of side 1.01 ``connect_radius``, so the near nodes of a sample and
+  (when the buckets around it prove it) its nearest node come from a few buckets instead of a
+  scan of every node: the same nodes, distances and ties as the scan (issue 13).
 * :class:`SubTreeGuide` is ``subTreeSample`` (Algorithm 4) as a state machine the planner's
   growth loop drives one ``Extend`` at a time: when the met sub-tree holds the goal, its nodes
   along the path to the goal are targets with up to ``omega`` tries each; otherwise each of its
@@ -19,6 +22,7 @@ in the inflated grid. A goal sub-tree rooted at the goal exists from the start.
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 
@@ -77,6 +81,7 @@ class SubTreeForest:
         self._next_label = 0
         x0, x1, y0, y1 = occupancy_map.bounds_m
         self._grid_origin = np.array([x0, y0])
+        self._grid_x0, self._grid_y0 = float(x0), float(y0)
         self._grid_shape = (
             int(np.ceil((y1 - y0) / self.meet_radius)) + 1,
             int(np.ceil((x1 - x0) / self.meet_radius)) + 1,
@@ -84,30 +89,63 @@ class SubTreeForest:
         self._grid = np.full(self._grid_shape, -1, dtype=np.int64)
         self._grid_max = np.array([self._grid_shape[1] - 1, self._grid_shape[0] - 1])
         self.merges = 0
-        self._inflated = occupancy_map.free & (occupancy_map.distance_field_m >= self.radius)
+        # free cells with clearance >= the robot radius, inside a border of blocked cells that every
+        # point off the map is clamped onto (no bounds tests); _inflated is the map part
+        h, w = occupancy_map.shape
+        padded = np.zeros((h + 2, w + 2), dtype=bool)
+        self._inflated = padded[1:-1, 1:-1]
+        np.greater_equal(occupancy_map.distance_field_m, self.radius, out=self._inflated)
+        self._inflated &= occupancy_map.free
+        self._free_flat = padded.reshape(-1)
+        self._ox, self._oy = occupancy_map.origin
+        self._res = occupancy_map.resolution
+        self._ts: dict[int, np.ndarray] = {}
+        self._cell_origin = np.array([self._ox, self._oy])[:, None]
+        self._cell_sign = np.array([1.0, -1.0])[:, None]
+        self._cell_offset = np.array([-0.5, h - 0.5])[:, None]
+        self._cell_max = np.array([w + 1, h + 1])[:, None]
+        # nearest-node buckets: every node ever added, by square cell of side 1.01 connect_radius
+        self._bucket = 1.01 * self.connect_radius
+        self._buckets: dict[tuple[int, int], list[int]] = {}
+        self._deletes = 0
+        # the last 3 x 3 bucket query (x, y, nodes, deletes, alive nodes, their distances)
+        self._last_near: tuple[float, float, int, int, np.ndarray, np.ndarray] | None = None
         self._new_node(np.asarray(goal_xy, float), -1, self._fresh_label())
 
     # ------------------------------------------------------------- internals
     def _node_free(self, xy: np.ndarray) -> bool:
-        """The cell of ``xy`` is free with clearance >= the robot radius (cheap lookup)."""
-        c = self.map.world_to_cell(xy)
+        """The cell of ``xy`` is free with clearance >= the robot radius (cheap lookup; the cell of
+        ``OccupancyMap.world_to_cell``, in Python float arithmetic)."""
         h, w = self._inflated.shape
-        return bool(0 <= c[0] < w and 0 <= c[1] < h and self._inflated[c[1], c[0]])
+        x, y = float(xy[0]), float(xy[1])
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False
+        col = math.floor((x - self._ox) / self._res - 0.5 + 0.5)
+        row = math.floor(h - 0.5 - (y - self._oy) / self._res + 0.5)
+        return bool(0 <= col < w and 0 <= row < h and self._inflated[row, col])
 
-    def _segments_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def _segments_free(self, a: np.ndarray, b: np.ndarray, length: np.ndarray | None = None) -> np.ndarray:
         """``(K,)`` bool: every cell along ``a[k] -> b`` (sampled each half cell) passes :meth:`_node_free`.
 
         Args:
             a: ``(K, 2)`` metres; b: ``(2,)`` metres.
+            length: ``np.hypot(a[:, 0] - b[0], a[:, 1] - b[1])`` when the caller has it.
         """
-        length = np.hypot(a[:, 0] - b[0], a[:, 1] - b[1])
+        if length is None:
+            length = np.hypot(a[:, 0] - b[0], a[:, 1] - b[1])
         n = max(int(np.ceil(float(length.max(initial=0.0)) / (0.5 * self.map.resolution))) + 1, 2)
-        t = np.linspace(0.0, 1.0, n)[None, :, None]
-        cells = self.map.world_to_cell(a[:, None, :] + t * (b - a)[:, None, :])
+        t = self._ts.get(n)
+        if t is None:
+            t = self._ts[n] = np.linspace(0.0, 1.0, n)
         h, w = self._inflated.shape
-        inside = (cells[..., 0] >= 0) & (cells[..., 0] < w) & (cells[..., 1] >= 0) & (cells[..., 1] < h)
-        ok = self._inflated[np.minimum(np.maximum(cells[..., 1], 0), h - 1), np.minimum(np.maximum(cells[..., 0], 0), w - 1)]
-        return (ok & inside).all(axis=1)
+        # OccupancyMap.world_to_cell of the points a + t (b - a), x and y stacked ((K, 2, n)):
+        # column floor((x - ox) / res - 0.5 + 0.5), row floor((h - 0.5 - (y - oy) / res) + 0.5)
+        # (the minus as a factor -1, exact), then the padded grid (no bounds tests)
+        pts = a[:, :, None] + t * (b - a)[:, :, None]
+        g = (pts - self._cell_origin) / self._res * self._cell_sign + self._cell_offset
+        cell = np.floor(g + 0.5).astype(np.int64)
+        np.minimum(np.maximum(cell + 1, 0, out=cell), self._cell_max, out=cell)
+        return self._free_flat[cell[:, 1] * (w + 2) + cell[:, 0]].all(axis=1)
 
     def _fresh_label(self) -> int:
         self._next_label += 1
@@ -124,9 +162,72 @@ class SubTreeForest:
         self._label[i] = label
         self._alive[i] = True
         self._n += 1
-        cx, cy = self._cells(xy)
+        x, y = float(self._pos[i, 0]), float(self._pos[i, 1])
+        if math.isfinite(x) and math.isfinite(y):  # _cells in Python float arithmetic
+            cx = min(max(math.floor((x - self._grid_x0) / self.meet_radius), 0), self._grid_shape[1] - 1)
+            cy = min(max(math.floor((y - self._grid_y0) / self.meet_radius), 0), self._grid_shape[0] - 1)
+        else:
+            cx, cy = self._cells(self._pos[i])
         self._grid[cy, cx] = i
+        self._buckets.setdefault(self._bucket_of(self._pos[i]), []).append(i)
         return i
+
+    def _bucket_of(self, xy: np.ndarray) -> tuple[int, int]:
+        x, y = float(xy[0]), float(xy[1])
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return (2**62, 2**62)  # never searched (a query there falls back to the full scan)
+        return (math.floor((x - float(self._grid_origin[0])) / self._bucket), math.floor((y - float(self._grid_origin[1])) / self._bucket))
+
+    def _near_nodes(self, xy: np.ndarray, rings: int, label: int | None = None) -> np.ndarray:
+        """Ascending indices of the alive nodes (of sub-tree ``label``, or any) in the buckets at
+        most ``rings`` cells from the bucket of ``xy``: every node closer than ``rings`` bucket
+        sides (1.01 ``connect_radius`` each) is among them."""
+        cx, cy = self._bucket_of(xy)
+        get = self._buckets.get
+        found: list[int] = []
+        for i in range(cx - rings, cx + rings + 1):
+            for j in range(cy - rings, cy + rings + 1):
+                nodes = get((i, j))
+                if nodes:
+                    found.extend(nodes)
+        found.sort()
+        idx = np.array(found, dtype=np.int64)
+        keep = self._alive[idx] if label is None else self._alive[idx] & (self._label[idx] == label)
+        return idx[keep]
+
+    def _near_distances(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_near_nodes` of the 3 x 3 buckets around ``xy`` and their distances to it, kept
+        for the next query at the same point while no node is added or deleted (a sample's
+        ``findClosestTree`` and ``multiSearch`` ask the same)."""
+        x, y = float(xy[0]), float(xy[1])
+        last = self._last_near
+        if last is not None and last[0] == x and last[1] == y and last[2] == self._n and last[3] == self._deletes:
+            return last[4], last[5]
+        idx = self._near_nodes(xy, 1)
+        p = self._pos[idx]
+        d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
+        self._last_near = (x, y, self._n, self._deletes, idx, d)
+        return idx, d
+
+    def _nearest_near(self, xy: np.ndarray, label: int | None = None) -> tuple[np.ndarray, np.ndarray, int] | None:
+        """The alive node (of ``label``) nearest to ``xy`` from the buckets around it, when it is
+        provably the nearest of all (closer than any node outside the searched buckets can be):
+        ``(candidates, their distances, position of the nearest)``, the nearest being the first
+        of the candidates (ascending indices) at the least distance; None otherwise."""
+        if self._n <= self.FULL_SCAN:
+            return None
+        for rings in (1, 3):
+            if rings == 1 and label is None:
+                idx, d = self._near_distances(xy)
+            else:
+                idx = self._near_nodes(xy, rings, label)
+                p = self._pos[idx]
+                d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
+            if idx.size:
+                k = int(np.argmin(d))
+                if d[k] <= rings * self._bucket * (1.0 - 1e-9):
+                    return idx, d, k
+        return None
 
     def _rebuild_grid(self) -> None:
         self._grid.fill(-1)
@@ -179,8 +280,16 @@ class SubTreeForest:
         return int(label) == self.goal_label
 
     # ------------------------------------------------------------- queries
+    #: forests of at most this many nodes are searched by a scan of every node
+    FULL_SCAN = 64
+
     def nearest(self, xy: np.ndarray) -> tuple[int, float]:
-        """``(node, distance_m)`` of the alive node nearest to ``xy`` (``(-1, inf)`` when none)."""
+        """``(node, distance_m)`` of the alive node nearest to ``xy`` (``(-1, inf)`` when none; the
+        lowest index among equally near ones)."""
+        found = self._nearest_near(xy)
+        if found is not None:
+            idx, d, k = found
+            return int(idx[k]), float(d[k])
         n = self._n
         p = self._pos[:n]
         d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
@@ -192,17 +301,22 @@ class SubTreeForest:
         """Sub-trees "near" ``xy``: ``{label: node}`` with, per label, its nearest alive node within
         ``connect_radius`` that a free straight segment joins to ``xy``."""
         xy = np.asarray(xy, float)
-        idx = np.flatnonzero(self.alive)
-        d = np.hypot(*(self._pos[idx] - xy).T)
-        close = d <= self.connect_radius
-        idx, d = idx[close], d[close]
+        if self._n > self.FULL_SCAN:  # the nodes within connect_radius are in the buckets around xy
+            idx, d = self._near_distances(xy)
+            close = d <= self.connect_radius
+            idx, d = idx[close], d[close]
+        else:
+            p = self._pos[: self._n]
+            d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
+            idx = np.flatnonzero(self.alive & (d <= self.connect_radius))
+            d = d[idx]
         if idx.size == 0:
             return {}
-        ok = self._segments_free(self._pos[idx], xy)
-        idx, d = idx[ok], d[ok]
+        ok = self._segments_free(self._pos[idx], xy, d)  # d: the segments' lengths
+        nodes = idx[ok][np.argsort(d[ok], kind="stable")]  # nearest first
         out: dict[int, int] = {}
-        for k in np.argsort(d, kind="stable"):
-            out.setdefault(int(self._label[idx[k]]), int(idx[k]))
+        for label, node in zip(self._label[nodes].tolist(), nodes.tolist()):
+            out.setdefault(label, node)
         return out
 
     def meet(self, points: np.ndarray) -> tuple[int, int]:
@@ -288,12 +402,16 @@ class SubTreeForest:
         alive node toward ``xy``; returns the new node or -1 (blocked, not free, or full)."""
         if self.full:
             return -1
-        idx = self.tree_nodes(self.goal_label)
-        if idx.size == 0:
-            return -1
         xy = np.asarray(xy, float)
-        d = np.hypot(*(self._pos[idx] - xy).T)
-        k = int(np.argmin(d))
+        found = self._nearest_near(xy, self.goal_label)
+        if found is not None:
+            idx, d, k = found
+        else:
+            idx = self.tree_nodes(self.goal_label)
+            if idx.size == 0:
+                return -1
+            d = np.hypot(*(self._pos[idx] - xy).T)
+            k = int(np.argmin(d))
         near = self._pos[idx[k]]
         new = xy if d[k] <= step else near + (xy - near) * (step / d[k])
         if d[k] < 1e-9 or not bool(self._segments_free(near[None, :], new)[0]):
@@ -303,6 +421,7 @@ class SubTreeForest:
     def delete(self, node: int) -> None:
         """Mark ``node`` dead: no longer a target, a nearest node or a meet point (structure kept)."""
         self._alive[node] = False
+        self._deletes += 1
         cx, cy = self._cells(self._pos[node])
         if self._grid[cy, cx] == node:
             self._rebuild_grid()

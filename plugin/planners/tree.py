@@ -38,6 +38,9 @@ class TimeTree:
         static_risks: ``(n,)`` float64 its ``P_static`` part, in [0, 1].
         survival: ``(n,)`` float64 branch survival probability, in [0, 1].
         t0: timestamp of the root, seconds.
+        version: incremented by every change of existing nodes (:meth:`reset`, :meth:`keep` and
+            so :meth:`reroot` / :meth:`prune`, :meth:`set_risks`), not by :meth:`add`: results
+            computed from node ``i`` stay valid while it is unchanged.
     """
 
     def __init__(self, dt: float, max_nodes: int = 4000) -> None:
@@ -57,6 +60,7 @@ class TimeTree:
         self._survival = np.ones(cap)
         self._n = 0
         self.t0 = 0.0
+        self.version = 0
 
     # ------------------------------------------------------------------ views
     @property
@@ -109,6 +113,7 @@ class TimeTree:
         """Drop every node and make a root at ``state`` (``(3,)``) with current ``control`` (``(2,)``)."""
         self._n = 0
         self.t0 = float(t0)
+        self.version += 1
         self._append(np.asarray(state, float), np.asarray(control, float), -1, 0, risk, static_risk, 1.0)
 
     def add(self, parent: int, state: np.ndarray, control: np.ndarray, risk: float, static_risk: float = 0.0) -> int:
@@ -156,6 +161,7 @@ class TimeTree:
         """Replace every node's risk (``(n,)`` in [0, 1]; optionally its static part) and recompute
         branch survival."""
         risks = np.asarray(risks, dtype=float)
+        self.version += 1
         if risks.shape != (self._n,):
             raise ValueError(f"risks must have shape ({self._n},), got {risks.shape}")
         if static_risks is not None:
@@ -199,6 +205,7 @@ class TimeTree:
         if mask.shape != (self._n,):
             raise ValueError(f"mask must have shape ({self._n},), got {mask.shape}")
         idx = np.flatnonzero(mask)
+        self.version += 1
         remap = np.full(self._n, -1, dtype=np.int64)
         remap[idx] = np.arange(idx.size)
         if idx.size == 0:

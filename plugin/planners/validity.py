@@ -19,20 +19,122 @@ when its ``P_static`` exceeds ``max(risk_threshold, parent's P_static)`` or its 
   can always slow down).
 
 The evasive fallback (:mod:`plugin.planners.fallback`) uses the same static checks.
+
+Speed (issue 13): Extend runs once per growth iteration, so :meth:`MotionChecker.check_motions`
+is the planners' hot path. It computes exactly what the composition of :meth:`static_ok`,
+:meth:`node_risk`, :meth:`risk_ok`, :meth:`speed_ok` and :meth:`rest_risk` computes (the same
+floating-point operations on every element, so bit-identical results;
+``tests/plugin/test_fast_paths.py`` checks it against frozen copies of the old code), with fewer
+array operations: the arc geometry of each control set is computed once and memoised
+(:class:`MotionTable`), the clearance lookups read a distance field padded by a border of zeros
+(no bounds tests), the crowd prediction is laid out per time step once per cycle
+(:meth:`MotionChecker.prepare_crowd`), and a node's risk, its speed limit and its braking stop
+share one robot x person distance computation.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from plugin.planners.config import RiskRRTConfig
 from plugin.world.occupancy import OccupancyMap
-from plugin.world.risk import RiskModel, combine_risk
-from plugin.world.robot import RobotModel, propagate
+from plugin.world.risk import RiskModel
+from plugin.world.robot import RobotModel, wrap_angle
 
-__all__ = ["MotionChecker"]
+__all__ = ["MotionChecker", "MotionTable", "Motions"]
+
+
+@dataclass(frozen=True)
+class Motions:
+    """Candidate motions of b parents, K controls each, as the arrays Extend's checks need.
+
+    Attributes:
+        controls: ``(b, K, 2)`` ``(v, w)``.
+        half_turn: ``(b, K, S)`` half the heading change ``w t / 2`` at the S arc times.
+        chord: ``(b, K, S)`` chord length ``v t sinc(w t / 2)`` from the parent at those times, m.
+        turn_end: ``(b, K)`` heading change over ``dt``, rad.
+        brake: ``(b, K, 2)`` half and full braking distance ``v^2 / (2 a_max)``, m.
+        rest_steps: ``(b, K, 3)`` int64 prediction steps after the node of the braking stop's
+            three checked instants (half way, at rest, ``rest_hold`` later).
+    """
+
+    controls: np.ndarray
+    half_turn: np.ndarray
+    chord: np.ndarray
+    turn_end: np.ndarray
+    brake: np.ndarray
+    rest_steps: np.ndarray
+
+
+def motion_arrays(controls: np.ndarray, robot: RobotModel, config: RiskRRTConfig) -> Motions:
+    """:class:`Motions` of controls ``(..., K, 2)``: the operations :func:`plugin.world.robot.propagate`,
+    :meth:`MotionChecker.braking_points` and :meth:`MotionChecker.rest_risk` apply per control."""
+    cfg = config
+    u = np.asarray(controls, dtype=np.float64)
+    v, w = u[..., 0, None], u[..., 1, None]
+    times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+    turn = w * times
+    chord = v * times * np.sinc(turn / (2.0 * np.pi))
+    speed = np.maximum(u[..., 0], 0.0)
+    dist = speed**2 / (2.0 * robot.a_max)
+    stop = speed / robot.a_max
+    taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + cfg.rest_hold)
+    steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
+    return Motions(u, 0.5 * turn, chord, turn[..., -1], dist[..., None] * np.array([0.5, 1.0]), steps)
+
+
+class MotionTable:
+    """:class:`Motions` of the control set reachable from each parent control, memoised.
+
+    Controls repeat across nodes (they come from a few control sets), so the arc geometry of
+    ``RobotModel.control_set(v, w, dt)`` is computed once per distinct ``(v, w)`` and gathered by
+    index; the table starts over when it would hold more than ``capacity`` sets.
+    """
+
+    def __init__(self, robot: RobotModel, config: RiskRRTConfig, capacity: int = 4096) -> None:
+        self.robot = robot
+        self.config = config
+        self.capacity = max(int(capacity), 1)
+        self._index: dict[tuple[float, float], int] = {}
+        self._arrays: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def _add(self, keys: list[tuple[float, float]]) -> None:
+        """Compute and index the sets of ``keys`` (new, distinct) in one vectorised pass."""
+        n = len(self._index)
+        v, w = np.array(keys, dtype=np.float64).T
+        m = motion_arrays(self.robot.control_set(v, w, self.config.dt), self.robot, self.config)
+        fields = (m.controls, m.half_turn, m.chord, m.turn_end, m.brake, m.rest_steps)
+        if not self._arrays or n + len(keys) > self._arrays[0].shape[0]:
+            cap = max(64, 2 * (n + len(keys)))
+            grown = [np.empty((cap,) + f.shape[1:], dtype=f.dtype) for f in fields]
+            for new, old in zip(grown, self._arrays):
+                new[:n] = old[:n]
+            self._arrays = grown
+        for arr, f in zip(self._arrays, fields):
+            arr[n : n + len(keys)] = f
+        self._index.update((key, n + i) for i, key in enumerate(keys))
+
+    def gather(self, parent_controls: np.ndarray) -> Motions:
+        """:class:`Motions` ``(b, K, ...)`` of the sets reachable from ``parent_controls`` ``(b, 2)``
+        (``RobotModel.control_set`` is vectorised: the sets computed together are the sets
+        computed one by one)."""
+        keys = [(v, w) for v, w in np.asarray(parent_controls, dtype=np.float64).reshape(-1, 2).tolist()]
+        index = self._index
+        new = [key for key in dict.fromkeys(keys) if key not in index]
+        if new:
+            if len(index) + len(new) > self.capacity:
+                index.clear()  # start over (rows are overwritten from 0)
+                new = list(dict.fromkeys(keys))
+            self._add(new)
+        sel = np.array([index[key] for key in keys], dtype=np.int64)
+        a = self._arrays
+        return Motions(a[0][sel], a[1][sel], a[2][sel], a[3][sel], a[4][sel], a[5][sel])
 
 
 class MotionChecker:
@@ -49,6 +151,7 @@ class MotionChecker:
         clearance: robot radius + ``clearance_margin``: every arc pose keeps at least this, m.
         braking_clearance: the clearance at which ``P_static`` equals ``risk_threshold`` (at
             least :attr:`clearance`): braking must end beyond it, m.
+        motions: the memoised arc geometry of the control sets (:class:`MotionTable`).
     """
 
     def __init__(self, occupancy_map: OccupancyMap, robot: RobotModel, config: RiskRRTConfig, risk: RiskModel) -> None:
@@ -58,11 +161,22 @@ class MotionChecker:
         self.clearance = robot.radius + config.clearance_margin
         decay = risk.config.static_decay
         self.braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
-        self._field = np.maximum(occupancy_map.distance_field_m - occupancy_map.resolution / math.sqrt(2.0), 0.0)
         self._h, self._w = occupancy_map.shape
         self._ox, self._oy = occupancy_map.origin
         self._inv_res = 1.0 / occupancy_map.resolution
+        # max(distance field - half a cell diagonal, 0), inside a border of 0 that every point off
+        # the map is clamped onto (no bounds tests in the lookups); _field is the map part
+        field = occupancy_map.distance_field_m
+        padded = np.zeros((self._h + 2, self._w + 2), dtype=field.dtype)
+        self._field = padded[1:-1, 1:-1]
+        np.subtract(field, occupancy_map.resolution / math.sqrt(2.0), out=self._field)
+        np.maximum(self._field, 0.0, out=self._field)
+        self._field_flat = padded.reshape(-1)
+        self.motions = MotionTable(robot, config)
+        self._crowd_key: tuple[np.ndarray, np.ndarray] | None = None
+        self._crowd: tuple[np.ndarray, ...] | None = None
 
+    # ------------------------------------------------------------ static map
     def clearance_at(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
 
@@ -70,12 +184,19 @@ class MotionChecker:
         1-Lipschitz, so this never overestimates); 0 off the map. Cheaper than the bilinear
         ``OccupancyMap.distance_m`` in the Extend hot loop, and conservative for collision checks.
         """
-        col = np.floor((xy[..., 0] - self._ox) * self._inv_res).astype(np.int64)
-        row = self._h - 1 - np.floor((xy[..., 1] - self._oy) * self._inv_res).astype(np.int64)
-        inside = (col >= 0) & (col < self._w) & (row >= 0) & (row < self._h)
-        row = np.minimum(np.maximum(row, 0), self._h - 1)  # np.clip is slow on small arrays
-        col = np.minimum(np.maximum(col, 0), self._w - 1)
-        return np.where(inside, self._field[row, col], 0.0)
+        return self._clearance(xy[..., 0], xy[..., 1])
+
+    def _clearance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """:meth:`clearance_at` of points ``x``, ``y`` (same shape)."""
+        col = np.floor((x - self._ox) * self._inv_res).astype(np.int64)
+        row = np.floor((y - self._oy) * self._inv_res).astype(np.int64)
+        np.add(col, 1, out=col)
+        np.subtract(self._h, row, out=row)  # (h - 1 - row) + 1 on the padded grid
+        np.minimum(np.maximum(col, 0, out=col), self._w + 1, out=col)
+        np.minimum(np.maximum(row, 0, out=row), self._h + 1, out=row)
+        np.multiply(row, self._w + 2, out=row)
+        np.add(row, col, out=row)
+        return self._field_flat[row]
 
     def braking_points(self, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``(..., 2, 2)`` points at half and full braking distance ``v^2 / (2 a_max)`` straight ahead
@@ -104,6 +225,70 @@ class MotionChecker:
             ok &= dist[..., s:].min(axis=-1) >= self.braking_clearance
         return ok, dist[..., s - 1]
 
+    # ------------------------------------------------------------- people
+    def prepare_crowd(self, means: np.ndarray, sigmas: np.ndarray) -> None:
+        """Make ``means`` ``(M, T, 2)`` / ``sigmas`` ``(M, T)`` the cycle's prediction: the risk
+        methods called with these very arrays reuse their per-time-step layout. The arrays must
+        not be changed in place afterwards."""
+        self._crowd = self._crowd_arrays(means, sigmas)
+        self._crowd_key = (means, sigmas)
+
+    def _crowd_arrays(self, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(x, y, sigma, far)`` of the prediction per time step, each ``(T, M)``; ``far``: see :meth:`_pairs`."""
+        key = self._crowd_key
+        if key is not None and key[0] is means and key[1] is sigmas and self._crowd is not None:
+            return self._crowd
+        mu = np.asarray(means, dtype=np.float64)
+        sig = np.ascontiguousarray(np.asarray(sigmas, dtype=np.float64).T)  # (T, M)
+        if (sig < 0).any():
+            raise ValueError("sigma must be >= 0 metres")
+        far = self.risk.contact_radius + np.maximum(9.0 * sig, max(self.config.slow_gap, 0.0)) + 1e-6
+        return np.ascontiguousarray(mu[..., 0].T), np.ascontiguousarray(mu[..., 1].T), sig, far
+
+    #: below this many robot x person pairs :meth:`_pairs` evaluates every pair
+    DENSE_PAIRS = 2048
+
+    def _pairs(self, x: np.ndarray, y: np.ndarray, k: np.ndarray, crowd: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Robot x person terms of points ``x``, ``y`` ``(R,)`` at prediction steps ``k`` ``(R,)``
+        (in range): the distance to the nearest person's centre ``(R,)`` and eq. 4 ``P_moving``
+        ``(R,)``, the operations of :meth:`plugin.world.risk.RiskModel.moving` (the clip of its pair
+        risks dropped: they lie in [0, 1] for sigma >= 0).
+
+        For many pairs only the pairs that can matter are evaluated: a pair whose larger coordinate
+        difference (a lower bound on the distance) is at least ``far`` (contact radius + the larger
+        of 9 sigma and ``slow_gap``, + 1 um) has a pair risk below ``exp(-40.5)``, so its factor
+        ``1 - risk`` is exactly 1.0 (skipping it leaves the product as it is), and it is beyond the
+        speed limit's reach (the limit is ``v_max`` at any distance from ``slow_gap`` on). The other
+        pairs are evaluated as above and multiplied in the same order: bit for bit the same."""
+        mx, my, sg, far = crowd
+        dx = x[:, None] - mx[k]
+        dy = y[:, None] - my[k]
+        r = self.risk.contact_radius
+        if dx.size < self.DENSE_PAIRS:
+            d = np.hypot(dx, dy)
+            gap = np.maximum(d - r, 0.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                pair = np.where(gap > 0, np.exp(-0.5 * (gap / sg[k]) ** 2), 1.0)  # sigma 0: a hard disc
+            return d.min(axis=1), 1.0 - np.prod(1.0 - pair, axis=1)
+        rows, cols = np.nonzero(np.maximum(np.abs(dx), np.abs(dy)) < far[k])
+        nearest = np.full(x.shape[0], np.inf)
+        product = np.ones(x.shape[0])
+        if rows.size:
+            d = np.hypot(dx[rows, cols], dy[rows, cols])
+            gap = np.maximum(d - r, 0.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                pair = np.where(gap > 0, np.exp(-0.5 * (gap / sg[k[rows], cols]) ** 2), 1.0)
+            starts = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
+            at = rows[starts]
+            nearest[at] = np.minimum.reduceat(d, starts)
+            product[at] = np.multiply.reduceat(1.0 - pair, starts)
+        return nearest, 1.0 - product
+
+    @staticmethod
+    def _combine(p_static: np.ndarray, p_moving: np.ndarray) -> np.ndarray:
+        """Eq. 3 as :func:`plugin.world.risk.combine_risk` (clip as minimum / maximum)."""
+        return np.minimum(np.maximum(p_static + (1.0 - p_static) * p_moving, 0.0), 1.0)
+
     def node_risk(self, xy: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 3 ``(P_collision, P_static)`` of K nodes ``(K, 2)`` metres at tree depths ``depth``
         ``(K,)`` against the crowd prediction ``means`` ``(M, T, 2)`` / ``sigmas`` ``(M, T)`` at
@@ -117,20 +302,14 @@ class MotionChecker:
         if means.shape[0] == 0 or xy.shape[0] == 0:
             return p_static, p_static
         k = np.minimum(depth, means.shape[1] - 1)
-        mu = np.swapaxes(means[:, k], 0, 1)  # (K, M, 2)
-        sig = sigmas[:, k].T  # (K, M)
-        return combine_risk(p_static, self.risk.moving(xy, mu, sig)), p_static
+        _, moving = self._pairs(xy[:, 0], xy[:, 1], k, self._crowd_arrays(means, sigmas))
+        return self._combine(p_static, moving), p_static
 
     def risk_ok(self, risk: np.ndarray, p_static: np.ndarray, parent_static: np.ndarray) -> np.ndarray:
         """Whether nodes with ``P_collision`` ``risk`` and ``P_static`` ``p_static`` (broadcast with
         their parents' ``parent_static``) are within the thresholds (module docstring)."""
         cfg = self.config
         return (p_static <= np.maximum(cfg.risk_threshold, parent_static)) & (risk <= np.maximum(cfg.people_risk_threshold, parent_static))
-
-    def _moving_at(self, xy: np.ndarray, k: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
-        """Eq. 4 ``P_moving`` of points ``(K, 2)`` at prediction indices ``k`` ``(K,)`` (clipped)."""
-        k = np.minimum(k, means.shape[1] - 1)
-        return self.risk.moving(xy, np.swapaxes(means[:, k], 0, 1), sigmas[:, k].T)
 
     def rest_risk(self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
         """``(K,)`` the largest pedestrian risk (eq. 4) on the braking stop of K nodes: poses
@@ -144,12 +323,21 @@ class MotionChecker:
         stop = np.maximum(v, 0.0) / self.robot.a_max  # seconds to rest
         pts = self.braking_points(poses, v)  # (K, 2, 2): half and full braking distance
         taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + cfg.rest_hold)
-        where = (pts[:, 0], pts[:, 1], pts[:, 1])
-        worst = np.zeros(poses.shape[0])
-        for tau, xy in zip(taus, where):
-            k = depth + np.ceil(tau / cfg.dt - 1e-9).astype(np.int64)
-            worst = np.maximum(worst, self._moving_at(xy, k, means, sigmas))
-        return worst
+        steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
+        return self._rest_worst(pts, depth, steps, self._crowd_arrays(means, sigmas))
+
+    def _rest_worst(self, pts: np.ndarray, depth: np.ndarray, steps: np.ndarray, crowd: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:meth:`rest_risk` of braking points ``pts`` ``(Q, 2, 2)`` of nodes at ``depth`` ``(Q,)``
+        with the stop's step offsets ``steps`` ``(Q, 3)``: the three instants in one pass."""
+        q = depth.shape[0]
+        last = crowd[0].shape[0] - 1
+        x = np.concatenate([pts[:, 0, 0], pts[:, 1, 0], pts[:, 1, 0]])
+        y = np.concatenate([pts[:, 0, 1], pts[:, 1, 1], pts[:, 1, 1]])
+        k = np.minimum((depth[:, None] + steps).T.reshape(-1), last)
+        _, moving = self._pairs(x, y, k, crowd)
+        worst = np.maximum(np.zeros(q), moving[:q])
+        worst = np.maximum(worst, moving[q : 2 * q])
+        return np.maximum(worst, moving[2 * q :])
 
     def speed_ok(self, xy: np.ndarray, v: np.ndarray, v_parent: np.ndarray, depth: np.ndarray, means: np.ndarray) -> np.ndarray:
         """``(K,)`` whether K nodes ``(K, 2)`` at speed ``v`` ``(K,)`` m/s keep the speed limit near
@@ -160,12 +348,19 @@ class MotionChecker:
             return np.ones(xy.shape[0], dtype=bool)
         k = np.minimum(depth, means.shape[1] - 1)
         mu = means[:, k]  # (M, K, 2)
-        gap = np.hypot(mu[..., 0] - xy[:, 0], mu[..., 1] - xy[:, 1]).min(axis=0) - self.risk.contact_radius
-        frac = np.clip(gap / cfg.slow_gap, 0.0, 1.0)
+        gap = np.hypot(mu[..., 0] - xy[:, 0], mu[..., 1] - xy[:, 1]).min(axis=0)
+        return self._speed_rule(gap, v, v_parent)
+
+    def _speed_rule(self, centre_gap: np.ndarray, v: np.ndarray, v_parent: np.ndarray) -> np.ndarray:
+        """:meth:`speed_ok` from each node's distance to the nearest predicted person's centre."""
+        cfg = self.config
+        gap = centre_gap - self.risk.contact_radius
+        frac = np.minimum(np.maximum(gap / cfg.slow_gap, 0.0), 1.0)
         limit = cfg.slow_speed + (self.robot.v_max - cfg.slow_speed) * frac
         braking = v <= v_parent - 0.99 * self.robot.a_max * cfg.dt
         return (v <= limit + 1e-9) | braking
 
+    # ---------------------------------------------------------- candidates
     def candidates(
         self,
         parent_states: np.ndarray,
@@ -180,28 +375,77 @@ class MotionChecker:
         ``P_static`` ``(b,)`` and speeds ``(b,)`` m/s) with ``controls`` ``(b, K, 2)``: end poses
         ``(b, K, 3)``, ``ok`` ``(b, K)`` (arc clearance, braking, risk allowance, passive safety,
         speed near people), ``P_collision`` ``(b, K)`` (inf where a static check failed) and
-        ``P_static`` ``(b, K)``."""
+        ``P_static`` ``(b, K)`` (see :meth:`check_motions`)."""
+        motions = motion_arrays(controls, self.robot, self.config)
+        return self.check_motions(parent_states, parent_depths, parent_static, parent_speed, motions, means, sigmas)
+
+    def check_motions(
+        self,
+        parent_states: np.ndarray,
+        parent_depths: np.ndarray,
+        parent_static: np.ndarray,
+        parent_speed: np.ndarray,
+        motions: Motions,
+        means: np.ndarray,
+        sigmas: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`candidates` with the controls' :class:`Motions` (``motions.gather`` of the
+        parents' controls in Extend): the same results as :meth:`static_ok` on the arcs of
+        :func:`plugin.world.robot.propagate`, then :meth:`node_risk` and :meth:`risk_ok`, then
+        :meth:`speed_ok` and :meth:`rest_risk` on the candidates that passed."""
         cfg = self.config
-        b, k_cand = controls.shape[:2]
-        poses = np.broadcast_to(parent_states[:, None, None, :], (b, k_cand, 1, 3))
-        times = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
-        arcs = propagate(poses, controls[:, :, None, :], times)  # (b, K, S, 3)
-        ends = arcs[:, :, -1, :]
-        ok, _ = self.static_ok(arcs[..., :2], ends, controls[..., 0])
-        depth = np.broadcast_to((parent_depths + 1)[:, None], ok.shape)
-        risk, p_static = self.node_risk(ends[..., :2][ok], depth[ok], means, sigmas)
+        b, k_cand, s = motions.chord.shape
+        th = parent_states[:, 2, None, None]
+        mid = th + motions.half_turn
+        ax = parent_states[:, 0, None, None] + motions.chord * np.cos(mid)  # (b, K, S)
+        ay = parent_states[:, 1, None, None] + motions.chord * np.sin(mid)
+        end_th = wrap_angle(th[..., 0] + motions.turn_end)
+        ends = np.stack([ax[..., -1], ay[..., -1], end_th], axis=-1)
+        if cfg.braking_check:
+            bx = ends[..., 0, None] + motions.brake * np.cos(end_th)[..., None]  # (b, K, 2)
+            by = ends[..., 1, None] + motions.brake * np.sin(end_th)[..., None]
+            dist = self._clearance(np.concatenate([ax, bx], axis=-1), np.concatenate([ay, by], axis=-1))
+            ok = (dist[..., :s].min(axis=-1) >= self.clearance) & (dist[..., s:].min(axis=-1) >= self.braking_clearance)
+        else:
+            ok = self._clearance(ax, ay).min(axis=-1) >= self.clearance
         risk_full = np.full(ok.shape, np.inf)
-        risk_full[ok] = risk
         static_full = np.zeros(ok.shape)
-        static_full[ok] = p_static
-        ok &= self.risk_ok(risk_full, static_full, parent_static[:, None])
-        if means.shape[0] and ok.any():
-            v = controls[..., 0][ok]
-            v_parent = np.broadcast_to(parent_speed[:, None], ok.shape)[ok]
-            keep = self.speed_ok(ends[..., :2][ok], v, v_parent, depth[ok], means)
-            shallow = depth[ok] <= cfg.rest_steps
-            if cfg.rest_check == "hard" and shallow.any():
-                rest = self.rest_risk(ends[ok][shallow], v[shallow], depth[ok][shallow], means, sigmas)
-                keep[shallow] &= rest <= cfg.people_risk_threshold
-            ok[ok] = keep
+        sel = np.flatnonzero(ok)
+        if sel.size == 0:
+            return ends, ok, risk_full, static_full
+        rows = sel // k_cand
+        end = ends.reshape(-1, 3)[sel]
+        depth = parent_depths[rows] + 1
+        p_static = self.risk.static(end[:, :2])
+        if means.shape[0] == 0:
+            risk = p_static
+            good = self.risk_ok(risk, p_static, parent_static[rows])
+        else:
+            crowd = self._crowd_arrays(means, sigmas)
+            last = crowd[0].shape[0] - 1
+            n = sel.size
+            x, y, k = end[:, 0], end[:, 1], np.minimum(depth, last)
+            shallow = np.flatnonzero(depth <= cfg.rest_steps) if cfg.rest_check == "hard" else np.zeros(0, dtype=np.int64)
+            if shallow.size:  # the braking stops' points go through the same pass
+                at = sel[shallow]
+                pts = np.stack([bx.reshape(-1, 2)[at], by.reshape(-1, 2)[at]], axis=-1) if cfg.braking_check else self.braking_points(end[shallow], motions.controls[..., 0].reshape(-1)[at])
+                rest_k = np.minimum((depth[shallow, None] + motions.rest_steps.reshape(-1, 3)[at]).T.reshape(-1), last)
+                x = np.concatenate([x, pts[:, 0, 0], pts[:, 1, 0], pts[:, 1, 0]])
+                y = np.concatenate([y, pts[:, 0, 1], pts[:, 1, 1], pts[:, 1, 1]])
+                k = np.concatenate([k, rest_k])
+            nearest, moving = self._pairs(x, y, k, crowd)
+            risk = self._combine(p_static, moving[:n])
+            good = self.risk_ok(risk, p_static, parent_static[rows])
+            if cfg.slow_gap > 0:
+                v = motions.controls[..., 0].reshape(-1)[sel]
+                good &= self._speed_rule(nearest[:n], v, parent_speed[rows])
+            if shallow.size:
+                q = shallow.size
+                worst = np.maximum(np.zeros(q), moving[n : n + q])
+                worst = np.maximum(worst, moving[n + q : n + 2 * q])
+                worst = np.maximum(worst, moving[n + 2 * q :])
+                good[shallow] &= worst <= cfg.people_risk_threshold
+        ok.reshape(-1)[sel] = good
+        risk_full.reshape(-1)[sel] = risk
+        static_full.reshape(-1)[sel] = p_static
         return ends, ok, risk_full, static_full

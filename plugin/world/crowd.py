@@ -239,13 +239,33 @@ class _FreeSpace:
         self._field = occupancy_map.distance_field_m
         self._map = occupancy_map
         self._h, self._w = self._field.shape
+        self._codes: dict[tuple[float, float], np.ndarray] = {}
 
-    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        g = self._map.world_to_grid(xy)
-        col = np.rint(g[..., 0]).astype(np.int64)
-        row = np.rint(g[..., 1]).astype(np.int64)
-        inside = (col >= 0) & (col < self._w) & (row >= 0) & (row < self._h)
-        return np.clip(row, 0, self._h - 1), np.clip(col, 0, self._w - 1), inside
+    def _code(self, margin: float, radius: float) -> np.ndarray:
+        """Flat ``(H + 2) * (W + 2)`` uint8 code per cell of the map padded by one cell: bit 1 the
+        cell is within ``margin`` of an obstacle (the walk turns there), bit 2 within ``radius / 2``
+        of one (blocked); the border, which every point off the map is clamped onto, is blocked
+        and not near."""
+        key = (margin, radius)
+        code = self._codes.get(key)
+        if code is None:
+            grid = np.full((self._h + 2, self._w + 2), 2, dtype=np.uint8)
+            inner = grid[1:-1, 1:-1]
+            np.less(self._field, margin, out=inner, casting="unsafe")
+            np.add(inner, 2, out=inner, where=self._field < 0.5 * radius)
+            code = grid.reshape(-1)
+            self._codes = {key: code}  # one margin / radius per tracker in practice
+        return code
+
+    def _padded_cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``(K,)`` flat index into the :meth:`_code` grid of the cells of points ``x``, ``y``
+        ``(K,)``: ``OccupancyMap.world_to_grid`` rounded half to even (off-map points on the border)."""
+        res, (ox, oy) = self._map.resolution, self._map.origin
+        col = np.rint((x - ox) / res - 0.5)
+        row = np.rint(self._h - 0.5 - (y - oy) / res)
+        col = np.minimum(np.maximum(col + 1.0, 0.0), self._w + 1.0)
+        row = np.minimum(np.maximum(row + 1.0, 0.0), self._h + 1.0)
+        return (row * (self._w + 2) + col).astype(np.int64)
 
     def _gradient(self, row: np.ndarray, col: np.ndarray) -> np.ndarray:
         """``(K, 2)`` unit world-frame gradient of the distance field at cells ``(row, col)``
@@ -260,34 +280,51 @@ class _FreeSpace:
 
     def walk(self, start: np.ndarray, vel: np.ndarray, ahead: np.ndarray, margin: float, radius: float) -> np.ndarray:
         """``(M, T, 2)`` positions after walking ``ahead`` ``(M, T)`` s (ascending) from ``start``
-        ``(M, 2)`` at ``vel`` ``(M, 2)`` m/s, turned along obstacles closer than ``margin``."""
+        ``(M, 2)`` at ``vel`` ``(M, 2)`` m/s, turned along obstacles closer than ``margin``.
+
+        Per step, a moving person whose next position lies within ``margin`` of an obstacle loses
+        the velocity component into it (keeping the walking speed along it); once anyone is near,
+        whoever would end off the map or within ``radius / 2`` of an obstacle stops. The cell
+        tests are lookups in a padded grid (:meth:`_code`) and the gradient is evaluated for the
+        near people only: the same values as testing every person's cell and gradient.
+        """
         m, t = ahead.shape
-        pos = np.array(start, dtype=np.float64)
-        v = np.array(vel, dtype=np.float64)
-        speed = np.hypot(v[:, 0], v[:, 1])
+        code = self._code(margin, radius)
+        wp = self._w + 2
+        x, y = np.array(start[:, 0], dtype=np.float64), np.array(start[:, 1], dtype=np.float64)
+        vx, vy = np.array(vel[:, 0], dtype=np.float64), np.array(vel[:, 1], dtype=np.float64)
+        speed = np.hypot(vx, vy)
+        moving = speed > 0
         out = np.empty((m, t, 2))
-        prev = np.zeros(m)
+        steps = np.diff(ahead, axis=1, prepend=0.0)  # ahead[:, k] - ahead[:, k - 1]
         for k in range(t):
-            step = (ahead[:, k] - prev)[:, None]
-            prev = ahead[:, k]
-            nxt = pos + v * step
-            row, col, inside = self._cells(nxt)
-            near = inside & (self._field[row, col] < margin) & (speed > 0)
-            if near.any():
-                n = self._gradient(row, col)
-                vn = (v * n).sum(axis=1)
-                turn = near & (vn < 0)
-                if turn.any():
-                    v[turn] -= vn[turn, None] * n[turn]
-                    along = np.hypot(v[turn, 0], v[turn, 1])
+            step = steps[:, k]
+            nx, ny = x + vx * step, y + vy * step
+            cell = self._padded_cells(nx, ny)
+            c = code[cell]
+            near = np.flatnonzero((c & 1).view(np.bool_) & moving)
+            if near.size:
+                row, col = np.divmod(cell[near], wp)
+                n = self._gradient(row - 1, col - 1)
+                vn = (np.stack([vx[near], vy[near]], axis=1) * n).sum(axis=1)
+                bend = vn < 0
+                if bend.any():
+                    turn, nt, vt = near[bend], n[bend], vn[bend]
+                    vx[turn] -= vt * nt[:, 0]
+                    vy[turn] -= vt * nt[:, 1]
+                    along = np.hypot(vx[turn], vy[turn])
                     # keep the walking speed along the obstacle unless the person walks straight at it
                     scale = np.where(along > 0.3 * speed[turn], speed[turn] / np.maximum(along, 1e-9), 1.0)
-                    v[turn] *= scale[:, None]
-                    nxt = pos + v * step
-                    row, col, inside = self._cells(nxt)
-                blocked = ~inside | (self._field[row, col] < 0.5 * radius)
-                nxt[blocked] = pos[blocked]
-                v[blocked] = 0.0
-            pos = nxt
-            out[:, k] = pos
+                    vx[turn] *= scale
+                    vy[turn] *= scale
+                    nx, ny = x + vx * step, y + vy * step
+                    cell = self._padded_cells(nx, ny)
+                blocked = code[cell] >= 2
+                if blocked.any():
+                    nx[blocked], ny[blocked] = x[blocked], y[blocked]
+                    vx[blocked] = 0.0
+                    vy[blocked] = 0.0
+            x, y = nx, ny
+            out[:, k, 0] = x
+            out[:, k, 1] = y
         return out

@@ -351,6 +351,9 @@ class OccupancyMap:
             ``(..., 2)`` float64 metres; cell centres for integer cells.
         """
         c = _check_xy(cells, "cells")
+        if c.shape == (2,):  # one cell (the samplers' case): the same arithmetic on Python floats
+            col, row = c.tolist()
+            return np.array([self._origin[0] + (col + 0.5) * self._resolution, self._origin[1] + (self._free.shape[0] - 0.5 - row) * self._resolution])
         out = np.empty_like(c)
         out[..., 0] = self._origin[0] + (c[..., 0] + 0.5) * self._resolution
         out[..., 1] = self._origin[1] + (self._free.shape[0] - 0.5 - c[..., 1]) * self._resolution
@@ -387,18 +390,24 @@ class OccupancyMap:
         g = self.world_to_grid(xy)
         field = self.distance_field_m
         h, w = field.shape
-        gx = np.clip(g[..., 0], 0.0, w - 1.0)
-        gy = np.clip(g[..., 1], 0.0, h - 1.0)
+        # in_bounds (floor(g + 0.5) within the grid) without a second world_to_grid
+        c = g + 0.5
+        inside = (c[..., 0] >= 0.0) & (c[..., 0] < w) & (c[..., 1] >= 0.0) & (c[..., 1] < h)
+        gx = np.minimum(np.maximum(g[..., 0], 0.0), w - 1.0)  # np.clip, cheaper on small arrays
+        gy = np.minimum(np.maximum(g[..., 1], 0.0), h - 1.0)
         x0 = np.minimum(np.floor(gx).astype(np.int64), max(w - 2, 0))
         y0 = np.minimum(np.floor(gy).astype(np.int64), max(h - 2, 0))
         x1 = np.minimum(x0 + 1, w - 1)
-        y1 = np.minimum(y0 + 1, h - 1)
         fx = gx - x0
         fy = gy - y0
-        top = field[y0, x0] * (1.0 - fx) + field[y0, x1] * fx
-        bottom = field[y1, x0] * (1.0 - fx) + field[y1, x1] * fx
+        flat = field.reshape(-1)
+        i00 = y0 * w + x0
+        i01 = i00 + (x1 - x0)
+        down = w if h > 1 else 0  # y1 = min(y0 + 1, h - 1)
+        top = flat[i00] * (1.0 - fx) + flat[i01] * fx
+        bottom = flat[i00 + down] * (1.0 - fx) + flat[i01 + down] * fx
         d = top * (1.0 - fy) + bottom * fy
-        return np.where(self.in_bounds(xy), d, 0.0)
+        return np.where(inside, d, 0.0)
 
     def is_free_m(self, xy: np.ndarray | Sequence[float], radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres centred at each point is collision-free.

@@ -210,4 +210,4 @@ def transition_cost(x1: np.ndarray, x2: np.ndarray, w1: float, w2: float) -> np.
     length = np.hypot(d[..., 0], d[..., 1])
     dot = np.cos(a[..., 2]) * d[..., 0] + np.sin(a[..., 2]) * d[..., 1]
     cos_angle = np.divide(dot, length, out=np.ones_like(length), where=length > 0)
-    return w1 * length + w2 * np.arccos(np.clip(cos_angle, -1.0, 1.0))
+    return w1 * length + w2 * np.arccos(np.minimum(np.maximum(cos_angle, -1.0), 1.0))  # np.clip, cheaper

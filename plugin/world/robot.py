@@ -115,13 +115,20 @@ def _check_dt(dt: float) -> float:
     return step
 
 
+_FRACTIONS: dict[int, np.ndarray] = {}  # np.linspace(0, 1, n) by n (read-only)
+
+
 def _window(current: np.ndarray, reach: float, lo: float, hi: float, n: int) -> np.ndarray:
     """``(..., n)`` evenly spaced values over ``[current - reach, current + reach] & [lo, hi]``."""
     a = np.maximum(current - reach, lo)
     b = np.minimum(current + reach, hi)
     if n == 1:
         return (0.5 * (a + b))[..., None]
-    t = np.linspace(0.0, 1.0, n)
+    t = _FRACTIONS.get(n)
+    if t is None:
+        t = np.linspace(0.0, 1.0, n)
+        t.flags.writeable = False
+        _FRACTIONS[n] = t
     return a[..., None] + (b - a)[..., None] * t
 
 
