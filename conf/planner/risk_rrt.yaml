@@ -35,3 +35,5 @@ rest_steps: 3  # ... checked for nodes up to this depth: the branch the robot co
 w_rest: 10.0  # rest_check soft: metres of goal distance per unit of the branch's largest braking-stop risk [0, 1e+06]
 slow_gap: 1.0  # near people the speed limit falls linearly below this predicted surface gap, m (0: off) [0, 100]
 slow_speed: 0.3  # ... to this speed at zero gap, m/s (faster nodes must brake at a_max) [0, 100]
+w_traffic: 0.0  # selection: metres of goal distance per person/m^2 of observed pedestrian density along the branch (0: off) [0, 1e+06]
+traffic_half_life: 60.0  # ... observations count half after this long, s [0.001, 1e+06]

@@ -75,6 +75,8 @@ class RiskRRTConfig:
     w_rest: float = _f(10.0, 0.0, 1e6, "rest_check soft: metres of goal distance per unit of the branch's largest braking-stop risk")
     slow_gap: float = _f(1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)")
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
+    w_traffic: float = _f(0.0, 0.0, 1e6, "selection: metres of goal distance per person/m^2 of observed pedestrian density along the branch (0: off)")
+    traffic_half_life: float = _f(60.0, 1e-3, 1e6, "... observations count half after this long, s")
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -47,6 +47,7 @@ from plugin.world.geodesic import GoalDistance, connected
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.risk import RiskConfig, RiskModel
 from plugin.world.robot import RobotModel, wrap_angle
+from plugin.world.traffic import TrafficMap
 
 __all__ = ["TreePlanner"]
 
@@ -93,6 +94,7 @@ class TreePlanner(TreeGrowth):
         self.config = config
         self.rng = rng
         self.crowd = CrowdTracker(crowd_config, occupancy_map)
+        self.traffic = TrafficMap(occupancy_map.bounds_m, 0.5, self.config.traffic_half_life)
         self.risk = RiskModel(occupancy_map, robot.radius, self.crowd.radius, risk_config)
         self.checker = MotionChecker(occupancy_map, robot, config, self.risk)
         self._uniform_sampler: UniformSampler | None = None  # built at the first RUNNING reset
@@ -146,6 +148,7 @@ class TreePlanner(TreeGrowth):
         self._last_command = np.zeros(2)
         self._goal_node = -1
         self.crowd.reset()
+        self.traffic.reset()
         self.forest, self.guide = None, None
         self.sampler = None
         start[2] = float(wrap_angle(start[2]))
@@ -223,6 +226,8 @@ class TreePlanner(TreeGrowth):
         info: dict[str, Any] = {"cycle": self._cycle}
         info["rerooted"] = self._move_root(t_now, pose)
         self.crowd.update(t_now, peds)
+        if self.config.w_traffic > 0:
+            self.traffic.update(t_now, peds[:, 1:3])
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
         self.checker.prepare_crowd(self._means, self._sigmas)
@@ -234,6 +239,9 @@ class TreePlanner(TreeGrowth):
         info["iterations"] = self._grow(self._cycle == 0, t_start)
         self._cycle += 1
         extra = self._rest_cost() if self.config.rest_check == "soft" else None
+        if self.config.w_traffic > 0:
+            traffic = self._traffic_cost()
+            extra = traffic if extra is None else extra + traffic
         best = select_branch(self.tree, self.goal, self._goal_distance, self.config, extra)
         if best < 0:
             self.status = Status.STOPPED_NO_SAFE_TRAJECTORY
@@ -342,6 +350,17 @@ class TreePlanner(TreeGrowth):
         removed = tree.prune(invalid)
         self._goal_node = self._find_goal_node()
         return removed
+
+    def _traffic_cost(self) -> np.ndarray:
+        """``(n,)`` ``w_traffic`` times the mean observed pedestrian density (people/m^2,
+        :class:`plugin.world.traffic.TrafficMap`) over each node's path from the root."""
+        tree = self.tree
+        dens = self.traffic.density(tree.states[:, :2])
+        total = dens.copy()
+        for depth in range(1, int(tree.depths.max(initial=0)) + 1):  # parents come first
+            at = np.flatnonzero(tree.depths == depth)
+            total[at] += total[tree.parents[at]]
+        return self.config.w_traffic * total / (tree.depths + 1.0)
 
     def _rest_cost(self) -> np.ndarray:
         """``(n,)`` ``w_rest`` times the largest braking-stop risk (:meth:`MotionChecker.rest_risk`)
