@@ -72,6 +72,8 @@ class HeuristicSettings:
         threshold: region-class probability threshold; None = the model's metadata value.
         max_iter: most network passes per ``netInfer`` (iterative re-inference).
         link_radius_px: longest BFS link between region points, px at the training size.
+        relaxed_threshold: retry a pass that does not connect with the points above this lower
+            threshold, without a network call; None = no retry (the paper's Algorithm 3).
         threads: onnxruntime intra-op threads per worker process.
         standin_band_m: half-width of the stand-in's region band, m.
     """
@@ -80,7 +82,8 @@ class HeuristicSettings:
     model_path: str = "checkpoints/namr_pointnet2.onnx"
     threshold: float | None = None
     max_iter: int = 5
-    link_radius_px: float = 15.0
+    link_radius_px: float = 20.0
+    relaxed_threshold: float | None = 0.3
     threads: int = 1
     standin_band_m: float = 0.54
 
@@ -93,6 +96,8 @@ class HeuristicSettings:
             _check_number("heuristic", "threshold", self.threshold, 0.0, 1.0)
         _check_number("heuristic", "max_iter", self.max_iter, 1, 1000, integer=True)
         _check_number("heuristic", "link_radius_px", self.link_radius_px, 1e-6)
+        if self.relaxed_threshold is not None:
+            _check_number("heuristic", "relaxed_threshold", self.relaxed_threshold, 0.0, 1.0)
         _check_number("heuristic", "threads", self.threads, 1, 256, integer=True)
         _check_number("heuristic", "standin_band_m", self.standin_band_m, 1e-6)
 

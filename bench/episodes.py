@@ -288,6 +288,7 @@ class EpisodeFactory:
             threshold=h.threshold,
             max_iter=h.max_iter,
             link_radius_px=h.link_radius_px,
+            relaxed_threshold=h.relaxed_threshold,
             deterministic=self.cfg.budget == "iterations",
             seed=self.planner_seed(job) % (2**32),
         )

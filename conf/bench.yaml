@@ -44,7 +44,8 @@ heuristic:
   model_path: checkpoints/namr_pointnet2.onnx
   threshold: null               # null = the model's metadata threshold
   max_iter: 5                   # network passes per netInfer (iterative re-inference)
-  link_radius_px: 15.0
+  link_radius_px: 20.0          # longest BFS link between region points, px at the training size (15 before 2026-12-15)
+  relaxed_threshold: 0.3        # retry a pass that does not connect with the points above this lower threshold (no network call); null = no retry (the paper)
   threads: 1                    # onnxruntime threads per worker
   standin_band_m: 0.54
 

@@ -9,7 +9,8 @@ threshold: null               # null = the file's (checkpoint threshold / ONNX m
 coverage_radius_px: 10.0      # A* path cell counts as covered within this distance of a region point
 connectivity_samples: 200     # per map family per split: its first samples run through plugin.guidance.region.net_infer (null = all, 0 = none)
 max_iter: 5                   # inferences with iterative re-inference (plugin default)
-link_radius_px: 15.0          # BFS link radius (plugin default, px of the training map)
+relaxed_threshold: 0.3        # netInfer retries a pass that does not connect with this lower threshold (plugin default; null = no retry)
+link_radius_px: 20.0          # BFS link radius (plugin default, px of the training map)
 seed: 0                       # clouds drawn by net_infer: default_rng([seed, row])
 grid_split: test              # split drawn in regions.png (the first evaluated one when it is skipped or not in splits)
 grid_samples: 6               # maps in regions.png

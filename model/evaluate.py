@@ -256,6 +256,7 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
             num_points=int(small["points"].shape[1]), threshold=threshold, max_iter=int(cfg.max_iter),
             link_radius_px=float(cfg.link_radius_px), rng=np.random.default_rng([int(cfg.seed), int(rows[i])]),
             clearance=clearance_map(free),
+            relaxed_threshold=None if cfg.get("relaxed_threshold") is None else float(cfg.relaxed_threshold),
         )
         single[i] = result.connected and result.iterations == 1
         iterative[i] = result.connected

@@ -25,8 +25,14 @@ from plugin.guidance.region import GridRegion, net_infer, segment_groups_free
 from plugin.interfaces import RegionResult
 from plugin.world.occupancy import OccupancyMap
 
-#: Default longest BFS link between region points, in pixels of the training-size map.
-DEFAULT_LINK_RADIUS_PX = 15.0
+#: Default longest BFS link between region points, in pixels of the training-size map (was 15
+#: before 2026-12-15; 20 with the relaxed retry: connected 94.5 -> 97.5 % on 200 fresh random
+#: maps, checkpoints/README.md "netInfer settings").
+DEFAULT_LINK_RADIUS_PX = 20.0
+
+#: Default lower threshold of the retry of a pass that does not connect (``net_infer``); capped
+#: at the model's threshold.
+DEFAULT_RELAXED_THRESHOLD = 0.3
 
 #: Default cap on network inferences per ``netInfer`` call (iterative re-inference).
 DEFAULT_MAX_ITER = 5
@@ -156,6 +162,9 @@ class NeuralHeuristic:
         threshold: region-class probability threshold; None = the model's metadata threshold.
         max_iter: most network inferences per query (>= 1).
         link_radius_px: longest BFS link, px of the training-size map (> 0).
+        relaxed_threshold: a pass whose region does not connect is retried, without a network
+            call, with the points above this lower threshold (``net_infer``; capped at
+            ``threshold``); None = no retry (the paper's Algorithm 3).
         deterministic: see above.
         seed: seed of the per-query generators.
 
@@ -171,6 +180,7 @@ class NeuralHeuristic:
         threshold: float | None = None,
         max_iter: int = DEFAULT_MAX_ITER,
         link_radius_px: float = DEFAULT_LINK_RADIUS_PX,
+        relaxed_threshold: float | None = DEFAULT_RELAXED_THRESHOLD,
         deterministic: bool = True,
         seed: int = 0,
     ) -> None:
@@ -196,6 +206,9 @@ class NeuralHeuristic:
         self.threshold = threshold
         self.max_iter = int(max_iter)
         self.link_radius_px = float(link_radius_px)
+        if relaxed_threshold is not None and not 0.0 <= float(relaxed_threshold) <= 1.0:
+            raise ValueError(f"relaxed_threshold must be in [0, 1] (capped at the threshold {threshold}), got {relaxed_threshold}")
+        self.relaxed_threshold = None if relaxed_threshold is None else min(float(relaxed_threshold), threshold)
         self.deterministic = bool(deterministic)
         self.seed = int(seed)
         self.free_small = small
@@ -318,6 +331,7 @@ class NeuralHeuristic:
             rng=rng,
             clearance=self._clearance,
             cells=self._cells,
+            relaxed_threshold=self.relaxed_threshold,
         )
         m = self.occupancy_map
         waypoints = goal_xy[None, :].copy()

@@ -385,6 +385,7 @@ def net_infer(
     rng: np.random.Generator,
     clearance: np.ndarray | None = None,
     cells: np.ndarray | None = None,
+    relaxed_threshold: float | None = None,
 ) -> GridRegion:
     """Infer a heuristic region and its waypoints (paper Algorithm 3, iterative generation).
 
@@ -392,7 +393,10 @@ def net_infer(
     origin, point 1 = the goal), featurises it, runs ``predict``, adds the points with probability
     ``>= threshold`` to the region (the union over iterations) and runs :func:`region_bfs` from
     ``from_px``. While BFS does not reach the goal, the next cloud starts at the reached region
-    point closest to the goal, up to ``max_iter`` inferences.
+    point closest to the goal, up to ``max_iter`` inferences. With ``relaxed_threshold``, a pass
+    whose region does not connect is tried again, before the next inference, with the points of
+    probability ``>= relaxed_threshold`` (over all passes so far): no network call, one more BFS;
+    when that connects, the relaxed points are the region.
 
     Args:
         predict: ``(features (N, F) float32, points (N, 2) int32 px) -> (N,)`` probabilities.
@@ -406,6 +410,8 @@ def net_infer(
         clearance: optional precomputed :func:`plugin.guidance.features.clearance_map` of ``free``.
         cells: optional precomputed :func:`plugin.guidance.features.free_cells` of ``free``
             (computed once per call otherwise; the clouds are the same either way).
+        relaxed_threshold: optional lower threshold in ``[0, threshold]`` for the retry above
+            (None: no retry, the paper's Algorithm 3).
 
     Returns:
         A :class:`GridRegion`.
@@ -423,6 +429,8 @@ def net_infer(
         raise ValueError(f"max_iter must be >= 1, got {max_iter}")
     if not link_radius_px > 0:
         raise ValueError(f"link_radius_px must be > 0, got {link_radius_px}")
+    if relaxed_threshold is not None and not 0.0 <= relaxed_threshold <= threshold:
+        raise ValueError(f"relaxed_threshold must be in [0, threshold={threshold}], got {relaxed_threshold}")
     if clearance is None:
         clearance = clearance_map(free)
     elif clearance.shape != free.shape:
@@ -454,6 +462,14 @@ def net_infer(
         points = np.concatenate(clouds) if len(clouds) > 1 else cloud
         union = np.concatenate(masks) if len(masks) > 1 else mask
         result = region_bfs(points, union, START_INDEX, cloud[GOAL_INDEX], free, link_radius_px, clearance)
+        if not result.connected and relaxed_threshold is not None and relaxed_threshold < threshold:
+            loose = np.concatenate(probs_list) >= relaxed_threshold
+            loose[np.concatenate(masks)] = True  # the start points of every pass stay nodes
+            retry = region_bfs(points, loose, START_INDEX, cloud[GOAL_INDEX], free, link_radius_px, clearance)
+            if retry.connected or retry.num_visited > result.num_visited:
+                result = retry
+                if retry.connected:
+                    masks = np.split(loose, np.cumsum([m.size for m in masks])[:-1])
         timings["featurise"] += t1 - t0
         timings["predict"] += t2 - t1
         timings["bfs"] += time.perf_counter() - t2

@@ -227,7 +227,8 @@ def world(m: OccupancyMap, px: tuple[float, float]) -> np.ndarray:
 
 def test_infer_connects_by_re_inference_in_world_metres(model: OnnxRegionModel) -> None:
     m = open_world()
-    h = NeuralHeuristic(model, m, max_iter=10, seed=1)
+    # the paper's Algorithm 3: no relaxed retry, 15 px links
+    h = NeuralHeuristic(model, m, max_iter=10, seed=1, relaxed_threshold=None, link_radius_px=15.0)
     a, b = world(m, (20, 150)), world(m, (280, 150))
     res = h.infer(a, b)
     assert res.connected and 3 <= res.iterations <= 10  # a 60 px disc needs several inferences
@@ -239,7 +240,7 @@ def test_infer_connects_by_re_inference_in_world_metres(model: OnnxRegionModel) 
     assert np.all(steps <= 15 * m.resolution + 1e-9)
     s = h.stats()
     assert s["infer_calls"] == 1 and s["network_passes"] == res.iterations and s["predict_s"] > 0
-    one = NeuralHeuristic(model, m, max_iter=1, seed=1).infer(a, b)
+    one = NeuralHeuristic(model, m, max_iter=1, seed=1, relaxed_threshold=None).infer(a, b)
     assert not one.connected and one.iterations == 1
     np.testing.assert_array_equal(one.waypoints, b[None])
     h.close()

@@ -191,3 +191,29 @@ def test_net_infer_rejects_bad_input() -> None:
         net_infer(pred, free, (3, 3), (40, 40), **{**kw, "threshold": 1.5})
     with pytest.raises(ValueError, match="predict returned"):
         net_infer(lambda f, p: np.zeros(3), free, (3, 3), (40, 40), **kw)
+
+
+def _graded_predictor(radius_px: float, map_size: int):
+    """1.0 within ``radius_px`` of the origin, 0.4 within twice that, else 0 (feature column 6)."""
+
+    def predict(features: np.ndarray, points: np.ndarray) -> np.ndarray:
+        d = features[:, 6] * map_size
+        return np.where(d <= radius_px, 1.0, np.where(d <= 2 * radius_px, 0.4, 0.0)).astype(np.float32)
+
+    return predict
+
+
+def test_relaxed_threshold_connects_without_another_inference() -> None:
+    free = open_map(300)
+    kw = dict(num_points=1024, threshold=0.5, link_radius_px=15.0, max_iter=20)
+    args = (_graded_predictor(60, 300), free, (100, 150), (200, 150))  # goal 100 px away: in the 0.4 ring
+    strict = net_infer(*args, rng=np.random.default_rng(0), **kw)
+    relaxed = net_infer(*args, rng=np.random.default_rng(0), relaxed_threshold=0.3, **kw)
+    assert strict.connected and strict.iterations >= 2
+    assert relaxed.connected and relaxed.iterations == 1  # connected by the retry, no second pass
+    # the region is what connected: the points above 0.3 (and the pass's start point)
+    assert np.all(relaxed.probs[relaxed.mask][1:] >= 0.3) and (relaxed.probs[relaxed.mask] < 0.5).any()
+    chain = np.vstack([[100, 150], relaxed.waypoints])
+    assert np.all(np.hypot(*np.diff(chain, axis=0).T) <= 15.0)
+    with pytest.raises(ValueError, match="relaxed_threshold"):
+        net_infer(*args, rng=np.random.default_rng(0), relaxed_threshold=0.6, **kw)
