@@ -56,22 +56,23 @@ def _splits(length: int, parts: int, rng: np.random.Generator, jitter: float = 0
     return np.rint(cuts).astype(np.int64)
 
 
-def _box(free: np.ndarray, x0: int, y0: int, w: int, h: int) -> None:
-    """Mark the clipped rectangle ``[x0, x0 + w) x [y0, y0 + h)`` as obstacle."""
+def _fill(free: np.ndarray, x0: int, y0: int, w: int, h: int, value: bool) -> None:
+    """Set the clipped rectangle ``[x0, x0 + w) x [y0, y0 + h)`` to ``value`` (True = free)."""
     height, width = free.shape
     xa, xb = max(0, x0), min(width, x0 + w)
     ya, yb = max(0, y0), min(height, y0 + h)
     if xa < xb and ya < yb:
-        free[ya:yb, xa:xb] = False
+        free[ya:yb, xa:xb] = value
+
+
+def _box(free: np.ndarray, x0: int, y0: int, w: int, h: int) -> None:
+    """Mark the clipped rectangle as obstacle."""
+    _fill(free, x0, y0, w, h, False)
 
 
 def _open(free: np.ndarray, x0: int, y0: int, w: int, h: int) -> None:
     """Mark the clipped rectangle as free (doors, gaps)."""
-    height, width = free.shape
-    xa, xb = max(0, x0), min(width, x0 + w)
-    ya, yb = max(0, y0), min(height, y0 + h)
-    if xa < xb and ya < yb:
-        free[ya:yb, xa:xb] = True
+    _fill(free, x0, y0, w, h, True)
 
 
 def _disc(free: np.ndarray, cx: float, cy: float, r: float) -> None:

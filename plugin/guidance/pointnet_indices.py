@@ -157,11 +157,17 @@ def _ball_query(dist: np.ndarray, radius: float, nsample: int, inside: np.ndarra
     np.less_equal(dist, np.float32(radius), out=inside)
     hits = np.flatnonzero(inside)  # row-major: by centroid, then point index
     rows, cols = np.divmod(hits, num_points)
+    return _groups(rows, cols, num_centroids, nsample)
+
+
+def _groups(rows: np.ndarray, cols: np.ndarray, num_centroids: int, nsample: int) -> np.ndarray:
+    """``(S, nsample)`` groups from the hits ``(rows, cols)`` = (centroid, point), sorted by
+    centroid then point: each centroid's first ``nsample`` points, padded with its first one."""
     counts = np.bincount(rows, minlength=num_centroids)
     if not counts.all():
         raise ValueError("ball_query: a centroid has no point within its radius (is it one of the points?)")
     starts = np.cumsum(counts) - counts
-    rank = np.arange(hits.shape[0]) - starts[rows]
+    rank = np.arange(rows.shape[0]) - starts[rows]
     keep = rank < nsample
     group = np.empty((num_centroids, nsample), dtype=np.int64)
     group[rows[keep], rank[keep]] = cols[keep]
@@ -259,16 +265,7 @@ def _neighbours(
         ball_rows, ball_cols = rows[in_ball], cols[in_ball]
     else:
         ball_rows, ball_cols = rows, cols
-    counts = np.bincount(ball_rows, minlength=num_centroids)
-    if not counts.all():
-        raise ValueError("ball_query: a centroid has no point within its radius (is it one of the points?)")
-    starts = np.cumsum(counts) - counts
-    rank = np.arange(ball_rows.shape[0]) - starts[ball_rows]
-    keep = rank < nsample
-    group = np.empty((num_centroids, nsample), dtype=np.int64)
-    group[ball_rows[keep], rank[keep]] = ball_cols[keep]
-    slots = np.arange(nsample)[None, :]
-    group = np.where(slots < counts[:, None], group, ball_cols[starts][:, None])
+    group = _groups(ball_rows, ball_cols, num_centroids, nsample)
 
     # three nearest centroids of every point: sort the hits by (point, distance bits, centroid)
     key = (cols << (31 + centroid_bits)) | (values.view(np.int32).astype(np.int64) << centroid_bits) | rows

@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
+from ray_helpers import kill_first_titled
 from test_bench import composed, comparable
 
 from bench import BenchSetupError, run_benchmark
@@ -80,19 +78,6 @@ def test_ray_sweep_resumes_by_finished_run(cluster, local_runs, conf_dir, tmp_pa
     assert [json.dumps(r) for r in recs[:2]] == [json.dumps(json.loads(x)) for x in lines[:2]]  # kept, not re-run
 
 
-def _ray_processes(title: str) -> list[int]:
-    """Pids whose process title (``/proc/<pid>/cmdline``, set by Ray) starts with ``title``."""
-    out = []
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-        try:
-            text = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="ignore")
-        except OSError:
-            continue
-        if text.startswith(title):
-            out.append(int(cmdline.parent.name))
-    return out
-
-
 @pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
 def test_killed_worker_loses_only_its_run(cluster, local_runs, conf_dir, tmp_path, caplog):
     out = tmp_path / "ray"
@@ -107,17 +92,11 @@ def test_killed_worker_loses_only_its_run(cluster, local_runs, conf_dir, tmp_pat
 
     thread = threading.Thread(target=sweep)
     thread.start()
-    killed = None
-    deadline = time.monotonic() + 120
     results = out / "results.jsonl"
-    while thread.is_alive() and time.monotonic() < deadline and killed is None:
-        if results.exists() and results.read_bytes().count(b"\n") >= 1:  # a run finished: the sweep is under way
-            busy = _ray_processes("ray::RayWorker.call")  # a worker in the middle of a run
-            if busy:
-                killed = busy[0]
-                os.kill(killed, signal.SIGKILL)
-        time.sleep(0.05)
-    thread.join(timeout=180)
+    # once a run finished (the sweep is under way), kill a worker in the middle of a run
+    killed = kill_first_titled(
+        thread, "ray::RayWorker.call", lambda: results.exists() and results.read_bytes().count(b"\n") >= 1
+    )
     assert not thread.is_alive()
     assert "error" not in outcome, outcome.get("error")
     assert killed is not None, "no worker was caught in the middle of a run"

@@ -5,15 +5,13 @@ and a shard whose worker process is killed is run again."""
 from __future__ import annotations
 
 import logging
-import os
-import signal
 import threading
-import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from ray_helpers import kill_first_titled
 from test_datagen import arrays, tiny_cfg
 
 from datagen.config import ConfigError
@@ -83,33 +81,12 @@ def test_killed_shard_task_is_run_again(cluster, conf_dir: Path, tmp_path: Path)
 
     thread = threading.Thread(target=run)
     thread.start()
-    killed = None
-    deadline = time.monotonic() + 120
-    while thread.is_alive() and time.monotonic() < deadline and killed is None:
-        busy = _processes("ray::shard_file")  # a worker in the middle of a shard
-        if busy:
-            killed = busy[0]
-            os.kill(killed, signal.SIGKILL)
-        time.sleep(0.05)
-    thread.join(timeout=180)
+    killed = kill_first_titled(thread, "ray::shard_file")  # a worker in the middle of a shard
     assert not thread.is_alive()
     assert "error" not in outcome, outcome.get("error")
     assert killed is not None, "no shard task was caught running"
     assert outcome["result"].written == (0, 1)  # type: ignore[attr-defined]
     assert_same_dataset(out, tmp_path / "local", 2)
-
-
-def _processes(title: str) -> list[int]:
-    """Pids whose process title (``/proc/<pid>/cmdline``, set by Ray) starts with ``title``."""
-    out = []
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-        try:
-            text = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="ignore")
-        except OSError:
-            continue
-        if text.startswith(title):
-            out.append(int(cmdline.parent.name))
-    return out
 
 
 def test_bad_executor_fails_before_any_work_naming_the_field(conf_dir: Path, tmp_path: Path) -> None:
