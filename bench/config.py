@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from executors import EXECUTORS
+from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, DEFAULT_RELAXED_THRESHOLD
 from plugin.planners import PLANNER_NAMES
 from plugin.planners.config import config_from_mapping
 from bench.recorded import axis_matrix
@@ -81,9 +82,9 @@ class HeuristicSettings:
     kind: str = "onnx"
     model_path: str = "checkpoints/namr_pointnet2.onnx"
     threshold: float | None = None
-    max_iter: int = 5
-    link_radius_px: float = 20.0
-    relaxed_threshold: float | None = 0.3
+    max_iter: int = DEFAULT_MAX_ITER
+    link_radius_px: float = DEFAULT_LINK_RADIUS_PX
+    relaxed_threshold: float | None = DEFAULT_RELAXED_THRESHOLD
     threads: int = 1
     standin_band_m: float = 0.54
 
