@@ -85,9 +85,13 @@ def _compact(values: np.ndarray) -> np.ndarray:
     return values.astype(dtype)
 
 
-def _prepare_one(args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    free, points, start, goal, levels = args
-    feats = featurise(free.astype(bool), points, (int(start[0]), int(start[1])), (int(goal[0]), int(goal[1])))
+def _prepare_one(
+    args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]], str],
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    free, points, start, goal, levels, feature_set = args
+    feats = featurise(
+        free.astype(bool), points, (int(start[0]), int(start[1])), (int(goal[0]), int(goal[1])), feature_set=feature_set
+    )
     idx = compute_indices(feats[:, :2], levels)
     return feats, {name: (value if value.dtype.kind == "f" else _compact(value)) for name, value in idx.items()}
 
@@ -131,6 +135,7 @@ def prepare_split(
     workers: int = 0,
     desc: str = "prepare",
     progress: bool = True,
+    feature_set: str = "paper",
 ) -> CloudSet:
     """Featurise and index the clouds of one split (``datagen`` ``load_split`` arrays).
 
@@ -141,6 +146,7 @@ def prepare_split(
         positions: which of the n rows to take (default: all), e.g. one DDP rank's share.
         workers: processes for the pre-pass (0 = this process).
         desc, progress: tqdm label and switch.
+        feature_set: the model's ``PointNet2Config.features``.
 
     Returns:
         A :class:`CloudSet` whose ``rows`` are ``positions``.
@@ -151,7 +157,9 @@ def prepare_split(
     total = len(arrays["points"])
     positions = np.arange(total) if positions is None else np.asarray(positions, dtype=np.int64)
     plain: list[dict[str, Any]] = [dict(level) for level in levels]
-    jobs = ((arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], plain) for p in positions)
+    jobs = (
+        (arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], plain, feature_set) for p in positions
+    )
     bar = dict(total=len(positions), desc=desc, disable=not progress, unit="cloud", leave=False)
     if workers > 0 and len(positions) > 1:
         with mp.get_context("spawn").Pool(workers) as pool:

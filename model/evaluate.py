@@ -101,6 +101,7 @@ class RegionNet:
         info: report fields (``checkpoint_epoch``, ``train_code_version``, ``model_config``, ...).
         probabilities: ``(CloudSet, batch_size) -> (n, N)`` probabilities of prepared clouds.
         predictor: the :data:`plugin.guidance.region.Predictor` given to ``net_infer``.
+        feature_set: the network's input features (``paper`` or ``geodesic``).
     """
 
     format: str
@@ -113,6 +114,7 @@ class RegionNet:
     info: dict[str, Any]
     probabilities: Callable[[CloudSet, int], np.ndarray]
     predictor: Predictor
+    feature_set: str = "paper"
 
 
 def _cpu_count() -> int:
@@ -151,6 +153,7 @@ def load_net(path: str | Path, device: str = "auto", threads: int | None = None)
             },
             probabilities=lambda data, batch: onnx_predict_clouds(model, data, batch),
             predictor=model.predict,
+            feature_set=model.feature_set,
         )
     ckpt = load_checkpoint(path)
     torch_model, config = model_from_checkpoint(ckpt)
@@ -171,6 +174,7 @@ def load_net(path: str | Path, device: str = "auto", threads: int | None = None)
         },
         probabilities=lambda data, batch: predict_clouds(torch_model, data, batch, dev),
         predictor=torch_predictor(torch_model, dev),
+        feature_set=config.features,
     )
 
 
@@ -223,7 +227,8 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
     small["maps"] = arrays["maps"]
     families = np.asarray(ds.family_codes[rows[:count]], dtype=np.int64)
     t0 = time.perf_counter()
-    data = prepare_split(small, net.levels, workers=int(cfg.workers), desc=f"{split} prepare", progress=bool(cfg.progress))
+    data = prepare_split(small, net.levels, workers=int(cfg.workers), desc=f"{split} prepare", progress=bool(cfg.progress),
+                         feature_set=net.feature_set)
     timings["prepare_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     probs = net.probabilities(data, int(cfg.batch_size))
@@ -257,6 +262,7 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
             link_radius_px=float(cfg.link_radius_px), rng=np.random.default_rng([int(cfg.seed), int(rows[i])]),
             clearance=clearance_map(free),
             relaxed_threshold=None if cfg.get("relaxed_threshold") is None else float(cfg.relaxed_threshold),
+            feature_set=net.feature_set,
         )
         single[i] = result.connected and result.iterations == 1
         iterative[i] = result.connected

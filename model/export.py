@@ -68,7 +68,7 @@ def parity_samples(dataset: str, config: PointNet2Config, num_points: int, count
             raise ValueError(f"dataset {dataset!r} has no {split!r} samples for the parity check")
         small = {name: np.asarray(arrays[name][:count]) for name in ("points", "labels", "start", "goal")}
         small["maps"] = arrays["maps"]
-        data = prepare_split(small, config.index_levels(), progress=False)
+        data = prepare_split(small, config.index_levels(), progress=False, feature_set=config.features)
     finally:
         ds.close()
     feats, idx, _ = data.batch(np.arange(len(data)))

@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from plugin.guidance.features import NUM_FEATURES
+from plugin.guidance.features import FEATURE_SETS, num_features
 from plugin.guidance.pointnet_indices import NUM_INTERP, index_names, validate_levels
 
 
@@ -58,7 +58,11 @@ class PointNet2Config:
             maps level L back onto level L-1 points, the last onto the N input points).
         head_width: hidden width of the per-point classifier.
         dropout: dropout before the last classifier layer (training only).
-        in_features: F, input feature columns per point.
+        features: the input feature set (``plugin.guidance.features.FEATURE_SETS``: ``paper``, 9
+            columns, or ``geodesic``, 12); stored in checkpoints and ONNX metadata, so the plugin
+            featurises as the network was trained.
+        in_features: F, input feature columns per point; None = the feature set's count (a
+            given value must equal it).
         point_dim: the first ``point_dim`` feature columns are the coordinates used for grouping.
         num_classes: output classes (2: background, region).
     """
@@ -67,11 +71,19 @@ class PointNet2Config:
     fp_mlps: tuple[tuple[int, ...], ...] = ((128,), (64,), (32,))
     head_width: int = 32
     dropout: float = 0.0
-    in_features: int = NUM_FEATURES
+    features: str = "paper"
+    in_features: int | None = None
     point_dim: int = 2
     num_classes: int = 2
 
     def __post_init__(self) -> None:
+        if self.features not in FEATURE_SETS:
+            raise ValueError(f"features must be one of {sorted(FEATURE_SETS)}, got {self.features!r}")
+        width = num_features(self.features)
+        if self.in_features is None:
+            object.__setattr__(self, "in_features", width)
+        elif self.in_features != width:
+            raise ValueError(f"in_features={self.in_features} does not match the {self.features!r} feature set's {width} columns")
         validate_levels(self.index_levels())
         if len(self.fp_mlps) != len(self.levels):
             raise ValueError(f"fp_mlps needs one entry per level ({len(self.levels)}), got {len(self.fp_mlps)}")
@@ -84,7 +96,7 @@ class PointNet2Config:
             raise ValueError(f"head_width must be >= 1, got {self.head_width}")
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
-        if not 1 <= self.point_dim <= self.in_features:
+        if not 1 <= self.point_dim <= width:
             raise ValueError(f"point_dim must be in [1, in_features={self.in_features}], got {self.point_dim}")
         if self.num_classes < 2:
             raise ValueError(f"num_classes must be >= 2, got {self.num_classes}")
@@ -238,7 +250,7 @@ class PointNet2Seg(nn.Module):
         self.point_dim = config.point_dim
         self.num_levels = len(config.levels)
         self.sa = nn.ModuleList()
-        widths = [config.in_features]
+        widths = [num_features(config.features)]
         for level in config.levels:
             module = SetAbstraction(level, config.point_dim, widths[-1])
             self.sa.append(module)

@@ -207,7 +207,8 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
             small = {name: value[:count] for name, value in small.items()}
             small["maps"] = arrays["maps"]
             key = cache_key(dataset={k: info[k] for k in ("path", "num_samples", "seed")}, config=ds.config,
-                            levels=config.index_levels(), split=split, count=int(count), rank=env.rank, world=env.world)
+                            levels=config.index_levels(), split=split, count=int(count), rank=env.rank, world=env.world,
+                            **({"features": config.features} if config.features != "paper" else {}))
             cached = Path(cfg.cache_dir) / f"{split}-{key}-rank{env.rank}of{env.world}.npz" if cfg.cache_dir else None
             prepared = _read_cache(cached) if cached is not None else None
             if prepared is not None:
@@ -220,6 +221,7 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
                     workers=int(cfg.workers),
                     desc=f"{split} features+indices",
                     progress=bool(cfg.progress) and env.main,
+                    feature_set=config.features,
                 )
                 if cached is not None:
                     save_cloudset(sets[split], cached)

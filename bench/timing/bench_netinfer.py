@@ -145,6 +145,7 @@ def _run_queries(
             predict, free, start, goal,
             num_points=model.num_points, threshold=model.threshold, max_iter=max_iter,
             link_radius_px=DEFAULT_LINK_RADIUS_PX, rng=np.random.default_rng([seed, k]), clearance=clearance,
+            feature_set=model.feature_set,
         )
         total = time.perf_counter() - t0 - labelling[0]
         total_cpu = time.thread_time() - c0 - labelling[0]

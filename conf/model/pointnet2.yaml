@@ -10,6 +10,7 @@ fp_mlps:            # feature propagation, coarsest level first, last one onto t
   - [32]
 head_width: 32
 dropout: 0.0
-in_features: 9      # plugin.guidance.features.NUM_FEATURES
+features: paper     # paper (9 columns) | geodesic (12: + shortest-path distances and detour; plugin.guidance.features)
+in_features: null   # null = the feature set's column count
 point_dim: 2
 num_classes: 2

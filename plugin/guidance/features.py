@@ -5,6 +5,17 @@ the features can never drift apart between the two (train/inference skew).
 
 Conventions: grid coordinates are ``(x, y) = (column, row)`` in pixels; ``free`` is an ``(H, W)``
 bool array, True = passable.
+
+Two feature sets share the sampler (so one dataset trains either):
+
+* ``paper`` (:data:`FEATURE_NAMES`, 9 columns): coordinates, offsets and straight-line distances
+  to start and goal, clearance. The shipped network's.
+* ``geodesic`` (:data:`GEODESIC_FEATURE_NAMES`, 12 columns): the paper's plus the shortest-path
+  distances from the start and to the goal through the map and the *detour* of a point (how much
+  longer the shortest path through it is than the start-goal one): topology the straight-line
+  columns do not carry (which side of a wall a door is on). :func:`geodesic_fields` computes them.
+
+A model stores its set in its config (``model_config.features``; absent = ``paper``).
 """
 
 from __future__ import annotations
@@ -12,8 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from plugin.world.distance import clearance_map  # re-exported: datagen and model import it from here
+from plugin.world.geodesic import cost_to_go
 
-#: Bumped whenever the sampler or the feature layout changes; stored in datasets, checkpoints, ONNX.
+#: Bumped whenever the sampler or the paper feature layout changes; stored in datasets,
+#: checkpoints, ONNX. Feature sets (below) that only append columns keep it.
 FEATURE_SCHEMA_VERSION = 1
 
 #: Names of the columns returned by :func:`featurise`, in order.
@@ -29,6 +42,38 @@ FEATURE_NAMES = (
     "clearance",  # distance to the nearest obstacle / map_size
 )
 NUM_FEATURES = len(FEATURE_NAMES)
+
+#: Columns the ``geodesic`` set appends to :data:`FEATURE_NAMES` (all / map_size, see :func:`geodesic_fields`).
+GEODESIC_COLUMNS = (
+    "geo_start",  # shortest-path distance from the start
+    "geo_goal",  # shortest-path distance to the goal
+    "detour",  # geo_start + geo_goal - geo_start(goal): 0 on a shortest path
+)
+GEODESIC_FEATURE_NAMES = FEATURE_NAMES + GEODESIC_COLUMNS
+
+#: Feature set name -> its column names, in order.
+FEATURE_SETS: dict[str, tuple[str, ...]] = {"paper": FEATURE_NAMES, "geodesic": GEODESIC_FEATURE_NAMES}
+
+#: Cells (at the network's map size) whose clearance the geodesic fields require: the labels'
+#: A* clearance (``datagen`` default 3 px).
+GEODESIC_CLEARANCE_PX = 3.0
+#: The fields are computed on a grid coarser by this factor (4x fewer cells: ~4x faster).
+GEODESIC_CELL_PX = 2
+#: Feature value (after / map_size) of points the fields do not reach.
+GEODESIC_UNREACHED = 2.0
+
+
+def feature_names(feature_set: str = "paper") -> tuple[str, ...]:
+    """Column names of ``feature_set`` (``paper`` or ``geodesic``); ValueError naming the valid ones."""
+    try:
+        return FEATURE_SETS[feature_set]
+    except KeyError:
+        raise ValueError(f"unknown feature set {feature_set!r}; valid: {sorted(FEATURE_SETS)}") from None
+
+
+def num_features(feature_set: str = "paper") -> int:
+    """F, the columns of ``feature_set``."""
+    return len(feature_names(feature_set))
 
 #: Index of the start point and of the goal point inside every sampled cloud.
 START_INDEX = 0
@@ -93,25 +138,90 @@ def sample_points(
     return points
 
 
+def _coarse_passable(clearance: np.ndarray, cell: int) -> np.ndarray:
+    """``(ceil(H / cell), ceil(W / cell))`` bool: blocks holding a cell of clearance >=
+    :data:`GEODESIC_CLEARANCE_PX`. Any (not all) keeps every passage the fine grid has, and cannot
+    join two sides of a wall: such cells lie >= 2 * 3 + 1 px apart, adjacent blocks' cells < 4.3 px."""
+    ok = clearance >= GEODESIC_CLEARANCE_PX
+    height, width = ok.shape
+    rows, cols = -(-height // cell), -(-width // cell)
+    padded = np.zeros((rows * cell, cols * cell), dtype=bool)
+    padded[:height, :width] = ok
+    return np.asarray(padded.reshape(rows, cell, cols, cell).any(axis=(1, 3)))
+
+
+def _seed_cell(passable: np.ndarray, xy: tuple[int, int], reach: int = 4) -> tuple[int, int] | None:
+    """The passable block nearest to block ``xy`` within ``reach`` blocks, or None."""
+    x, y = xy
+    if passable[y, x]:
+        return x, y
+    h, w = passable.shape
+    y0, y1, x0, x1 = max(y - reach, 0), min(y + reach + 1, h), max(x - reach, 0), min(x + reach + 1, w)
+    ys, xs = np.nonzero(passable[y0:y1, x0:x1])
+    if xs.size == 0:
+        return None
+    k = int(np.argmin((xs + x0 - x) ** 2 + (ys + y0 - y) ** 2))
+    return int(xs[k] + x0), int(ys[k] + y0)
+
+
+def geodesic_fields(
+    free: np.ndarray, start: tuple[float, float], goal: tuple[float, float], clearance: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Shortest-path distance fields from ``start`` and to ``goal`` through ``free``.
+
+    Octile distances (no corner cutting) over cells of clearance >= :data:`GEODESIC_CLEARANCE_PX`,
+    on blocks of :data:`GEODESIC_CELL_PX` px (:func:`_coarse_passable`), in pixels of ``free``. A
+    start or goal off that grid (beside a wall) is moved to the nearest passable block within 4.
+    The goal's field is memoised (:func:`plugin.world.geodesic.cost_to_go`): computed once for all
+    inferences toward one goal; the start's is computed per call.
+
+    Args:
+        free: ``(H, W)`` bool map.
+        start, goal: ``(x, y)`` pixels.
+        clearance: optional precomputed :func:`clearance_map` of ``free``.
+
+    Returns:
+        ``(from_start, to_goal, start_to_goal)``: two ``(ceil(H / c), ceil(W / c))`` float64 fields
+        (px, inf where unreached; block ``(r, c)`` holds pixels ``(c * 2 + i, r * 2 + j)``) and the
+        start-goal distance (px, inf when they are not connected).
+    """
+    free = np.asarray(free, dtype=bool)
+    if clearance is None:
+        clearance = clearance_map(free)
+    cell = GEODESIC_CELL_PX
+    passable = _coarse_passable(clearance, cell)
+    fields = []
+    for (x, y), memo in ((start, False), (goal, True)):
+        seed = _seed_cell(passable, (int(round(x)) // cell, int(round(y)) // cell))
+        fields.append(np.full(passable.shape, np.inf) if seed is None else cost_to_go(passable, seed, memo) * cell)
+    from_start, to_goal = fields
+    gx, gy = int(round(goal[0])) // cell, int(round(goal[1])) // cell
+    return from_start, to_goal, float(from_start[gy, gx])
+
+
 def featurise(
     free: np.ndarray,
     points: np.ndarray,
     start: tuple[float, float],
     goal: tuple[float, float],
     clearance: np.ndarray | None = None,
+    feature_set: str = "paper",
 ) -> np.ndarray:
-    """Per-point input features of the network (layout in :data:`FEATURE_NAMES`).
+    """Per-point input features of the network (layout in :data:`FEATURE_SETS`).
 
     Args:
         free: ``(H, W)`` bool map the points were drawn from.
         points: ``(N, 2)`` ``(x, y)`` pixels (int or float).
         start, goal: ``(x, y)`` pixels the region should connect.
         clearance: optional precomputed :func:`clearance_map` of ``free``.
+        feature_set: ``paper`` (9 columns) or ``geodesic`` (12: :func:`geodesic_fields` appended;
+            points the fields do not reach get :data:`GEODESIC_UNREACHED`).
 
     Returns:
-        ``(N, NUM_FEATURES)`` float32. Columns 0-1 are the normalised coordinates that farthest
-        point sampling and ball queries use.
+        ``(N, F)`` float32. Columns 0-1 are the normalised coordinates that farthest point
+        sampling and ball queries use.
     """
+    names = feature_names(feature_set)
     free = np.asarray(free, dtype=bool)
     height, width = free.shape
     scale = float(max(height, width))
@@ -120,7 +230,7 @@ def featurise(
     pts = np.asarray(points, dtype=np.float32)
     cols = np.clip(np.rint(pts[:, 0]).astype(np.int64), 0, width - 1)
     rows = np.clip(np.rint(pts[:, 1]).astype(np.int64), 0, height - 1)
-    feats = np.empty((pts.shape[0], NUM_FEATURES), dtype=np.float32)
+    feats = np.empty((pts.shape[0], len(names)), dtype=np.float32)
     feats[:, 0] = 2.0 * pts[:, 0] / max(width - 1, 1) - 1.0
     feats[:, 1] = 2.0 * pts[:, 1] / max(height - 1, 1) - 1.0
     to_start = (np.asarray(start, dtype=np.float32)[None, :] - pts) / scale
@@ -130,4 +240,11 @@ def featurise(
     feats[:, 6] = np.hypot(to_start[:, 0], to_start[:, 1])
     feats[:, 7] = np.hypot(to_goal[:, 0], to_goal[:, 1])
     feats[:, 8] = clearance[rows, cols] / scale
+    if feature_set == "geodesic":
+        from_start, to_goal, direct = geodesic_fields(free, start, goal, clearance)
+        g_start = from_start[rows // GEODESIC_CELL_PX, cols // GEODESIC_CELL_PX] / scale
+        g_goal = to_goal[rows // GEODESIC_CELL_PX, cols // GEODESIC_CELL_PX] / scale
+        detour = g_start + g_goal - direct / scale if np.isfinite(direct) else np.full_like(g_start, np.inf)
+        for column, value in zip((9, 10, 11), (g_start, g_goal, detour)):
+            feats[:, column] = np.where(np.isfinite(value), np.minimum(value, GEODESIC_UNREACHED), GEODESIC_UNREACHED)
     return feats

@@ -202,6 +202,8 @@ class NeuralHeuristic:
                 f"{model.map_size} px (passages narrower than {scale:.1f} px close)"
             )
         self.model = model
+        #: the network's input features (``OnnxRegionModel.feature_set``; paper for a model without it)
+        self.feature_set: str = getattr(model, "feature_set", "paper")
         self.occupancy_map = occupancy_map
         self.threshold = threshold
         self.max_iter = int(max_iter)
@@ -332,6 +334,7 @@ class NeuralHeuristic:
             clearance=self._clearance,
             cells=self._cells,
             relaxed_threshold=self.relaxed_threshold,
+            feature_set=self.feature_set,
         )
         m = self.occupancy_map
         waypoints = goal_xy[None, :].copy()

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import onnxruntime as ort
 
-from plugin.guidance.features import FEATURE_SCHEMA_VERSION, NUM_FEATURES
+from plugin.guidance.features import FEATURE_SCHEMA_VERSION, FEATURE_SETS, num_features
 from plugin.guidance.pointnet_indices import compute_indices, index_names, validate_levels
 
 #: ``metadata_props`` keys an ONNX region model must carry.
@@ -31,7 +31,9 @@ class ModelError(ValueError):
     """An ONNX file that is not a usable region model (unreadable, or foreign to this plugin)."""
 
 
-def _expected_inputs(num_points: int, levels: list[dict[str, Any]]) -> dict[str, list[tuple[int, str, str]]]:
+def _expected_inputs(
+    num_points: int, levels: list[dict[str, Any]], feature_set: str = "paper"
+) -> dict[str, list[tuple[int, str, str]]]:
     """Per graph input, per axis after the batch axis: ``(size, what it counts, what sets it)``.
 
     The sizes follow from the metadata (``num_points``, ``model_config.levels``) as
@@ -40,7 +42,7 @@ def _expected_inputs(num_points: int, levels: list[dict[str, Any]]) -> dict[str,
     """
     points = (num_points, "points", "metadata num_points")
     out: dict[str, list[tuple[int, str, str]]] = {
-        "features": [points, (NUM_FEATURES, "features", "this plugin's feature count")]
+        "features": [points, (num_features(feature_set), "features", f"the {feature_set!r} feature set")]
     }
     nearest = (3, "nearest centroids", "three-nearest interpolation")
     for number, level in enumerate(levels, start=1):
@@ -121,6 +123,14 @@ class OnnxRegionModel:
             )
         if not isinstance(self.model_config, dict) or "levels" not in self.model_config:
             raise ModelError(f"{self.path}: metadata model_config has no 'levels'")
+        #: Input features the network was trained on (``model_config.features``; older files: paper).
+        self.feature_set: str = str(self.model_config.get("features") or "paper")
+        if self.feature_set not in FEATURE_SETS:
+            raise ModelError(
+                f"{self.path}: metadata model_config.features {self.feature_set!r} is not one of this "
+                f"plugin's feature sets {sorted(FEATURE_SETS)}"
+            )
+        self.num_features = num_features(self.feature_set)
         try:
             self.levels = validate_levels(self.model_config["levels"], self.num_points)
         except (ValueError, TypeError) as exc:
@@ -133,7 +143,7 @@ class OnnxRegionModel:
             raise ModelError(
                 f"{self.path}: graph inputs {sorted(inputs)} do not match the expected {self.input_names}"
             )
-        for name, axes in _expected_inputs(self.num_points, self.levels).items():
+        for name, axes in _expected_inputs(self.num_points, self.levels, self.feature_set).items():
             shape = list(inputs[name].shape or [])
             if len(shape) != 1 + len(axes):
                 expected = ", ".join(["B", *(str(size) for size, _, _ in axes)])
@@ -151,7 +161,7 @@ class OnnxRegionModel:
         """Region-class probability of every point of one cloud.
 
         Args:
-            features: ``(N, NUM_FEATURES)`` float32 from :func:`plugin.guidance.features.featurise`.
+            features: ``(N, F)`` float32 (F = the model's feature set's columns) from :func:`plugin.guidance.features.featurise`.
             points: ``(N, 2)`` px of the cloud; unused (indices come from feature columns 0-1),
                 accepted so the model is a :data:`plugin.guidance.region.Predictor`.
 
@@ -159,8 +169,8 @@ class OnnxRegionModel:
             ``(N,)`` float32 probabilities in [0, 1].
         """
         feats = np.asarray(features, dtype=np.float32)
-        if feats.ndim != 2 or feats.shape[1] != NUM_FEATURES:
-            raise ValueError(f"features must be (N, {NUM_FEATURES}), got shape {feats.shape}")
+        if feats.ndim != 2 or feats.shape[1] != self.num_features:
+            raise ValueError(f"features must be (N, {self.num_features}), got shape {feats.shape}")
         if points is not None and np.shape(points) != (feats.shape[0], 2):
             raise ValueError(f"points must be ({feats.shape[0]}, 2), got shape {np.shape(points)}")
         return self.predict_batch(feats[None])[0]
@@ -169,14 +179,14 @@ class OnnxRegionModel:
         """Probabilities of several clouds in one onnxruntime run.
 
         Args:
-            features: ``(B, N, NUM_FEATURES)`` float32.
+            features: ``(B, N, F)`` float32.
 
         Returns:
             ``(B, N)`` float32 probabilities.
         """
         feats = np.ascontiguousarray(features, dtype=np.float32)
-        if feats.ndim != 3 or feats.shape[2] != NUM_FEATURES or feats.shape[0] < 1:
-            raise ValueError(f"features must be (B, N, {NUM_FEATURES}) with B >= 1, got shape {feats.shape}")
+        if feats.ndim != 3 or feats.shape[2] != self.num_features or feats.shape[0] < 1:
+            raise ValueError(f"features must be (B, N, {self.num_features}) with B >= 1, got shape {feats.shape}")
         t0 = time.perf_counter()
         per_cloud = [compute_indices(cloud[:, :2], self.levels) for cloud in feats]
         feed: dict[str, np.ndarray] = {"features": feats}

@@ -386,6 +386,7 @@ def net_infer(
     clearance: np.ndarray | None = None,
     cells: np.ndarray | None = None,
     relaxed_threshold: float | None = None,
+    feature_set: str = "paper",
 ) -> GridRegion:
     """Infer a heuristic region and its waypoints (paper Algorithm 3, iterative generation).
 
@@ -412,6 +413,8 @@ def net_infer(
             (computed once per call otherwise; the clouds are the same either way).
         relaxed_threshold: optional lower threshold in ``[0, threshold]`` for the retry above
             (None: no retry, the paper's Algorithm 3).
+        feature_set: the network's features (``paper`` or ``geodesic``,
+            :func:`plugin.guidance.features.featurise`).
 
     Returns:
         A :class:`GridRegion`.
@@ -447,7 +450,7 @@ def net_infer(
     while iterations < max_iter:
         t0 = time.perf_counter()
         cloud = sample_points(free, num_points, origin, goal, rng, cells)
-        feats = featurise(free, cloud, origin, goal, clearance)
+        feats = featurise(free, cloud, origin, goal, clearance, feature_set)
         t1 = time.perf_counter()
         probs = np.asarray(predict(feats, cloud), dtype=np.float32).reshape(-1)
         t2 = time.perf_counter()

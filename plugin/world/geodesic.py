@@ -121,7 +121,7 @@ def _field_bytes(shape: tuple[int, ...]) -> int:
     return 8 * (shape[0] + 2) * (shape[1] + 2)
 
 
-def cost_to_go(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
+def cost_to_go(passable: np.ndarray, goal: tuple[int, int], memo: bool = True) -> np.ndarray:
     """Octile shortest-path cost (pixels) from every cell to ``goal``; inf where unreachable.
 
     8-connected, diagonal moves cost sqrt 2 and need both side cells passable (no corner cutting).
@@ -131,8 +131,14 @@ def cost_to_go(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:
     Args:
         passable: ``(H, W)`` bool.
         goal: ``(x, y)`` cell; must be passable.
+        memo: False = neither look up nor store the field (one that will not be asked for again,
+            e.g. from a robot's current cell: it would only push useful fields out of the memo).
     """
     mask = np.ascontiguousarray(passable, dtype=bool)
+    if not memo:
+        padded = _dijkstra_padded(mask, goal)
+        padded.setflags(write=False)
+        return padded[1:-1, 1:-1]
     key = ("cost", mask.shape, _digest(mask), (int(goal[0]), int(goal[1])))
     hit = _cache_get(key)
     if hit is None:

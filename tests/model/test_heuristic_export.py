@@ -27,13 +27,18 @@ from plugin.world.occupancy import OccupancyMap  # noqa: E402
 from plugin.guidance.pointnet_indices import compute_indices  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def exported(conf_dir: Path, tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """``(onnx_path, checkpoint_path)`` of a one-epoch tiny model."""
-    out = tmp_path_factory.mktemp("export")
+@pytest.fixture(scope="module", params=["paper", "geodesic"])
+def exported(
+    request: pytest.FixtureRequest, conf_dir: Path, tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, Path]:
+    """``(onnx_path, checkpoint_path)`` of a one-epoch tiny model, once per feature set."""
+    out = tmp_path_factory.mktemp(f"export_{request.param}")
     run, onnx_path = out / "run", out / "tiny.onnx"
     with initialize_config_dir(str(conf_dir), version_base="1.3"):
-        train_cfg = compose("train", overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={run}", "epochs=1"])
+        train_cfg = compose(
+            "train",
+            overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={run}", "epochs=1", f"model.features={request.param}"],
+        )
         export_cfg = compose(
             "export",
             overrides=[f"checkpoint={run / 'last.pt'}", f"out={onnx_path}", f"dataset={tiny_dataset}", "parity_samples=2"],
@@ -48,6 +53,7 @@ def test_exported_metadata_matches_the_checkpoint(exported: tuple[Path, Path], t
     model = OnnxRegionModel(onnx_path)
     _, config = model_from_checkpoint(load_checkpoint(ckpt_path))
     assert model.levels == config.index_levels()
+    assert model.feature_set == config.features and model.num_features == config.in_features
     ds = datagen.open_dataset(tiny_dataset)
     try:
         assert (model.num_points, model.map_size) == (ds.config["num_points"], ds.config["map_size"])
@@ -72,18 +78,18 @@ def test_plugin_probabilities_equal_pytorch_on_the_model_pipeline(exported: tupl
         "start": np.array([s.start for s in samples]),
         "goal": np.array([s.goal for s in samples]),
     }
-    cloudset = prepare_split(arrays, config.index_levels(), progress=False)
+    cloudset = prepare_split(arrays, config.index_levels(), progress=False, feature_set=config.features)
     feats_t, idx_t, _ = cloudset.batch(np.arange(len(samples)))
     with torch.no_grad():
         torch_prob = torch_model.region_prob(feats_t, idx_t).numpy()
 
     plugin_feats = []
     for k, s in enumerate(samples):
-        feats = featurise(s.map, s.points, s.start, s.goal)
+        feats = featurise(s.map, s.points, s.start, s.goal, feature_set=plugin_model.feature_set)
         # one featurisation; the clearance column may differ by an ulp or two because
         # cv2.distanceTransform(DIST_MASK_PRECISE) rounds differently with buffer alignment
         np.testing.assert_array_equal(feats[:, :8], feats_t[k].numpy()[:, :8])
-        np.testing.assert_allclose(feats[:, 8], feats_t[k].numpy()[:, 8], rtol=1e-6, atol=0)
+        np.testing.assert_allclose(feats[:, 8:], feats_t[k].numpy()[:, 8:], rtol=1e-6, atol=0)
         ours = compute_indices(feats[:, :2], plugin_model.levels)
         for name, value in ours.items():  # the indices the network was trained with
             np.testing.assert_array_equal(value, idx_t[name][k].numpy().astype(value.dtype), err_msg=name)

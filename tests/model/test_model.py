@@ -133,6 +133,22 @@ def test_config_round_trip_and_validation() -> None:
         PointNet2Config(dropout=1.5)
 
 
+def test_feature_set_sets_the_input_width() -> None:
+    assert PointNet2Config().in_features == 9
+    geo = PointNet2Config(features="geodesic")
+    assert geo.in_features == 12 and PointNet2Config.from_dict(geo.to_dict()) == geo
+    # checkpoints written before feature sets existed carry in_features 9 and no features key
+    old = {k: v for k, v in PointNet2Config().to_dict().items() if k != "features"}
+    assert PointNet2Config.from_dict(old).features == "paper"
+    with pytest.raises(ValueError, match=r"features must be one of \['geodesic', 'paper'\]"):
+        PointNet2Config(features="topology")
+    with pytest.raises(ValueError, match="in_features=9 does not match the 'geodesic' feature set's 12"):
+        PointNet2Config(features="geodesic", in_features=9)
+    model = PointNet2Seg(PointNet2Config(**{**TINY.__dict__, "features": "geodesic", "in_features": None}))
+    feats, idx = _batch(model.config, n=64)
+    assert feats.shape[-1] == 12 and model(feats, idx).shape[:2] == (feats.shape[0], 64)
+
+
 def test_index_shape_check_names_the_array() -> None:
     feats, idx = _batch(TINY, n=128)
     check_index_shapes(TINY, 128, idx)

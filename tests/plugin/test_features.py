@@ -7,11 +7,19 @@ import pytest
 from scipy.ndimage import distance_transform_edt
 
 from plugin.guidance.features import (
+    FEATURE_NAMES,
+    GEODESIC_CELL_PX,
+    GEODESIC_CLEARANCE_PX,
+    GEODESIC_FEATURE_NAMES,
+    GEODESIC_UNREACHED,
     GOAL_INDEX,
     NUM_FEATURES,
     START_INDEX,
     clearance_map,
+    feature_names,
     featurise,
+    geodesic_fields,
+    num_features,
     sample_points,
 )
 
@@ -70,3 +78,65 @@ def test_featurise_columns_match_their_definition():
     np.testing.assert_allclose(feats[2, 2:6], np.array([-50, -40, 50, 60]) / scale, atol=1e-6)
     np.testing.assert_allclose(feats[2, 6:8], np.hypot([50, 50], [40, 60]) / scale, atol=1e-6)
     np.testing.assert_allclose(feats[2, 8], 10 / 101, atol=1e-6)  # 10 px above the obstacle
+
+
+def _wall_with_door(size: int = 120, door: tuple[int, int] = (96, 106)) -> np.ndarray:
+    """An open map split by a 2 px vertical wall at x 59-60 with one door (rows ``door``)."""
+    free = np.ones((size, size), bool)
+    free[:, 59:61] = False
+    free[door[0] : door[1], 59:61] = True
+    return free
+
+
+def test_geodesic_set_appends_three_columns_to_the_paper_features():
+    free = _wall_with_door()
+    pts = np.array([[20, 20], [100, 20], [40, 60], [80, 100]])
+    paper = featurise(free, pts, (20, 20), (100, 20))
+    geo = featurise(free, pts, (20, 20), (100, 20), feature_set="geodesic")
+    assert geo.shape == (4, len(GEODESIC_FEATURE_NAMES)) == (4, num_features("geodesic")) and geo.dtype == np.float32
+    np.testing.assert_array_equal(geo[:, :NUM_FEATURES], paper)
+    assert feature_names("paper") == FEATURE_NAMES
+
+
+def test_geodesic_columns_go_through_the_door_not_the_wall():
+    free = _wall_with_door()
+    start, goal = (20, 20), (100, 20)
+    pts = np.array([start, goal, [40, 60], [55, 20], [65, 20], [5, 5]])
+    geo = featurise(free, pts, start, goal, feature_set="geodesic")
+    scale = 120.0
+    g_start, g_goal, detour = geo[:, 9] * scale, geo[:, 10] * scale, geo[:, 11] * scale
+    # the start-goal path goes down to the door (rows 96-106) and back up: octile 2 x (39 sqrt 2 + 38) px
+    direct = g_start[1]
+    assert 180 < direct < 205 and abs(g_goal[0] - direct) <= 2 * GEODESIC_CELL_PX
+    assert g_start[0] <= GEODESIC_CELL_PX and g_goal[1] <= GEODESIC_CELL_PX
+    # 5 px left and right of the wall: close in a straight line, far apart through the map
+    assert g_start[3] < 40 and g_start[4] > 150
+    # a point on the way to the door has a small detour; one behind the start a large one
+    assert detour[2] < 5 and detour[5] > 35
+    assert (detour >= -2 * GEODESIC_CELL_PX).all()
+
+
+def test_geodesic_columns_of_points_out_of_reach_are_flagged():
+    free = _wall_with_door(door=(0, 0))  # no door: the goal side is unreachable
+    pts = np.array([[20, 20], [100, 20], [30, 30], [90, 90]])
+    geo = featurise(free, pts, (20, 20), (100, 20), feature_set="geodesic")
+    assert geo[2, 9] < 1.0  # reached from the start
+    np.testing.assert_array_equal(geo[3, [9, 11]], GEODESIC_UNREACHED)
+    np.testing.assert_array_equal(geo[:, 11], GEODESIC_UNREACHED)  # no start-goal path: no detour anywhere
+
+
+def test_coarse_geodesic_grid_keeps_narrow_doors_and_never_crosses_a_wall():
+    free = _wall_with_door(door=(96, 103))  # 7 px: the narrowest door with a clearance-3 cell
+    clearance = clearance_map(free)
+    assert (clearance[96:103, 59:61] >= GEODESIC_CLEARANCE_PX).any()
+    from_start, _, direct = geodesic_fields(free, (20, 20), (100, 20), clearance)
+    assert np.isfinite(direct)
+    thin = np.ones((120, 120), bool)
+    thin[:, 60] = False  # a 1 px wall, no door
+    from_start, _, direct = geodesic_fields(thin, (20, 20), (100, 20))
+    assert not np.isfinite(direct) and not np.isfinite(from_start[:, 61 // GEODESIC_CELL_PX :]).any()
+
+
+def test_unknown_feature_set_is_refused_naming_the_valid_ones():
+    with pytest.raises(ValueError, match=r"unknown feature set 'geo'.*geodesic.*paper"):
+        featurise(np.ones((10, 10), bool), np.array([[0, 0], [9, 9]]), (0, 0), (9, 9), feature_set="geo")

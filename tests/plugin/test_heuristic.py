@@ -176,6 +176,11 @@ def test_truncated_and_foreign_files(tmp_path: Path, model_path: Path) -> None:
         ({"overrides": {"model_config": "{}"}}, "levels"),
         ({"overrides": {"num_points": "many"}}, "malformed"),
         ({"drop_inputs": ("group_2",)}, "graph inputs"),
+        ({"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "topology"})}},
+         r"model_config.features 'topology' is not one of this plugin's feature sets \['geodesic', 'paper'\]"),
+        # a 9-column graph that claims the 12-column geodesic features
+        ({"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "geodesic"})}},
+         r"input 'features' has 9 features \(axis 2\), but the 'geodesic' feature set is 12"),
     ],
 )
 def test_foreign_models_are_rejected(tmp_path: Path, kwargs: dict[str, Any], match: str) -> None:

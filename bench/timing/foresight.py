@@ -1,0 +1,409 @@
+"""How often could *any* planner of this robot reach the goal? A bound from perfect foresight.
+
+    python -m bench.timing.foresight [--maps map1 map2 map3] [--crowds dynamic1 dynamic2 dynamic3]
+        [--runs 5] [--first-run 0] [--beam 1500] [--out runs.jsonl] [bench override key=value ...]
+
+The world is the sweep's: ``conf/bench.yaml`` composed with the overrides (``seed=0``,
+``crowd_configs.dynamic2.spec...``), so run ``i`` meets the crowd that run ``i`` of
+``python -m bench`` with the same overrides meets.
+
+The built-in crowds do not react to the robot (``react_to_robot: false``), so their future does not
+depend on what the robot does. This script gives a planner that future: for each run it searches
+the robot's own controls against the crowd's true positions (never available to the real
+planners; a diagnostic only) and replays the found controls in the benchmark's simulator
+(:func:`bench.sim.run_episode`, the same contact and collision tests as every sweep). A run it
+cannot solve tells that no planner of this robot (its speed, acceleration and turn limits,
+forward only) could have solved it *within the search's reach*; the success rate it reaches is
+therefore a lower bound on what perfect prediction plus a stronger search could reach, and it
+separates "the crowd leaves no way" from "our planners do not find the way".
+
+The search (:func:`foresight_plan`) is a beam search over time: every ``dt`` (the planners' 0.2 s
+cycle) each kept state ``(x, y, theta, v, w)`` is driven by the robot's reachable control set
+(``RobotModel.control_set``: 5 x 5 controls within the acceleration limits, the planners' set)
+with the exact unicycle arc, checked at ``--substeps`` instants per cycle against the map (the
+robot's circumscribed disc on the distance field) and against every person present (the
+simulator's rectangle-to-disc gap, plus ``--margin``), and the survivors are merged per cell of
+``(0.1 m, 0.1 m, 15 deg, 0.125 m/s, 0.5 rad/s)`` and ranked by their shortest-path distance to the
+goal (``plugin.world.geodesic.GoalDistance``); the best ``--beam`` go on. The first state within
+the goal tolerance ends the search. A beam is not complete: a run it fails might still be
+solvable, which is why the figure is a bound from below.
+
+Prints one JSON line per run (found, simulator outcome, time, length, search time) and a table of
+successes per map and crowd.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from bench.config import bench_config_from_mapping
+from bench.episodes import EpisodeFactory, Job
+from bench.sim import CrowdSource, run_episode
+from plugin.interfaces import Status, StepResult
+from plugin.world.crowd import CrowdConfig, CrowdTracker
+from plugin.world.geodesic import GoalDistance
+from plugin.world.occupancy import OccupancyMap
+from plugin.world.robot import RobotModel, propagate
+
+
+@dataclass(frozen=True)
+class ForesightPlan:
+    """A control sequence found with the crowd's true future.
+
+    Attributes:
+        found: True when a state within the goal tolerance was reached.
+        controls: ``(K, 2)`` ``(v, w)`` per cycle from t = 0 (m/s, rad/s).
+        reach_time: seconds to the goal along the plan (nan when not found).
+        layers: cycles searched.
+        search_s: wall time of the search.
+    """
+
+    found: bool
+    controls: np.ndarray
+    reach_time: float
+    layers: int
+    search_s: float
+
+
+def _rect_gaps(poses: np.ndarray, people: np.ndarray, half: tuple[float, float]) -> np.ndarray:
+    """``(P, M)`` gap from each person's centre to each pose's rectangle footprint, m (0 inside)."""
+    dx = people[None, :, 0] - poses[:, None, 0]
+    dy = people[None, :, 1] - poses[:, None, 1]
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    return np.hypot(np.maximum(np.abs(lx) - half[0], 0.0), np.maximum(np.abs(ly) - half[1], 0.0))
+
+
+#: ``people_at(t) -> (centres (M, 2) m, clearances (M,) m)``: who is where at ``t`` and how far
+#: the robot's footprint must stay from each centre.
+PeopleAt = Callable[[float], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class BeamResult:
+    """What :func:`beam_search` found: ``controls (K, 2)`` from ``t0`` to the goal (``found``) or to
+    the best state of the deepest layer that had one (``layers`` layers searched); ``reach_time``
+    is the goal's time (nan when not found)."""
+
+    found: bool
+    controls: np.ndarray
+    reach_time: float
+    layers: int
+
+
+def beam_search(
+    occupancy_map: OccupancyMap,
+    robot: RobotModel,
+    field: GoalDistance,
+    goal_xy: np.ndarray,
+    goal_tolerance: float,
+    state: np.ndarray,
+    t0: float,
+    layers: int,
+    dt: float,
+    people_at: PeopleAt,
+    beam: int = 1500,
+    substeps: int = 4,
+    per_place: int = 40,
+) -> BeamResult:
+    """The time-layered beam search of the module docstring, from ``state`` ``(x, y, theta, v, w)``
+    at ``t0`` for at most ``layers`` cycles of ``dt``."""
+    goal = np.asarray(goal_xy, dtype=np.float64)
+    half = (0.5 * robot.length, 0.5 * robot.width)
+    states = np.asarray(state, dtype=np.float64).reshape(1, 5)
+    parents: list[np.ndarray] = []
+    controls: list[np.ndarray] = []
+    fractions = np.arange(1, substeps + 1) / substeps
+    for layer in range(layers):
+        t_layer = t0 + layer * dt
+        u = robot.control_set(states[:, 3], states[:, 4], dt)  # (S, C, 2)
+        n_controls = u.shape[1]
+        pose0 = np.repeat(states[:, None, :3], n_controls, axis=1).reshape(-1, 3)
+        uu = u.reshape(-1, 2)
+        alive = np.ones(pose0.shape[0], dtype=bool)
+        at_goal = np.full(pose0.shape[0], np.inf)
+        for f in fractions:
+            pose = propagate(pose0, uu, f * dt)
+            alive &= occupancy_map.is_free_m(pose[:, :2], robot.radius)
+            centres, clear = people_at(t_layer + f * dt)
+            if centres.shape[0]:
+                alive &= (_rect_gaps(pose, centres, half) > clear[None, :]).all(axis=1)
+            near = alive & (np.hypot(pose[:, 0] - goal[0], pose[:, 1] - goal[1]) <= goal_tolerance)
+            at_goal = np.where(near & ~np.isfinite(at_goal), t_layer + f * dt, at_goal)
+        if np.isfinite(at_goal).any():
+            k = int(np.argmin(at_goal))
+            parents.append(np.array([k // n_controls]))
+            controls.append(uu[k : k + 1])
+            return BeamResult(True, _backtrack(parents, controls), float(at_goal[k]), layer + 1)
+        if not alive.any():
+            return BeamResult(False, _backtrack(parents, controls), math.nan, layer)
+        end = propagate(pose0, uu, dt)
+        keep = np.flatnonzero(alive)
+        nxt = np.column_stack([end[keep], uu[keep]])
+        cost = field(nxt[:, :2])
+        cost = np.where(np.isfinite(cost), cost, 1e9)
+        key = np.column_stack([
+            np.floor(nxt[:, 0] / 0.1), np.floor(nxt[:, 1] / 0.1), np.floor((nxt[:, 2] + math.pi) / math.radians(15)),
+            np.round(nxt[:, 3] / 0.125), np.round(nxt[:, 4] / 0.5),
+        ]).astype(np.int64)
+        order = np.lexsort((cost, *key.T[::-1]))  # by cell, then cost: the first of each cell is its best
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = (np.diff(key[order], axis=0) != 0).any(axis=1)
+        best = order[first]
+        # at most per_place states per 0.3 m square (any heading and speed), so the beam keeps
+        # places behind the front too: waiting there is what gets past a person coming the other way
+        place = np.floor(nxt[best, :2] / 0.3).astype(np.int64)
+        by_place = np.lexsort((cost[best], place[:, 1], place[:, 0]))
+        sorted_place = place[by_place]
+        starts = np.ones(by_place.size, dtype=bool)
+        starts[1:] = (np.diff(sorted_place, axis=0) != 0).any(axis=1)
+        group = np.cumsum(starts) - 1
+        rank = np.arange(by_place.size) - np.flatnonzero(starts)[group]
+        best = best[by_place[rank < per_place]]
+        best = best[np.argsort(cost[best], kind="stable")[:beam]]  # best first
+        parents.append(keep[best] // n_controls)
+        controls.append(uu[keep[best]])
+        states = nxt[best]
+    return BeamResult(False, _backtrack(parents, controls), math.nan, layers)
+
+
+def foresight_plan(
+    occupancy_map: OccupancyMap,
+    robot: RobotModel,
+    crowd: CrowdSource,
+    start_pose: np.ndarray,
+    goal_xy: np.ndarray,
+    *,
+    dt: float,
+    goal_tolerance: float,
+    max_time: float,
+    pedestrian_radius: float,
+    beam: int = 1500,
+    substeps: int = 4,
+    margin: float = 0.03,
+    per_place: int = 40,
+) -> ForesightPlan:
+    """Beam search of the robot's controls against the crowd's true positions (module docstring).
+
+    Args:
+        occupancy_map: the static map.
+        robot: limits and footprint.
+        crowd: a crowd that does not react to the robot (``positions(t) -> (M, 3) [id, x, y]``).
+        start_pose: ``(3,)`` metres, radians; the robot starts at rest.
+        goal_xy: ``(2,)`` metres.
+        dt: cycle, s. goal_tolerance: m. max_time: s.
+        pedestrian_radius: m (the simulator's).
+        beam: states kept per cycle. substeps: contact checks per cycle. margin: extra gap, m.
+        per_place: states kept per 0.3 m square.
+    """
+    tic = time.perf_counter()
+    start = np.asarray(start_pose, dtype=np.float64)
+    field = GoalDistance(occupancy_map, robot.radius, np.asarray(goal_xy, float), start[:2], robot.radius)
+
+    def truth(t: float) -> tuple[np.ndarray, np.ndarray]:
+        centres = np.asarray(crowd.positions(t), dtype=np.float64).reshape(-1, 3)[:, 1:]
+        return centres, np.full(centres.shape[0], pedestrian_radius + margin)
+
+    found = beam_search(
+        occupancy_map, robot, field, goal_xy, goal_tolerance, np.array([*start, 0.0, 0.0]), 0.0,
+        int(math.ceil(max_time / dt)), dt, truth, beam, substeps, per_place,
+    )
+    return ForesightPlan(
+        found.found, found.controls if found.found else np.zeros((0, 2)), found.reach_time, found.layers,
+        time.perf_counter() - tic,
+    )
+
+
+class PredictingBeamPlanner:
+    """The same beam search as a planner: every cycle it tracks the people it is shown (the
+    planners' :class:`plugin.world.crowd.CrowdTracker`, map-aware prediction: what a robot has),
+    searches ``horizon`` seconds ahead against the predicted means with a clearance that grows
+    with the prediction's sigma (``pedestrian_radius + margin + sigma_scale * (sigma - sigma0)``),
+    and executes the first control toward the best state (the goal, else the lowest cost-to-go at
+    the horizon, else the deepest survivor). A diagnostic of what the search gives without
+    foresight, not one of the plugin's planners."""
+
+    def __init__(
+        self, occupancy_map: OccupancyMap, robot: RobotModel, crowd_config: CrowdConfig, dt: float, goal_tolerance: float,
+        horizon: float = 3.0, beam: int = 200, substeps: int = 2, margin: float = 0.03, sigma_scale: float = 1.0,
+        per_place: int = 10, truth: CrowdSource | None = None,
+    ) -> None:
+        self.truth = truth  # given: search against the crowd's true future instead (receding horizon)
+        self.map, self.robot, self.dt, self.goal_tolerance = occupancy_map, robot, dt, goal_tolerance
+        self.crowd_config = crowd_config
+        self.layers = max(1, int(round(horizon / dt)))
+        self.beam, self.substeps, self.margin, self.sigma_scale, self.per_place = beam, substeps, margin, sigma_scale, per_place
+        self.tracker = CrowdTracker(crowd_config, occupancy_map)
+        self._last = np.zeros(2)
+        self.field: GoalDistance | None = None
+        self.goal = np.zeros(2)
+        self.compute: list[float] = []
+
+    def reset(self, start_pose: np.ndarray, goal_xy: np.ndarray) -> Status:
+        self._last = np.zeros(2)
+        self.tracker.reset()
+        self.goal = np.asarray(goal_xy, dtype=np.float64)
+        self.field = GoalDistance(self.map, self.robot.radius, self.goal, np.asarray(start_pose, float)[:2], self.robot.radius)
+        return Status.RUNNING
+
+    def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
+        tic = time.perf_counter()
+        assert self.field is not None
+        self.tracker.update(now, pedestrians)
+        grid = now + np.arange(1, self.layers * self.substeps + 1) * (self.dt / self.substeps)
+        if len(self.tracker):
+            means, sigmas = self.tracker.predict(grid)
+        else:
+            means, sigmas = np.zeros((0, grid.size, 2)), np.zeros((0, grid.size))
+        base = self.crowd_config.pedestrian_radius + self.margin
+        sigma0 = self.crowd_config.sigma0
+
+        def predicted(t: float) -> tuple[np.ndarray, np.ndarray]:
+            if self.truth is not None:
+                centres = np.asarray(self.truth.positions(t), dtype=np.float64).reshape(-1, 3)[:, 1:]
+                return centres, np.full(centres.shape[0], base)
+            k = min(grid.size - 1, max(0, int(round((t - now) / (self.dt / self.substeps))) - 1))
+            return means[:, k], base + self.sigma_scale * np.maximum(sigmas[:, k] - sigma0, 0.0)
+
+        state = np.array([*np.asarray(robot_pose, float), *self._last])
+        found = beam_search(
+            self.map, self.robot, self.field, self.goal, self.goal_tolerance, state, now, self.layers, self.dt,
+            predicted, self.beam, self.substeps, self.per_place,
+        )
+        if found.controls.shape[0]:
+            u = found.controls[0]
+        else:  # nothing survives even one cycle: brake within the limits
+            u = np.array([max(0.0, self._last[0] - self.robot.a_max * self.dt), 0.0])
+            u[1] = float(np.clip(0.0, self._last[1] - self.robot.alpha_max * self.dt, self._last[1] + self.robot.alpha_max * self.dt))
+        self._last = np.asarray(u, dtype=np.float64)
+        self.compute.append(time.perf_counter() - tic)
+        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
+
+
+def _backtrack(parents: list[np.ndarray], controls: list[np.ndarray]) -> np.ndarray:
+    """Controls from t = 0 to the last layer's state 0 along the parent pointers."""
+    out = []
+    k = 0
+    for layer in range(len(parents) - 1, -1, -1):
+        out.append(controls[layer][k])
+        k = int(parents[layer][k])
+    return np.array(out[::-1])
+
+
+class ReplayPlanner:
+    """Replays a :class:`ForesightPlan` cycle by cycle, then brakes (the simulator's planner contract)."""
+
+    def __init__(self, plan: ForesightPlan, dt: float, robot: RobotModel) -> None:
+        self.plan, self.dt, self.robot = plan, dt, robot
+        self._last = np.zeros(2)
+
+    def reset(self, start_pose: np.ndarray, goal_xy: np.ndarray) -> Status:
+        self._last = np.zeros(2)
+        return Status.RUNNING
+
+    def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
+        k = int(round(now / self.dt))
+        if k < self.plan.controls.shape[0]:
+            u = self.plan.controls[k]
+        else:  # past the plan: brake within the limits
+            u = np.array([max(0.0, self._last[0] - self.robot.a_max * self.dt), 0.0])
+        self._last = np.asarray(u, dtype=np.float64)
+        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
+
+
+def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -> dict[str, Any]:
+    """One run of the sweep ``factory`` describes, with ``args.mode`` (``foresight``: search with the
+    crowd's future, then replay; ``predicting``: :class:`PredictingBeamPlanner`); its JSON record."""
+    sc = factory.scenario(job.map, job.size, job.run)
+    crowd = factory.crowd(job)
+    sim = factory.sim_config(job.planner)
+    extra: dict[str, Any] = {}
+    if args.mode == "foresight":
+        plan = foresight_plan(
+            sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, dt=sim.dt, goal_tolerance=sim.goal_tolerance,
+            max_time=sim.max_time, pedestrian_radius=sim.pedestrian_radius, beam=args.beam, substeps=args.substeps,
+            margin=args.margin, per_place=args.per_place,
+        )
+        planner: Any = ReplayPlanner(plan, sim.dt, factory.robot)
+        extra = {"found": plan.found, "plan_time_s": plan.reach_time, "layers": plan.layers, "search_s": round(plan.search_s, 2)}
+    else:
+        planner = PredictingBeamPlanner(
+            sc.map, factory.robot, factory.crowd_config, sim.dt, sim.goal_tolerance, horizon=args.horizon,
+            beam=args.beam, substeps=args.substeps, margin=args.margin, sigma_scale=args.sigma_scale,
+            per_place=args.per_place, truth=crowd if args.mode == "receding-truth" else None,
+        )
+    result = run_episode(planner, sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, sim)
+    if args.mode != "foresight":
+        extra = {"found": result.success, "compute_p95_ms": round(1e3 * float(np.percentile(planner.compute, 95)), 1)}
+    summary = result.summary()
+    return {
+        "map": job.map, "size": job.size, "crowd": job.crowd, "run": job.run, "mode": args.mode,
+        "outcome": result.outcome.value, "success": result.success, "execution_time_s": round(result.execution_time, 3),
+        "trajectory_length_m": round(result.trajectory_length, 3),
+        "contact_robot_moving": summary.get("contact_robot_moving"), **extra, "message": result.message,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
+    parser.add_argument("--crowds", nargs="+", default=["dynamic1", "dynamic2", "dynamic3"])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--first-run", type=int, default=0)
+    parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth"), default="foresight")
+    parser.add_argument("--beam", type=int, default=None, help="states per cycle (foresight 1500, predicting 200)")
+    parser.add_argument("--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)")
+    parser.add_argument("--margin", type=float, default=0.03)
+    parser.add_argument("--per-place", type=int, default=None, help="states per 0.3 m square (foresight 40, predicting 10)")
+    parser.add_argument("--horizon", type=float, default=3.0, help="predicting: look-ahead, s")
+    parser.add_argument("--sigma-scale", type=float, default=1.0, help="predicting: clearance grows by this x (sigma - sigma0)")
+    parser.add_argument("--out", type=Path, default=None, help="append one JSON line per run here")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/bench.yaml (key=value)")
+    args = parser.parse_args(argv)
+    defaults = {"foresight": (1500, 4, 40), "predicting": (200, 2, 10), "receding-truth": (200, 2, 10)}[args.mode]
+    args.beam = defaults[0] if args.beam is None else args.beam
+    args.substeps = defaults[1] if args.substeps is None else args.substeps
+    args.per_place = defaults[2] if args.per_place is None else args.per_place
+    with initialize_config_dir(str(Path(__file__).resolve().parents[2] / "conf"), version_base="1.3"):
+        composed = compose("bench", overrides=list(args.overrides))
+    container = OmegaConf.to_container(composed, resolve=True)
+    assert isinstance(container, dict)
+    values = {str(k): v for k, v in container.items()}
+    values.update(planners=["risk_rrt"], maps=args.maps, crowds=args.crowds)
+    cfg = bench_config_from_mapping(values)
+    factory = EpisodeFactory(cfg)
+    jobs = [Job(m, 300, c, r, "risk_rrt") for m in args.maps for c in args.crowds
+            for r in range(args.first_run, args.first_run + args.runs)]
+    tally: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0])
+    for job in tqdm(jobs, desc="foresight"):
+        rec = foresight_run(factory, job, args)
+        line = json.dumps(rec)
+        print(line, flush=True)
+        if args.out is not None:
+            with open(args.out, "a") as handle:
+                handle.write(line + "\n")
+        cell = tally[(job.map, job.crowd)]
+        cell[0] += int(rec["success"])
+        cell[1] += int(rec["found"])
+        cell[2] += 1
+    print("| map | crowd | reached in the simulator | found by the search | runs |")
+    print("|---|---|---|---|---|")
+    for (m, c), (ok, found, n) in sorted(tally.items()):
+        print(f"| {m} | {c} | {ok} | {found} | {n} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

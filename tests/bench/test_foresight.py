@@ -1,0 +1,50 @@
+"""The perfect-foresight bound (bench.timing.foresight): its search and its replay in the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.recorded import TrajectoryCrowd
+from bench.sim import Outcome, SimConfig, run_episode
+from bench.timing.foresight import PredictingBeamPlanner, ReplayPlanner, foresight_plan
+from plugin.world.crowd import CrowdConfig
+from plugin.world.occupancy import OccupancyMap
+from plugin.world.robot import RobotModel
+
+ROBOT = RobotModel()
+SIM = SimConfig(dt=0.2, goal_tolerance=0.25, max_time=30.0)
+# a 10 m x 2 m corridor (0.05 m cells): one person fits beside the robot, barely
+CORRIDOR = OccupancyMap(np.pad(np.ones((40, 200), dtype=bool), ((1, 1), (0, 0)), constant_values=False), resolution=0.05)
+START, GOAL = np.array([0.6, 1.05, 0.0]), np.array([9.4, 1.05])
+
+
+def _plan(crowd: TrajectoryCrowd, max_time: float = 30.0):
+    return foresight_plan(
+        CORRIDOR, ROBOT, crowd, START, GOAL, dt=SIM.dt, goal_tolerance=SIM.goal_tolerance, max_time=max_time,
+        pedestrian_radius=SIM.pedestrian_radius, beam=300, per_place=20,
+    )
+
+
+def test_foresight_passes_a_person_walking_head_on_and_the_simulator_agrees() -> None:
+    # walks the corridor's centre line toward the robot at 1.3 m/s: a planner that knows it moves aside in time
+    crowd = TrajectoryCrowd([0], [(np.array([0.0, 7.0]), np.array([[9.6, 1.05], [0.5, 1.05]]))])
+    plan = _plan(crowd)
+    assert plan.found and 8.8 / ROBOT.v_max <= plan.reach_time < 20.0
+    result = run_episode(ReplayPlanner(plan, SIM.dt, ROBOT), CORRIDOR, ROBOT, crowd, START, GOAL, SIM)
+    assert result.outcome is Outcome.REACHED
+    assert abs(result.execution_time - plan.reach_time) <= SIM.dt
+
+
+def test_foresight_reports_no_way_past_a_person_standing_on_the_goal() -> None:
+    crowd = TrajectoryCrowd([0], [(np.array([0.0, 60.0]), np.array([GOAL, GOAL]))])
+    plan = _plan(crowd, max_time=15.0)
+    assert not plan.found and plan.controls.shape == (0, 2)
+    result = run_episode(ReplayPlanner(plan, SIM.dt, ROBOT), CORRIDOR, ROBOT, crowd, START, GOAL, SIM)
+    assert result.outcome is Outcome.TIMEOUT  # the replay stays at rest: no contact, no goal
+
+
+def test_predicting_beam_planner_keeps_the_robot_limits_and_reaches_the_goal_alone() -> None:
+    planner = PredictingBeamPlanner(CORRIDOR, ROBOT, CrowdConfig(), SIM.dt, SIM.goal_tolerance, horizon=2.0, beam=50)
+    empty = TrajectoryCrowd([0], [(np.array([0.0, 1.0]), np.array([[20.0, 20.0], [20.0, 20.0]]))])
+    result = run_episode(planner, CORRIDOR, ROBOT, empty, START, GOAL, SIM)  # the simulator refuses commands off the limits
+    assert result.outcome is Outcome.REACHED and result.execution_time < 12.0
