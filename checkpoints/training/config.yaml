@@ -24,14 +24,15 @@ model:
   - - 32
   head_width: 32
   dropout: 0.0
-  in_features: 9
+  features: geodesic
+  in_features: null
   point_dim: 2
   num_classes: 2
 dataset: data/mixed
 name: cpu_short
-out_dir: runs/mixed
+out_dir: runs/geo
 seed: 0
-epochs: 12
+epochs: 14
 batch_size: 32
 optimizer:
   name: sgd
@@ -57,9 +58,9 @@ device: auto
 amp: true
 threads: 2
 workers: 2
-cache_dir: runs/mixed/prepared
+cache_dir: runs/geo/prepared
 progress: false
-init: checkpoints/namr_pointnet2.pt
-patience: 3
+init: null
+patience: 4
 resume: false
 overwrite: false
