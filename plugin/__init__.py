@@ -10,7 +10,7 @@ Front door::
 
     import plugin
     occ = plugin.OccupancyMap.from_ros_yaml("map.yaml")
-    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel("checkpoints/namr_pointnet2.onnx"), occ)
+    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel("checkpoints/namr_pointnet2_geodesic.onnx"), occ)
     planner = plugin.make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
     planner.reset(start_pose, goal_xy)
     result = planner.step(now, robot_pose, pedestrians)   # -> plugin.StepResult

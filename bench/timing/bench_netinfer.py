@@ -17,7 +17,9 @@ within ``label_radius`` of the A* path, as in the data set): the network still r
 paid) but BFS gets the region a perfect model would give, so the row is the cost of one netInfer of
 a trained model even when ``--model`` is untrained. Then ``NeuralHeuristic.infer`` (world frame;
 maps of other sizes are resampled to the network's input once, at construction) on ``--sizes`` px
-maps (random training maps scaled up), with one pass and with all passes (``--max-iter``).
+maps (random training maps scaled up), with one pass and with all passes (``--max-iter``), for
+random start/goal pairs and (``_fixed_goal``) for new starts toward one goal per map, as a planner
+re-infers toward its goal.
 
 Side by side with another version of the code (e.g. the commit before a speed-up)::
 
@@ -167,11 +169,13 @@ def _run_queries(
 
 
 def time_heuristic(
-    model: OnnxRegionModel, size: int, max_iter: int, maps: int, queries: int, seed: int
+    model: OnnxRegionModel, size: int, max_iter: int, maps: int, queries: int, seed: int, fixed_goal: bool = False
 ) -> dict[str, float]:
     """Medians (ms, wall and thread CPU) of ``NeuralHeuristic.infer`` on ``maps`` random training
     maps scaled to ``size`` px, ``queries`` random free start/goal pairs each (resampling to the
-    network's input happens once per map, at construction, and is not timed)."""
+    network's input happens once per map, at construction, and is not timed). ``fixed_goal``: one
+    goal per map and a new start per query, as a planner's re-inferences toward its goal (a
+    geodesic-feature model then reuses the goal's distance field)."""
     wall, cpu, passes, connected = [], [], [], []
     for m, (free, *_rest) in enumerate(draw_queries(maps, seed + 1000)):
         if size != free.shape[0]:
@@ -180,8 +184,10 @@ def time_heuristic(
         rng = np.random.default_rng([seed, m])
         cells = np.argwhere(free)[:, ::-1]
         with NeuralHeuristic(model, occ, max_iter=max_iter, seed=seed + m) as heuristic:
+            goal = cells[np.random.default_rng([seed, m, 1]).integers(len(cells))]  # own stream: the other queries stay
             for _ in range(queries):
                 a, b = cells[rng.integers(len(cells), size=2)]
+                b = goal if fixed_goal else b
                 c0 = time.thread_time()
                 t0 = time.perf_counter()
                 result = heuristic.infer(occ.grid_to_world(a.astype(float)), occ.grid_to_world(b.astype(float)))
@@ -209,9 +215,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     full = time_net_infer(model, queries[args.warmup :], args.max_iter, args.seed, f"max_iter={args.max_iter}")
     label = time_net_infer(model, queries[args.warmup :], 1, args.seed, "label region", label_region=True)
     heur = {
-        f"{size}px_max_iter={it}": time_heuristic(model, size, it, args.heuristic_maps, args.heuristic_queries, args.seed)
+        f"{size}px_max_iter={it}{'_fixed_goal' if fixed else ''}": time_heuristic(
+            model, size, it, args.heuristic_maps, args.heuristic_queries, args.seed, fixed
+        )
         for size in args.sizes
         for it in (1, args.max_iter)
+        for fixed in (False, True)
     }
     named = {"max_iter=1": one, f"max_iter={args.max_iter}": full, "max_iter=1, A* label region": label}
     return {

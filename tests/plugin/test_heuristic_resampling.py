@@ -175,3 +175,23 @@ def test_shipped_checkpoint_on_a_512_px_map(kind: str) -> None:
     assert res.region.shape[0] > 100
     check_result(m, res, a)
     h.close()
+
+
+GEODESIC = SHIPPED.with_name("namr_pointnet2_geodesic.onnx")
+
+
+@pytest.mark.skipif(not GEODESIC.is_file(), reason="no shipped geodesic checkpoint")
+@pytest.mark.parametrize("kind", ["rooms", "maze"])
+def test_geodesic_checkpoint_finds_the_doors_of_a_512_px_map(kind: str) -> None:
+    """The map-aware network (shortest-path features) connects rooms through their doors and a
+    snake-shaped maze corner to corner, where the straight-line features do not (model card)."""
+    free = {"rooms": rooms_map, "maze": maze_map}[kind](512, 512)
+    m = OccupancyMap(free, resolution=16.2 / 512)
+    model = OnnxRegionModel(GEODESIC)
+    assert model.feature_set == "geodesic"
+    a = m.grid_to_world(np.asarray(far_free(free, (0, 0)), float))
+    b = m.grid_to_world(np.asarray(far_free(free, (511, 511)), float))
+    with NeuralHeuristic(model, m, seed=0) as h:
+        res = h.infer(a, b)
+    assert res.connected, res.reason
+    check_result(m, res, a)
