@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from plugin.world.distance import clearance_map  # re-exported: datagen and model import it from here
-from plugin.world.geodesic import cost_to_go
+from plugin.world.geodesic import cost_to_go, cost_to_go_pair
 
 #: Bumped whenever the sampler or the paper feature layout changes; stored in datasets,
 #: checkpoints, ONNX. Feature sets (below) that only append columns keep it.
@@ -173,7 +173,8 @@ def geodesic_fields(
     on blocks of :data:`GEODESIC_CELL_PX` px (:func:`_coarse_passable`), in pixels of ``free``. A
     start or goal off that grid (beside a wall) is moved to the nearest passable block within 4.
     The goal's field is memoised (:func:`plugin.world.geodesic.cost_to_go`): computed once for all
-    inferences toward one goal; the start's is computed per call.
+    inferences toward one goal; the start's is computed per call, in the same search as the goal's
+    when that is not memoised yet (:func:`plugin.world.geodesic.cost_to_go_pair`).
 
     Args:
         free: ``(H, W)`` bool map.
@@ -190,11 +191,16 @@ def geodesic_fields(
         clearance = clearance_map(free)
     cell = GEODESIC_CELL_PX
     passable = _coarse_passable(clearance, cell)
-    fields = []
-    for (x, y), memo in ((start, False), (goal, True)):
-        seed = _seed_cell(passable, (int(round(x)) // cell, int(round(y)) // cell))
-        fields.append(np.full(passable.shape, np.inf) if seed is None else cost_to_go(passable, seed, memo) * cell)
-    from_start, to_goal = fields
+    seeds = [_seed_cell(passable, (int(round(x)) // cell, int(round(y)) // cell)) for x, y in (start, goal)]
+    if seeds[0] is not None and seeds[1] is not None:
+        pair = cost_to_go_pair(passable, seeds[0], seeds[1])  # one search for both unless the goal's is memoised
+        from_start, to_goal = pair[0] * cell, pair[1] * cell
+    else:
+        fields = [
+            np.full(passable.shape, np.inf) if seed is None else cost_to_go(passable, seed, memo) * cell
+            for seed, memo in zip(seeds, (False, True))
+        ]
+        from_start, to_goal = fields
     gx, gy = int(round(goal[0])) // cell, int(round(goal[1])) // cell
     return from_start, to_goal, float(from_start[gy, gx])
 

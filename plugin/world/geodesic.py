@@ -32,7 +32,7 @@ import numpy as np
 
 from plugin.world.occupancy import OccupancyMap
 
-__all__ = ["GoalDistance", "connected", "cost_to_go", "descend", "inflated_free", "nearest_cell"]
+__all__ = ["GoalDistance", "connected", "cost_to_go", "cost_to_go_pair", "descend", "inflated_free", "nearest_cell"]
 
 
 def inflated_free(occupancy_map: OccupancyMap, radius: float) -> np.ndarray:
@@ -199,7 +199,45 @@ _MOVE_BITS = np.unpackbits(np.arange(256, dtype=np.uint8)[:, None], axis=1, coun
 _STEP_OR_INF = np.ascontiguousarray(np.where(_MOVE_BITS, _STEPS, np.inf).T)
 
 
-def _search(passable: np.ndarray, goal: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+def cost_to_go_pair(passable: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """``(cost_to_go(passable, a, memo=False), cost_to_go(passable, b))`` at the cost of about one.
+
+    When ``b``'s field is not memoised, both come from one banded search over the grid laid out
+    twice side by side (a blocked column between the copies), seeded at ``a`` in the left copy and
+    ``b`` in the right: a round's numpy calls serve both fronts, and the rounds, not the cells,
+    dominate the search on small grids. The copies do not touch, and every cell's cost is the
+    minimum over its neighbours' final costs plus the step whatever the order of the rounds, so
+    each field is bit-identical to its own search (tested). ``b``'s field is then memoised.
+
+    Args:
+        passable: ``(H, W)`` bool.
+        a, b: ``(x, y)`` passable cells.
+
+    Returns:
+        Two read-only float64 ``(H, W)`` fields (pixels; inf where unreachable).
+    """
+    mask = np.ascontiguousarray(passable, dtype=bool)
+    key = ("cost", mask.shape, _digest(mask), (int(b[0]), int(b[1])))
+    hit = _cache_get(key)
+    if hit is not None:
+        return cost_to_go(mask, a, memo=False), hit[0]
+    h, w = mask.shape
+    twice = np.zeros((h, 2 * w + 1), dtype=bool)
+    twice[:, :w] = mask
+    twice[:, w + 1 :] = mask
+    padded = _search(twice, a, (int(b[0]) + w + 1, int(b[1])))[0]
+    padded.setflags(write=False)
+    from_a = padded[1:-1, 1 : w + 1]
+    own = np.full((h + 2, w + 2), np.inf)  # b's field in cost_to_go's padded layout, for the memo
+    own[1:-1, 1:-1] = padded[1:-1, w + 2 : -1]
+    own.setflags(write=False)
+    to_b = own[1:-1, 1:-1]
+    _cache_trim(_field_bytes(mask.shape))
+    _cost_cache[key] = (to_b, None)
+    return from_a, to_b
+
+
+def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """The banded Dijkstra: ``(field, bits)``, the padded ``(H + 2, W + 2)`` float64 cost-to-go
     (inf on the ring and wherever unreachable) and the flat ``(H + 2) * (W + 2)`` uint8
     :func:`_allowed_moves` of the padded grid (the relaxation sweeps start from its cells).
@@ -210,9 +248,9 @@ def _search(passable: np.ndarray, goal: tuple[int, int]) -> tuple[np.ndarray, np
     call over ~3000 rounds at 2000 x 2000); front-sized, so the width costs no memory.
     """
     h, w = passable.shape
-    gx, gy = int(goal[0]), int(goal[1])
-    if not (0 <= gx < w and 0 <= gy < h) or not passable[gy, gx]:
-        raise ValueError(f"goal cell {goal} is not passable")
+    for gx, gy in (goal, *more):
+        if not (0 <= int(gx) < w and 0 <= int(gy) < h) or not passable[int(gy), int(gx)]:
+            raise ValueError(f"goal cell {(gx, gy)} is not passable")
     padded = np.zeros((h + 2, w + 2), bool)
     padded[1:-1, 1:-1] = passable
     wp = w + 2
@@ -220,10 +258,10 @@ def _search(passable: np.ndarray, goal: tuple[int, int]) -> tuple[np.ndarray, np
     del padded
     dist = np.full(bits.size, np.inf)
     offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=np.intp)[:, None]
-    start = (gy + 1) * wp + gx + 1
-    dist[start] = 0.0
-    open_cells = np.array([start], dtype=np.intp)
-    open_cost = np.zeros(1)
+    seeds = np.unique(np.array([(int(gy) + 1) * wp + int(gx) + 1 for gx, gy in (goal, *more)], dtype=np.intp))
+    dist[seeds] = 0.0  # several sources: every cell's cost to the nearest of them
+    open_cells = seeds
+    open_cost = np.zeros(seeds.size)
     while open_cells.size:
         # every open cell below m + 1 is final (edges cost >= 1): settle the band, relax it
         band = open_cost < open_cost.min() + 1.0

@@ -149,6 +149,24 @@ def test_cost_to_go_bit_identical_on_a_bigger_cluttered_map() -> None:
         np.testing.assert_array_equal(cost_to_go(grid, goal), old_dijkstra(grid, goal))
 
 
+def test_cost_to_go_pair_is_two_heap_dijkstras_and_memoises_the_second() -> None:
+    pairs = 0
+    rng = np.random.default_rng(5)
+    for grid, a in _random_grids(120, 3):
+        ys, xs = np.nonzero(grid)
+        k = int(rng.integers(xs.size))
+        b = (int(xs[k]), int(ys[k]))
+        from_a, to_b = geodesic.cost_to_go_pair(grid, a, b)  # not memoised yet: one search for both
+        np.testing.assert_array_equal(from_a, old_dijkstra(grid, a))
+        np.testing.assert_array_equal(to_b, old_dijkstra(grid, b))
+        assert cost_to_go(grid, b) is to_b  # the memo now holds b's field
+        again_a, again_b = geodesic.cost_to_go_pair(grid, a, b)  # memoised: a's field alone
+        np.testing.assert_array_equal(again_a, from_a)
+        assert again_b is to_b
+        pairs += 1
+    assert pairs > 100
+
+
 def test_cost_to_go_rejects_a_blocked_goal_like_before() -> None:
     grid = np.ones((4, 5), bool)
     grid[1, 2] = False
