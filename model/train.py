@@ -208,7 +208,7 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
             small["maps"] = arrays["maps"]
             key = cache_key(dataset={k: info[k] for k in ("path", "num_samples", "seed")}, config=ds.config,
                             levels=config.index_levels(), split=split, count=int(count), rank=env.rank, world=env.world,
-                            **({"features": config.features} if config.features != "paper" else {}))
+                            features=config.features)
             cached = Path(cfg.cache_dir) / f"{split}-{key}-rank{env.rank}of{env.world}.npz" if cfg.cache_dir else None
             prepared = _read_cache(cached) if cached is not None else None
             if prepared is not None:

@@ -39,7 +39,7 @@ import json
 import math
 import time
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -58,25 +58,6 @@ from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel, propagate
 
 
-@dataclass(frozen=True)
-class ForesightPlan:
-    """A control sequence found with the crowd's true future.
-
-    Attributes:
-        found: True when a state within the goal tolerance was reached.
-        controls: ``(K, 2)`` ``(v, w)`` per cycle from t = 0 (m/s, rad/s).
-        reach_time: seconds to the goal along the plan (nan when not found).
-        layers: cycles searched.
-        search_s: wall time of the search.
-    """
-
-    found: bool
-    controls: np.ndarray
-    reach_time: float
-    layers: int
-    search_s: float
-
-
 def _rect_gaps(poses: np.ndarray, people: np.ndarray, half: tuple[float, float]) -> np.ndarray:
     """``(P, M)`` gap from each person's centre to each pose's rectangle footprint, m (0 inside)."""
     dx = people[None, :, 0] - poses[:, None, 0]
@@ -91,16 +72,50 @@ def _rect_gaps(poses: np.ndarray, people: np.ndarray, half: tuple[float, float])
 PeopleAt = Callable[[float], tuple[np.ndarray, np.ndarray]]
 
 
+def true_people(crowd: CrowdSource, clearance: float) -> PeopleAt:
+    """The crowd's true positions at ``t``, each to be kept ``clearance`` metres from the footprint."""
+
+    def people_at(t: float) -> tuple[np.ndarray, np.ndarray]:
+        centres = np.asarray(crowd.positions(t), dtype=np.float64).reshape(-1, 3)[:, 1:]
+        return centres, np.full(centres.shape[0], clearance)
+
+    return people_at
+
+
 @dataclass(frozen=True)
-class BeamResult:
-    """What :func:`beam_search` found: ``controls (K, 2)`` from ``t0`` to the goal (``found``) or to
-    the best state of the deepest layer that had one (``layers`` layers searched); ``reach_time``
-    is the goal's time (nan when not found)."""
+class BeamSettings:
+    """The beam's size: ``beam`` states kept per cycle, ``substeps`` contact checks per cycle,
+    at most ``per_place`` states per 0.3 m square, ``margin`` metres added to every clearance."""
+
+    beam: int = 1500
+    substeps: int = 4
+    per_place: int = 40
+    margin: float = 0.03
+
+
+#: The whole-trip search with the true future, and the cheaper one run every cycle.
+FORESIGHT = BeamSettings()
+RECEDING = BeamSettings(beam=200, substeps=2, per_place=10)
+
+
+@dataclass(frozen=True)
+class BeamPlan:
+    """What :func:`beam_search` found.
+
+    Attributes:
+        found: True when a state within the goal tolerance was reached.
+        controls: ``(K, 2)`` ``(v, w)`` per cycle from the search's start (m/s, rad/s), to the goal
+            when found, else to the best state of the deepest layer that had one.
+        reach_time: seconds at the goal (nan when not found).
+        layers: cycles searched.
+        search_s: wall time of the search.
+    """
 
     found: bool
     controls: np.ndarray
     reach_time: float
     layers: int
+    search_s: float = 0.0
 
 
 def beam_search(
@@ -114,18 +129,18 @@ def beam_search(
     layers: int,
     dt: float,
     people_at: PeopleAt,
-    beam: int = 1500,
-    substeps: int = 4,
-    per_place: int = 40,
-) -> BeamResult:
+    settings: BeamSettings = FORESIGHT,
+) -> BeamPlan:
     """The time-layered beam search of the module docstring, from ``state`` ``(x, y, theta, v, w)``
-    at ``t0`` for at most ``layers`` cycles of ``dt``."""
+    at ``t0`` for at most ``layers`` cycles of ``dt`` (``settings.margin`` is the caller's, in
+    ``people_at``'s clearances)."""
     goal = np.asarray(goal_xy, dtype=np.float64)
     half = (0.5 * robot.length, 0.5 * robot.width)
     states = np.asarray(state, dtype=np.float64).reshape(1, 5)
     parents: list[np.ndarray] = []
     controls: list[np.ndarray] = []
-    fractions = np.arange(1, substeps + 1) / substeps
+    tic = time.perf_counter()
+    fractions = np.arange(1, settings.substeps + 1) / settings.substeps
     for layer in range(layers):
         t_layer = t0 + layer * dt
         u = robot.control_set(states[:, 3], states[:, 4], dt)  # (S, C, 2)
@@ -146,9 +161,9 @@ def beam_search(
             k = int(np.argmin(at_goal))
             parents.append(np.array([k // n_controls]))
             controls.append(uu[k : k + 1])
-            return BeamResult(True, _backtrack(parents, controls), float(at_goal[k]), layer + 1)
+            return BeamPlan(True, _backtrack(parents, controls), float(at_goal[k]), layer + 1, time.perf_counter() - tic)
         if not alive.any():
-            return BeamResult(False, _backtrack(parents, controls), math.nan, layer)
+            return BeamPlan(False, _backtrack(parents, controls), math.nan, layer, time.perf_counter() - tic)
         end = propagate(pose0, uu, dt)
         keep = np.flatnonzero(alive)
         nxt = np.column_stack([end[keep], uu[keep]])
@@ -171,12 +186,12 @@ def beam_search(
         starts[1:] = (np.diff(sorted_place, axis=0) != 0).any(axis=1)
         group = np.cumsum(starts) - 1
         rank = np.arange(by_place.size) - np.flatnonzero(starts)[group]
-        best = best[by_place[rank < per_place]]
-        best = best[np.argsort(cost[best], kind="stable")[:beam]]  # best first
+        best = best[by_place[rank < settings.per_place]]
+        best = best[np.argsort(cost[best], kind="stable")[: settings.beam]]  # best first
         parents.append(keep[best] // n_controls)
         controls.append(uu[keep[best]])
         states = nxt[best]
-    return BeamResult(False, _backtrack(parents, controls), math.nan, layers)
+    return BeamPlan(False, _backtrack(parents, controls), math.nan, layers, time.perf_counter() - tic)
 
 
 def foresight_plan(
@@ -190,40 +205,35 @@ def foresight_plan(
     goal_tolerance: float,
     max_time: float,
     pedestrian_radius: float,
-    beam: int = 1500,
-    substeps: int = 4,
-    margin: float = 0.03,
-    per_place: int = 40,
-) -> ForesightPlan:
-    """Beam search of the robot's controls against the crowd's true positions (module docstring).
+    settings: BeamSettings = FORESIGHT,
+) -> BeamPlan:
+    """Beam search of the robot's controls against the crowd's true positions (module docstring),
+    from ``start_pose`` at rest for the whole trip; ``controls`` is empty when no way was found.
 
     Args:
         occupancy_map: the static map.
         robot: limits and footprint.
         crowd: a crowd that does not react to the robot (``positions(t) -> (M, 3) [id, x, y]``).
-        start_pose: ``(3,)`` metres, radians; the robot starts at rest.
+        start_pose: ``(3,)`` metres, radians.
         goal_xy: ``(2,)`` metres.
         dt: cycle, s. goal_tolerance: m. max_time: s.
         pedestrian_radius: m (the simulator's).
-        beam: states kept per cycle. substeps: contact checks per cycle. margin: extra gap, m.
-        per_place: states kept per 0.3 m square.
+        settings: the beam's size and margin.
     """
     tic = time.perf_counter()
     start = np.asarray(start_pose, dtype=np.float64)
     field = GoalDistance(occupancy_map, robot.radius, np.asarray(goal_xy, float), start[:2], robot.radius)
-
-    def truth(t: float) -> tuple[np.ndarray, np.ndarray]:
-        centres = np.asarray(crowd.positions(t), dtype=np.float64).reshape(-1, 3)[:, 1:]
-        return centres, np.full(centres.shape[0], pedestrian_radius + margin)
-
-    found = beam_search(
+    plan = beam_search(
         occupancy_map, robot, field, goal_xy, goal_tolerance, np.array([*start, 0.0, 0.0]), 0.0,
-        int(math.ceil(max_time / dt)), dt, truth, beam, substeps, per_place,
+        int(math.ceil(max_time / dt)), dt, true_people(crowd, pedestrian_radius + settings.margin), settings,
     )
-    return ForesightPlan(
-        found.found, found.controls if found.found else np.zeros((0, 2)), found.reach_time, found.layers,
-        time.perf_counter() - tic,
-    )
+    return replace(plan, controls=plan.controls if plan.found else np.zeros((0, 2)), search_s=time.perf_counter() - tic)
+
+
+def _brake(last: np.ndarray, robot: RobotModel, dt: float) -> np.ndarray:
+    """``(v, w)`` one cycle of braking from ``last`` toward rest within the acceleration limits."""
+    v, w = float(last[0]), float(last[1])
+    return np.array([max(0.0, v - robot.a_max * dt), float(np.clip(0.0, w - robot.alpha_max * dt, w + robot.alpha_max * dt))])
 
 
 class PredictingBeamPlanner:
@@ -232,19 +242,19 @@ class PredictingBeamPlanner:
     searches ``horizon`` seconds ahead against the predicted means with a clearance that grows
     with the prediction's sigma (``pedestrian_radius + margin + sigma_scale * (sigma - sigma0)``),
     and executes the first control toward the best state (the goal, else the lowest cost-to-go at
-    the horizon, else the deepest survivor). A diagnostic of what the search gives without
-    foresight, not one of the plugin's planners."""
+    the horizon, else the deepest survivor). With ``truth`` it searches against that crowd's true
+    future instead (receding horizon). A diagnostic of what the search gives without foresight,
+    not one of the plugin's planners."""
 
     def __init__(
         self, occupancy_map: OccupancyMap, robot: RobotModel, crowd_config: CrowdConfig, dt: float, goal_tolerance: float,
-        horizon: float = 3.0, beam: int = 200, substeps: int = 2, margin: float = 0.03, sigma_scale: float = 1.0,
-        per_place: int = 10, truth: CrowdSource | None = None,
+        horizon: float = 3.0, settings: BeamSettings = RECEDING, sigma_scale: float = 1.0, truth: CrowdSource | None = None,
     ) -> None:
-        self.truth = truth  # given: search against the crowd's true future instead (receding horizon)
         self.map, self.robot, self.dt, self.goal_tolerance = occupancy_map, robot, dt, goal_tolerance
-        self.crowd_config = crowd_config
+        self.crowd_config, self.settings, self.sigma_scale = crowd_config, settings, sigma_scale
         self.layers = max(1, int(round(horizon / dt)))
-        self.beam, self.substeps, self.margin, self.sigma_scale, self.per_place = beam, substeps, margin, sigma_scale, per_place
+        base = crowd_config.pedestrian_radius + settings.margin
+        self.truth = None if truth is None else true_people(truth, base)
         self.tracker = CrowdTracker(crowd_config, occupancy_map)
         self._last = np.zeros(2)
         self.field: GoalDistance | None = None
@@ -258,54 +268,53 @@ class PredictingBeamPlanner:
         self.field = GoalDistance(self.map, self.robot.radius, self.goal, np.asarray(start_pose, float)[:2], self.robot.radius)
         return Status.RUNNING
 
-    def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
-        tic = time.perf_counter()
-        assert self.field is not None
-        self.tracker.update(now, pedestrians)
-        grid = now + np.arange(1, self.layers * self.substeps + 1) * (self.dt / self.substeps)
+    def _predicted(self, now: float) -> PeopleAt:
+        """The tracker's prediction from ``now`` as a :data:`PeopleAt` (looked up per substep)."""
+        step = self.dt / self.settings.substeps
+        grid = now + np.arange(1, self.layers * self.settings.substeps + 1) * step
         if len(self.tracker):
             means, sigmas = self.tracker.predict(grid)
         else:
             means, sigmas = np.zeros((0, grid.size, 2)), np.zeros((0, grid.size))
-        base = self.crowd_config.pedestrian_radius + self.margin
-        sigma0 = self.crowd_config.sigma0
+        base = self.crowd_config.pedestrian_radius + self.settings.margin
+        grow = self.sigma_scale * np.maximum(sigmas - self.crowd_config.sigma0, 0.0)
 
-        def predicted(t: float) -> tuple[np.ndarray, np.ndarray]:
-            if self.truth is not None:
-                centres = np.asarray(self.truth.positions(t), dtype=np.float64).reshape(-1, 3)[:, 1:]
-                return centres, np.full(centres.shape[0], base)
-            k = min(grid.size - 1, max(0, int(round((t - now) / (self.dt / self.substeps))) - 1))
-            return means[:, k], base + self.sigma_scale * np.maximum(sigmas[:, k] - sigma0, 0.0)
+        def people_at(t: float) -> tuple[np.ndarray, np.ndarray]:
+            k = min(grid.size - 1, max(0, int(round((t - now) / step)) - 1))
+            return means[:, k], base + grow[:, k]
 
+        return people_at
+
+    def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
+        tic = time.perf_counter()
+        assert self.field is not None
+        self.tracker.update(now, pedestrians)
         state = np.array([*np.asarray(robot_pose, float), *self._last])
-        found = beam_search(
+        plan = beam_search(
             self.map, self.robot, self.field, self.goal, self.goal_tolerance, state, now, self.layers, self.dt,
-            predicted, self.beam, self.substeps, self.per_place,
+            self.truth or self._predicted(now), self.settings,
         )
-        if found.controls.shape[0]:
-            u = found.controls[0]
-        else:  # nothing survives even one cycle: brake within the limits
-            u = np.array([max(0.0, self._last[0] - self.robot.a_max * self.dt), 0.0])
-            u[1] = float(np.clip(0.0, self._last[1] - self.robot.alpha_max * self.dt, self._last[1] + self.robot.alpha_max * self.dt))
+        # nothing survives even one cycle: brake
+        u = plan.controls[0] if plan.controls.shape[0] else _brake(self._last, self.robot, self.dt)
         self._last = np.asarray(u, dtype=np.float64)
         self.compute.append(time.perf_counter() - tic)
         return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
 
 
 def _backtrack(parents: list[np.ndarray], controls: list[np.ndarray]) -> np.ndarray:
-    """Controls from t = 0 to the last layer's state 0 along the parent pointers."""
+    """Controls from the first layer to the last layer's state 0 along the parent pointers; ``(0, 2)`` for none."""
     out = []
     k = 0
     for layer in range(len(parents) - 1, -1, -1):
         out.append(controls[layer][k])
         k = int(parents[layer][k])
-    return np.array(out[::-1])
+    return np.array(out[::-1]).reshape(-1, 2)
 
 
 class ReplayPlanner:
-    """Replays a :class:`ForesightPlan` cycle by cycle, then brakes (the simulator's planner contract)."""
+    """Replays a :class:`BeamPlan` cycle by cycle, then brakes (the simulator's planner contract)."""
 
-    def __init__(self, plan: ForesightPlan, dt: float, robot: RobotModel) -> None:
+    def __init__(self, plan: BeamPlan, dt: float, robot: RobotModel) -> None:
         self.plan, self.dt, self.robot = plan, dt, robot
         self._last = np.zeros(2)
 
@@ -315,10 +324,7 @@ class ReplayPlanner:
 
     def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
         k = int(round(now / self.dt))
-        if k < self.plan.controls.shape[0]:
-            u = self.plan.controls[k]
-        else:  # past the plan: brake within the limits
-            u = np.array([max(0.0, self._last[0] - self.robot.a_max * self.dt), 0.0])
+        u = self.plan.controls[k] if k < self.plan.controls.shape[0] else _brake(self._last, self.robot, self.dt)
         self._last = np.asarray(u, dtype=np.float64)
         return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
 
@@ -333,16 +339,14 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
     if args.mode == "foresight":
         plan = foresight_plan(
             sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, dt=sim.dt, goal_tolerance=sim.goal_tolerance,
-            max_time=sim.max_time, pedestrian_radius=sim.pedestrian_radius, beam=args.beam, substeps=args.substeps,
-            margin=args.margin, per_place=args.per_place,
+            max_time=sim.max_time, pedestrian_radius=sim.pedestrian_radius, settings=args.settings,
         )
         planner: Any = ReplayPlanner(plan, sim.dt, factory.robot)
         extra = {"found": plan.found, "plan_time_s": plan.reach_time, "layers": plan.layers, "search_s": round(plan.search_s, 2)}
     else:
         planner = PredictingBeamPlanner(
             sc.map, factory.robot, factory.crowd_config, sim.dt, sim.goal_tolerance, horizon=args.horizon,
-            beam=args.beam, substeps=args.substeps, margin=args.margin, sigma_scale=args.sigma_scale,
-            per_place=args.per_place, truth=crowd if args.mode == "receding-truth" else None,
+            settings=args.settings, sigma_scale=args.sigma_scale, truth=crowd if args.mode == "receding-truth" else None,
         )
     result = run_episode(planner, sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, sim)
     if args.mode != "foresight":
@@ -365,17 +369,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth"), default="foresight")
     parser.add_argument("--beam", type=int, default=None, help="states per cycle (foresight 1500, predicting 200)")
     parser.add_argument("--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)")
-    parser.add_argument("--margin", type=float, default=0.03)
+    parser.add_argument("--margin", type=float, default=None, help="extra clearance to people, m (0.03)")
     parser.add_argument("--per-place", type=int, default=None, help="states per 0.3 m square (foresight 40, predicting 10)")
     parser.add_argument("--horizon", type=float, default=3.0, help="predicting: look-ahead, s")
     parser.add_argument("--sigma-scale", type=float, default=1.0, help="predicting: clearance grows by this x (sigma - sigma0)")
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per run here")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/bench.yaml (key=value)")
     args = parser.parse_args(argv)
-    defaults = {"foresight": (1500, 4, 40), "predicting": (200, 2, 10), "receding-truth": (200, 2, 10)}[args.mode]
-    args.beam = defaults[0] if args.beam is None else args.beam
-    args.substeps = defaults[1] if args.substeps is None else args.substeps
-    args.per_place = defaults[2] if args.per_place is None else args.per_place
+    default = FORESIGHT if args.mode == "foresight" else RECEDING
+    given = {"beam": args.beam, "substeps": args.substeps, "per_place": args.per_place, "margin": args.margin}
+    args.settings = replace(default, **{k: v for k, v in given.items() if v is not None})
     with initialize_config_dir(str(Path(__file__).resolve().parents[2] / "conf"), version_base="1.3"):
         composed = compose("bench", overrides=list(args.overrides))
     container = OmegaConf.to_container(composed, resolve=True)

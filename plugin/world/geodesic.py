@@ -121,6 +121,11 @@ def _field_bytes(shape: tuple[int, ...]) -> int:
     return 8 * (shape[0] + 2) * (shape[1] + 2)
 
 
+def _cost_key(mask: np.ndarray, goal: tuple[int, int]) -> tuple[object, ...]:
+    """The memo key of :func:`cost_to_go`'s field of ``mask`` (contiguous bool) toward ``goal``."""
+    return ("cost", mask.shape, _digest(mask), (int(goal[0]), int(goal[1])))
+
+
 def cost_to_go(passable: np.ndarray, goal: tuple[int, int], memo: bool = True) -> np.ndarray:
     """Octile shortest-path cost (pixels) from every cell to ``goal``; inf where unreachable.
 
@@ -139,7 +144,7 @@ def cost_to_go(passable: np.ndarray, goal: tuple[int, int], memo: bool = True) -
         padded = _dijkstra_padded(mask, goal)
         padded.setflags(write=False)
         return padded[1:-1, 1:-1]
-    key = ("cost", mask.shape, _digest(mask), (int(goal[0]), int(goal[1])))
+    key = _cost_key(mask, goal)
     hit = _cache_get(key)
     if hit is None:
         _cache_trim(_field_bytes(mask.shape))
@@ -217,7 +222,7 @@ def cost_to_go_pair(passable: np.ndarray, a: tuple[int, int], b: tuple[int, int]
         Two read-only float64 ``(H, W)`` fields (pixels; inf where unreachable).
     """
     mask = np.ascontiguousarray(passable, dtype=bool)
-    key = ("cost", mask.shape, _digest(mask), (int(b[0]), int(b[1])))
+    key = _cost_key(mask, b)
     hit = _cache_get(key)
     if hit is not None:
         return cost_to_go(mask, a, memo=False), hit[0]

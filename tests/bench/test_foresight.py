@@ -6,7 +6,7 @@ import numpy as np
 
 from bench.recorded import TrajectoryCrowd
 from bench.sim import Outcome, SimConfig, run_episode
-from bench.timing.foresight import PredictingBeamPlanner, ReplayPlanner, foresight_plan
+from bench.timing.foresight import BeamSettings, PredictingBeamPlanner, ReplayPlanner, foresight_plan
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel
@@ -21,7 +21,7 @@ START, GOAL = np.array([0.6, 1.05, 0.0]), np.array([9.4, 1.05])
 def _plan(crowd: TrajectoryCrowd, max_time: float = 30.0):
     return foresight_plan(
         CORRIDOR, ROBOT, crowd, START, GOAL, dt=SIM.dt, goal_tolerance=SIM.goal_tolerance, max_time=max_time,
-        pedestrian_radius=SIM.pedestrian_radius, beam=300, per_place=20,
+        pedestrian_radius=SIM.pedestrian_radius, settings=BeamSettings(beam=300, per_place=20),
     )
 
 
@@ -44,7 +44,9 @@ def test_foresight_reports_no_way_past_a_person_standing_on_the_goal() -> None:
 
 
 def test_predicting_beam_planner_keeps_the_robot_limits_and_reaches_the_goal_alone() -> None:
-    planner = PredictingBeamPlanner(CORRIDOR, ROBOT, CrowdConfig(), SIM.dt, SIM.goal_tolerance, horizon=2.0, beam=50)
+    planner = PredictingBeamPlanner(
+        CORRIDOR, ROBOT, CrowdConfig(), SIM.dt, SIM.goal_tolerance, horizon=2.0, settings=BeamSettings(beam=50, substeps=2, per_place=10)
+    )
     empty = TrajectoryCrowd([0], [(np.array([0.0, 1.0]), np.array([[20.0, 20.0], [20.0, 20.0]]))])
     result = run_episode(planner, CORRIDOR, ROBOT, empty, START, GOAL, SIM)  # the simulator refuses commands off the limits
     assert result.outcome is Outcome.REACHED and result.execution_time < 12.0
