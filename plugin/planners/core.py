@@ -43,7 +43,7 @@ from plugin.planners.tree import TimeTree
 from plugin.planners.validity import MotionChecker
 from plugin.guidance.samplers import GoalBiasSampler, UniformSampler
 from plugin.world.crowd import CrowdConfig, CrowdTracker, check_pedestrians
-from plugin.world.geodesic import GoalDistance, connected
+from plugin.world.geodesic import GoalDistance, passage_radius
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.risk import RiskConfig, RiskModel
 from plugin.world.robot import RobotModel, wrap_angle
@@ -111,6 +111,9 @@ class TreePlanner(TreeGrowth):
         self._sigmas = np.ones((0, config.horizon_steps + 1))
         self._goal_node = -1
         self._goal_distance: GoalDistance | None = None
+        #: clearance (m) the narrowest passage from start to goal leaves, capped at the braking
+        #: clearance and the start's own; None before a RUNNING reset
+        self.passage_clearance: float | None = None
         self._control_cache: dict[tuple[float, float], np.ndarray] = {}
         self._candidates = CandidateStore()
 
@@ -134,7 +137,10 @@ class TreePlanner(TreeGrowth):
         Returns ``RUNNING`` when planning can start, else ``INVALID_START`` (robot disc off the map
         or overlapping an obstacle), ``INVALID_GOAL`` (goal disc off the map or in an obstacle) or
         ``GOAL_UNREACHABLE`` (start and goal in different connected components of the free map
-        inflated by the robot radius). Every later :meth:`step` repeats a non-RUNNING status.
+        inflated by the clearance the tree's nodes need, robot radius + ``clearance_margin``: a
+        door narrower than that is closed to this robot). A passage narrower than the braking
+        clearance lowers it for this problem (``MotionChecker.fit_passage``; ``passage_clearance``
+        says how far). Every later :meth:`step` repeats a non-RUNNING status.
 
         Raises:
             ValueError: a non-finite or wrongly shaped ``start_pose`` / ``goal_xy`` (nothing changed).
@@ -147,6 +153,7 @@ class TreePlanner(TreeGrowth):
         self._last_now = None
         self._last_command = np.zeros(2)
         self._goal_node = -1
+        self.passage_clearance = None
         self.crowd.reset()
         self.traffic.reset()
         self.forest, self.guide = None, None
@@ -157,10 +164,12 @@ class TreePlanner(TreeGrowth):
             self.status = Status.INVALID_START
         elif not bool(self.map.is_free_m(goal, r)):
             self.status = Status.INVALID_GOAL
-        elif not connected(self.map, r, start[:2], goal):
+        elif (passage := self._passage(start[:2], goal)) is None:
             self.status = Status.GOAL_UNREACHABLE
         else:
             self.status = Status.RUNNING
+            self.checker.fit_passage(passage)
+            self.passage_clearance = passage
             if self.config.selection == "geodesic":
                 # nodes need the braking clearance (P_static <= threshold) on the conservative field
                 need = self.checker.braking_clearance + self.map.resolution / math.sqrt(2.0)
@@ -169,6 +178,18 @@ class TreePlanner(TreeGrowth):
                 self._goal_distance = None
             self._setup_parts(start[:2])
         return self.status
+
+    def _passage(self, start_xy: np.ndarray, goal: np.ndarray) -> float | None:
+        """The clearance (conservative field, m) the narrowest passage from ``start_xy`` to
+        ``goal`` leaves, capped at the default braking clearance and at the start's own clearance
+        (a robot parked near a wall must be able to leave it); None when even the hard clearance
+        (robot radius + ``clearance_margin``) does not connect them: no tree could."""
+        half = self.map.resolution / math.sqrt(2.0)
+        chk = self.checker
+        found = passage_radius(self.map, chk.clearance + half, chk.default_braking_clearance + half, start_xy, goal)
+        if found is None:
+            return None
+        return min(found - half, float(chk.clearance_at(start_xy[None, :])[0]))
 
     @property
     def _uniform(self) -> UniformSampler:

@@ -5,7 +5,10 @@ when a pose along its arc comes closer to an obstacle than the robot radius + ma
 straight ahead at ``a_max`` from its end would leave the braking clearance (``braking_check``),
 when its ``P_static`` exceeds ``max(risk_threshold, parent's P_static)`` or its eq.-3
 ``P_collision`` at its timestamp exceeds ``max(people_risk_threshold, parent's P_static)``
-(:meth:`MotionChecker.risk_ok`), and, among people:
+(:meth:`MotionChecker.risk_ok`; where the only way from start to goal is narrower than the
+braking clearance, a door, ``reset`` lowers the braking clearance and ``risk_threshold`` to what
+that passage leaves, for that problem only, :meth:`MotionChecker.fit_passage`; the hard clearance,
+robot radius + ``clearance_margin``, never changes), and, among people:
 
 * **passive safety** (``rest_check: hard``): the robot must be able to come to rest from every node it
   may commit to before it replans (depth <= ``rest_steps``) before a predicted contact: the
@@ -41,7 +44,7 @@ import numpy as np
 
 from plugin.planners.config import RiskRRTConfig
 from plugin.world.occupancy import OccupancyMap
-from plugin.world.risk import RiskModel
+from plugin.world.risk import RiskModel, static_risk
 from plugin.world.robot import RobotModel, wrap_angle
 
 __all__ = ["MotionChecker", "MotionTable", "Motions"]
@@ -150,7 +153,10 @@ class MotionChecker:
     Attributes:
         clearance: robot radius + ``clearance_margin``: every arc pose keeps at least this, m.
         braking_clearance: the clearance at which ``P_static`` equals ``risk_threshold`` (at
-            least :attr:`clearance`): braking must end beyond it, m.
+            least :attr:`clearance`): braking must end beyond it, m. Lowered for one problem by
+            :meth:`fit_passage` when a passage the robot must use is narrower.
+        static_threshold: ``P_static`` allowance of a node (``risk_threshold``, or that of the
+            narrowest passage after :meth:`fit_passage`).
         motions: the memoised arc geometry of the control sets (:class:`MotionTable`).
     """
 
@@ -160,7 +166,9 @@ class MotionChecker:
         self.risk = risk
         self.clearance = robot.radius + config.clearance_margin
         decay = risk.config.static_decay
-        self.braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
+        self.default_braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
+        self.braking_clearance = self.default_braking_clearance
+        self.static_threshold = config.risk_threshold
         self._h, self._w = occupancy_map.shape
         self._ox, self._oy = occupancy_map.origin
         self._inv_res = 1.0 / occupancy_map.resolution
@@ -177,6 +185,21 @@ class MotionChecker:
         self._crowd: tuple[np.ndarray, ...] | None = None
 
     # ------------------------------------------------------------ static map
+    def fit_passage(self, passage: float) -> None:
+        """Set the static limits for one problem whose narrowest passage leaves ``passage`` metres
+        of (conservative) clearance: braking may end at ``min(default braking clearance,
+        passage)`` and nodes may carry the ``P_static`` of that clearance, never below
+        :attr:`clearance` (the hard limit, unchanged). ``passage`` >= the default braking
+        clearance restores the defaults (what an open map gets)."""
+        self.braking_clearance = max(self.clearance, min(self.default_braking_clearance, float(passage)))
+        if self.braking_clearance >= self.default_braking_clearance:
+            self.static_threshold = self.config.risk_threshold
+        else:
+            # wherever the conservative clearance is >= braking_clearance, the bilinear distance
+            # P_static reads is too, so its P_static is at most this
+            at = static_risk(np.array(self.braking_clearance), self.robot.radius, self.risk.config.static_decay)
+            self.static_threshold = max(self.config.risk_threshold, float(at))
+
     def clearance_at(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
 
@@ -308,8 +331,8 @@ class MotionChecker:
     def risk_ok(self, risk: np.ndarray, p_static: np.ndarray, parent_static: np.ndarray) -> np.ndarray:
         """Whether nodes with ``P_collision`` ``risk`` and ``P_static`` ``p_static`` (broadcast with
         their parents' ``parent_static``) are within the thresholds (module docstring)."""
-        cfg = self.config
-        return (p_static <= np.maximum(cfg.risk_threshold, parent_static)) & (risk <= np.maximum(cfg.people_risk_threshold, parent_static))
+        people = max(self.config.people_risk_threshold, self.static_threshold)
+        return (p_static <= np.maximum(self.static_threshold, parent_static)) & (risk <= np.maximum(people, parent_static))
 
     def rest_risk(self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
         """``(K,)`` the largest pedestrian risk (eq. 4) on the braking stop of K nodes: poses

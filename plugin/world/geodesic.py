@@ -73,6 +73,28 @@ def connected(occupancy_map: OccupancyMap, radius: float, a: np.ndarray, b: np.n
     return bool(image[cb[1], cb[0]] == 2)
 
 
+def passage_radius(occupancy_map: OccupancyMap, lo: float, hi: float, a: np.ndarray, b: np.ndarray, tolerance: float = 1e-3) -> float | None:
+    """The widest inflation in ``[lo, hi]`` metres at which ``a`` and ``b`` (``(2,)`` metres) are
+    still :func:`connected`: the clearance the narrowest passage between them leaves (to within
+    ``tolerance``, rounded down); ``hi`` when they connect at ``hi``, None when not even at ``lo``.
+
+    One flood fill when they connect at ``hi`` (an open map), a bisection of
+    ``log2((hi - lo) / tolerance)`` more otherwise.
+    """
+    if connected(occupancy_map, hi, a, b):
+        return float(hi)
+    if not connected(occupancy_map, lo, a, b):
+        return None
+    lo, hi = float(lo), float(hi)
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        if connected(occupancy_map, mid, a, b):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 _SQRT2 = float(np.sqrt(2.0))
 _MOVES = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy]
 _STEPS = np.array([_SQRT2 if dx and dy else 1.0 for dx, dy in _MOVES])
