@@ -5,7 +5,7 @@
 
 For map ``k`` of each family (``datagen.families.draw_map`` at 300 px, 0.054 m/px, seed
 ``k + 10``) the start is the most open cell of the left fifth of the map and the goal that of the
-right fifth (start heading 0). Each planner runs one static episode
+right fifth (start heading 0). Each planner (for a robot of the given square footprint) runs one static episode
 (:func:`bench.sim.run_episode`, the benchmark's simulator; NMR/NAMR-RRT with the shipped
 geodesic network) and the outcome, time and length are printed per map, then counted per family
 and planner. ``goal_unreachable`` is a ``reset`` status: the robot's disc does not fit through the
@@ -53,7 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--maps", type=int, default=8, help="maps per family (k = 0 .. maps - 1)")
     parser.add_argument("--planners", nargs="+", default=["risk_rrt", "namr_rrt"])
     parser.add_argument("--max-time", type=float, default=240.0, help="simulated time limit, s")
+    parser.add_argument("--robot-size", type=float, default=0.45, help="side of the robot's square footprint, m (default 0.45)")
     args = parser.parse_args(argv)
+    robot = plugin.RobotModel(length=args.robot_size, width=args.robot_size)
     counts: Counter[tuple[str, str, str]] = Counter()
     print("| family | map | planner | outcome | time (s) | length (m) | wall clock (s) |")
     print("|---|---|---|---|---|---|---|")
@@ -64,9 +66,9 @@ def main(argv: list[str] | None = None) -> int:
                 heuristic = None
                 if name in ("nmr_rrt", "namr_rrt"):
                     heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(str(MODEL)), occ, deterministic=True)
-                planner = plugin.make_planner(name, occ, heuristic=heuristic, rng=k)
+                planner = plugin.make_planner(name, occ, robot=robot, heuristic=heuristic, rng=k)
                 t0 = time.perf_counter()
-                res = run_episode(planner, occ, plugin.RobotModel(), TrajectoryCrowd([], []), start, goal, SimConfig(max_time=args.max_time))
+                res = run_episode(planner, occ, robot, TrajectoryCrowd([], []), start, goal, SimConfig(max_time=args.max_time))
                 if heuristic is not None:
                     heuristic.close()
                 outcome = res.outcome.value
