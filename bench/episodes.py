@@ -14,7 +14,7 @@ import time
 import zlib
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -300,8 +300,12 @@ class EpisodeFactory:
         return f"onnx:{self.cfg.heuristic.model_path}"
 
     # ------------------------------------------------------------------ runs
-    def run(self, job: Job, on_cycle: Any = None) -> tuple[EpisodeResult, dict[str, Any]]:
-        """Run one episode; returns the result and the extra record fields (seeds, heuristic stats)."""
+    def run(self, job: Job, on_cycle: Any = None, prepare: Callable[[Any, CrowdSource], None] | None = None) -> tuple[EpisodeResult, dict[str, Any]]:
+        """Run one episode; returns the result and the extra record fields (seeds, heuristic stats).
+
+        ``prepare(planner, crowd)``, when given, is called with the fresh planner and the run's
+        crowd before the episode starts (diagnostics, e.g. ``bench.timing.foresight``'s oracle
+        predictor)."""
         sc = self.scenario(job.map, job.size, job.run)
         tic = time.perf_counter()
         crowd = self.crowd(job)
@@ -318,6 +322,8 @@ class EpisodeFactory:
                 rng=np.random.default_rng(self.planner_seed(job)),
                 crowd_config=self.crowd_config,
             )
+            if prepare is not None:
+                prepare(planner, crowd)
             tic = time.perf_counter()
             result = run_episode(planner, sc.map, self.robot, crowd, sc.start_pose, sc.goal_xy, sim_cfg, on_cycle)
             wall = time.perf_counter() - tic

@@ -28,6 +28,11 @@ goal (``plugin.world.geodesic.GoalDistance``); the best ``--beam`` go on. The fi
 the goal tolerance ends the search. A beam is not complete: a run it fails might still be
 solvable, which is why the figure is a bound from below.
 
+``--mode tree-truth`` asks the same of the plugin's own planners (``--planner``, default
+``namr_rrt``): the planner runs exactly as in the sweep, but its tracker's prediction is replaced
+by the crowd's true future with a constant ``--sigma`` (:class:`OracleTracker`), which separates
+what the prediction costs from what the tree search costs.
+
 Prints one JSON line per run (found, simulator outcome, time, length, search time) and a table of
 successes per map and crowd.
 """
@@ -80,6 +85,29 @@ def true_people(crowd: CrowdSource, clearance: float) -> PeopleAt:
         return centres, np.full(centres.shape[0], clearance)
 
     return people_at
+
+
+class OracleTracker(CrowdTracker):
+    """The planners' tracker, but its :meth:`predict` returns the crowd's true future positions
+    (the last sighting for anyone no longer present) with a constant ``sigma``: a diagnostic of
+    what the tree planners do with a perfect prediction (never available to a real planner)."""
+
+    def __init__(self, config: CrowdConfig, occupancy_map: OccupancyMap, truth: CrowdSource, sigma: float) -> None:
+        super().__init__(config, occupancy_map)
+        self.truth, self.sigma = truth, float(sigma)
+
+    def predict(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ts = np.asarray(times, dtype=np.float64)
+        ids = self.ids
+        means = np.repeat(self.positions[:, None, :], ts.size, axis=1)
+        for j, t in enumerate(ts):
+            now = np.asarray(self.truth.positions(float(t)), dtype=np.float64).reshape(-1, 3)
+            rows = {int(pid): k for k, pid in enumerate(now[:, 0])}
+            for i, pid in enumerate(ids):
+                k = rows.get(int(pid))
+                if k is not None:
+                    means[i, j] = now[k, 1:]
+        return means, np.full((ids.size, ts.size), self.sigma)
 
 
 @dataclass(frozen=True)
@@ -336,6 +364,18 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
     crowd = factory.crowd(job)
     sim = factory.sim_config(job.planner)
     extra: dict[str, Any] = {}
+    if args.mode == "tree-truth":
+        def oracle(planner: Any, truth: CrowdSource) -> None:
+            planner.crowd = OracleTracker(factory.crowd_config, sc.map, truth, args.sigma)
+
+        result, _ = factory.run(job, prepare=oracle)
+        summary = result.summary()
+        return {
+            "map": job.map, "size": job.size, "crowd": job.crowd, "run": job.run, "mode": args.mode, "planner": args.planner,
+            "outcome": result.outcome.value, "success": result.success, "execution_time_s": round(result.execution_time, 3),
+            "trajectory_length_m": round(result.trajectory_length, 3), "contact_robot_moving": summary.get("contact_robot_moving"),
+            "found": result.success, "message": result.message,
+        }
     if args.mode == "foresight":
         plan = foresight_plan(
             sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, dt=sim.dt, goal_tolerance=sim.goal_tolerance,
@@ -366,7 +406,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--crowds", nargs="+", default=["dynamic1", "dynamic2", "dynamic3"])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--first-run", type=int, default=0)
-    parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth"), default="foresight")
+    parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth", "tree-truth"), default="foresight")
+    parser.add_argument("--planner", default="namr_rrt", help="tree-truth: the plugin planner given the true future")
+    parser.add_argument("--sigma", type=float, default=0.1, help="tree-truth: the oracle prediction's sigma, m")
     parser.add_argument("--beam", type=int, default=None, help="states per cycle (foresight 1500, predicting 200)")
     parser.add_argument("--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)")
     parser.add_argument("--margin", type=float, default=None, help="extra clearance to people, m (0.03)")
@@ -384,10 +426,10 @@ def main(argv: list[str] | None = None) -> int:
     container = OmegaConf.to_container(composed, resolve=True)
     assert isinstance(container, dict)
     values = {str(k): v for k, v in container.items()}
-    values.update(planners=["risk_rrt"], maps=args.maps, crowds=args.crowds)
+    values.update(planners=[args.planner if args.mode == "tree-truth" else "risk_rrt"], maps=args.maps, crowds=args.crowds)
     cfg = bench_config_from_mapping(values)
     factory = EpisodeFactory(cfg)
-    jobs = [Job(m, 300, c, r, "risk_rrt") for m in args.maps for c in args.crowds
+    jobs = [Job(m, 300, c, r, values["planners"][0]) for m in args.maps for c in args.crowds
             for r in range(args.first_run, args.first_run + args.runs)]
     tally: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0])
     for job in tqdm(jobs, desc="foresight"):

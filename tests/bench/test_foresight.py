@@ -6,7 +6,7 @@ import numpy as np
 
 from bench.recorded import TrajectoryCrowd
 from bench.sim import Outcome, SimConfig, run_episode
-from bench.timing.foresight import BeamSettings, PredictingBeamPlanner, ReplayPlanner, foresight_plan
+from bench.timing.foresight import BeamSettings, OracleTracker, PredictingBeamPlanner, ReplayPlanner, foresight_plan
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel
@@ -50,3 +50,15 @@ def test_predicting_beam_planner_keeps_the_robot_limits_and_reaches_the_goal_alo
     empty = TrajectoryCrowd([0], [(np.array([0.0, 1.0]), np.array([[20.0, 20.0], [20.0, 20.0]]))])
     result = run_episode(planner, CORRIDOR, ROBOT, empty, START, GOAL, SIM)  # the simulator refuses commands off the limits
     assert result.outcome is Outcome.REACHED and result.execution_time < 12.0
+
+
+def test_oracle_tracker_predicts_the_true_future_and_the_last_sighting_after_a_person_leaves() -> None:
+    # person 0 walks along x at 1 m/s for 5 s; person 1 stands, then leaves the crowd at t = 2 s
+    crowd = TrajectoryCrowd([0, 1], [(np.array([0.0, 5.0]), np.array([[1.0, 1.0], [6.0, 1.0]])),
+                                     (np.array([0.0, 2.0]), np.array([[3.0, 1.5], [3.0, 1.5]]))])
+    tracker = OracleTracker(CrowdConfig(), CORRIDOR, crowd, sigma=0.1)
+    tracker.update(1.0, crowd.positions(1.0))
+    means, sigmas = tracker.predict(np.array([1.5, 3.0]))
+    np.testing.assert_allclose(means[0], [[2.5, 1.0], [4.0, 1.0]])  # the truth, not p + v t from one sighting
+    np.testing.assert_allclose(means[1], [[3.0, 1.5], [3.0, 1.5]])  # gone at 3 s: where last seen
+    np.testing.assert_allclose(sigmas, 0.1)
