@@ -1,7 +1,8 @@
 """Prediction error of the planners' crowd predictor, 1, 2 and 4 s ahead, and its calibration.
 
     python -m bench.timing.prediction_error [--crowds dynamic2 replay2] [--maps map1 map2 map3]
-        [--seeds 0 1 2] [--duration 240] [--models constant_velocity map_aware] [--json OUT]
+        [--seeds 0 1 2] [--duration 240] [--models constant_velocity map_aware oracle_velocity]
+        [--window S] [--spec strength=0 wall_strength=0] [--json OUT]
 
 For each map, crowd and seed the crowd walks (no robot); a :class:`plugin.world.crowd.CrowdTracker`
 observes it every ``dt`` = 0.2 s, as a planner does, and from every whole second after a 5 s
@@ -19,9 +20,11 @@ import argparse
 import json
 import math
 from collections import defaultdict
+from dataclasses import replace
 
 import numpy as np
 
+from bench.recorded import TrajectoryCrowd
 from bench.scenarios import make_crowd, make_scenario
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 
@@ -31,11 +34,35 @@ DT = 0.2
 R90 = math.sqrt(2.0 * math.log(10.0))
 
 
-def errors(map_name: str, crowd: str, seed: int, duration: float, config: CrowdConfig) -> dict[float, tuple[np.ndarray, np.ndarray]]:
-    """Per look-ahead: ``(errors (E,) m, sigmas (E,) m)`` over one crowd's walk."""
+#: not a predictor: constant velocity from each person's *true* velocity (a finite difference over
+#: the crowd's last 0.1 s), what a perfect tracker would give constant velocity
+ORACLE = "oracle_velocity"
+
+
+class _TrueVelocityTracker(CrowdTracker):
+    """Constant velocity from the crowd's true velocities at each update (for :data:`ORACLE`)."""
+
+    def __init__(self, people: TrajectoryCrowd, config: CrowdConfig) -> None:
+        super().__init__(replace(config, model="constant_velocity"))
+        self._people = people
+
+    def update(self, now: float, pedestrians: np.ndarray) -> None:
+        super().update(now, pedestrians)
+        before = {int(r[0]): r[1:] for r in self._people.positions(now - 0.1)}
+        rows = {int(r[0]): r[1:] for r in np.asarray(pedestrians).reshape(-1, 3)}
+        self._velocity = np.array(
+            [(rows[int(i)] - before[int(i)]) / 0.1 if int(i) in before and int(i) in rows else np.zeros(2) for i in self.ids]
+        ).reshape(-1, 2)
+
+
+def errors(
+    map_name: str, crowd: str, seed: int, duration: float, config: CrowdConfig, model: str | None = None, spec: dict[str, object] | None = None,
+) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+    """Per look-ahead: ``(errors (E,) m, sigmas (E,) m)`` over one crowd's walk (``model``
+    :data:`ORACLE`: the true-velocity extrapolation; ``spec``: crowd overrides)."""
     sc = make_scenario(map_name)
-    people = make_crowd(crowd, sc, seed=seed)
-    tracker = CrowdTracker(config, sc.map)
+    people = make_crowd(crowd, sc, seed=seed, **(spec or {}))
+    tracker = _TrueVelocityTracker(people, config) if model == ORACLE else CrowdTracker(config, sc.map)
     out: dict[float, tuple[list[float], list[float]]] = {h: ([], []) for h in HORIZONS}
     steps = int(round(duration / DT))
     every = int(round(1.0 / DT))
@@ -78,24 +105,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--duration", type=float, default=240.0)
-    parser.add_argument("--models", nargs="+", default=["constant_velocity", "map_aware"])
+    parser.add_argument("--models", nargs="+", default=["constant_velocity", "map_aware"], help=f"also {ORACLE}: constant velocity from the true velocity")
+    parser.add_argument("--window", type=float, default=None, help="the tracker's velocity window, s (default CrowdConfig's)")
+    parser.add_argument("--spec", nargs="*", default=[], metavar="KEY=VALUE", help="crowd overrides, e.g. strength=0 wall_strength=0")
     parser.add_argument("--sigma", nargs=3, type=float, metavar=("S0", "GROWTH", "ACCEL"), help="sigma model to evaluate (default: CrowdConfig's)")
     parser.add_argument("--fit", action="store_true", help="print the sigma parameters that calibrate each model")
     parser.add_argument("--json", help="write the table as JSON here")
     args = parser.parse_args(argv)
+    spec: dict[str, object] = {k: float(v) for k, v in (item.split("=", 1) for item in args.spec)}
     rows = []
     print("| crowd | model | look-ahead (s) | errors | median (m) | p90 (m) | RMS per axis (m) | sigma (m) | within 90 % radius |")
     print("|---|---|---|---|---|---|---|---|---|")
     for crowd in args.crowds:
         for model in args.models:
-            kw: dict[str, object] = {"model": model}
+            kw: dict[str, object] = {"model": "constant_velocity" if model == ORACLE else model}
+            if args.window is not None:
+                kw["window"] = args.window
             if args.sigma:
                 kw.update(sigma0=args.sigma[0], sigma_growth=args.sigma[1], sigma_accel=args.sigma[2])
             cfg = CrowdConfig(**kw)  # type: ignore[arg-type]
             pooled: dict[float, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
             for map_name in args.maps:
                 for seed in args.seeds:
-                    for h, pair in errors(map_name, crowd, seed, args.duration, cfg).items():
+                    for h, pair in errors(map_name, crowd, seed, args.duration, cfg, model, spec).items():
                         pooled[h].append(pair)
             p90s = {}
             for h in HORIZONS:
