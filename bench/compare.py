@@ -5,27 +5,35 @@ Each argument is a ``results.jsonl`` (or the folder holding it). Runs are matche
 execution time, trajectory length, cycle count) must agree exactly. Prints one line per
 differing run and a summary; exits 1 when any run differs or is missing on one side, so a
 refactor that must not change behaviour can be checked with one command (docs/ARCHITECTURE.md).
+
+``--paired`` compares two settings instead (the same crowds, a changed parameter): per planner
+and over all runs both sides hold, the paired difference AFTER - BEFORE of success and of a
+contact with the robot moving (mean ± standard error of the per-run differences, in percentage
+points, :func:`bench.metrics.paired_difference`), and the counts on each side; exits 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from bench.metrics import paired_difference
 
 #: fields that a behaviour-preserving change keeps identical in the ``iterations`` budget
 FIELDS = ("outcome", "execution_time_s", "trajectory_length_m", "cycles")
 
 
 def load_results(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Rows of a ``results.jsonl`` (a file or the folder holding it), keyed by run key."""
+    """Rows of a ``results.jsonl`` (a file, gzipped or not, or the folder holding it), keyed by run key."""
     p = Path(path)
     if p.is_dir():
         p = p / "results.jsonl"
     rows: dict[str, dict[str, Any]] = {}
-    with p.open() as fh:
+    with (gzip.open(p, "rt") if p.suffix == ".gz" else p.open()) as fh:
         for line in fh:
             if line.strip():
                 row = json.loads(line)
@@ -44,12 +52,37 @@ def compare(before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]])
     return problems
 
 
+#: per-run outcomes :func:`paired_lines` compares
+PAIRED = {
+    "success": lambda r: float(bool(r.get("success"))),
+    "contact with the robot moving": lambda r: float(bool(r.get("contact_robot_moving"))),
+}
+
+
+def paired_lines(before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]]) -> list[str]:
+    """``--paired``: one line per planner (and ``all``) and outcome of :data:`PAIRED`."""
+    keys = sorted(before.keys() & after.keys())
+    planners = sorted({before[k]["planner"] for k in keys})
+    lines = []
+    for name, value in PAIRED.items():
+        for planner in [*planners, "all"]:
+            ks = [k for k in keys if planner == "all" or before[k]["planner"] == planner]
+            a, b = [value(after[k]) for k in ks], [value(before[k]) for k in ks]
+            d = paired_difference(a, b)
+            lines.append(f"{name}, {planner}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("before")
     parser.add_argument("after")
+    parser.add_argument("--paired", action="store_true", help="paired differences of success and moving contacts (two settings)")
     args = parser.parse_args(argv)
     before, after = load_results(args.before), load_results(args.after)
+    if args.paired:
+        print("\n".join(paired_lines(before, after)))
+        return 0
     problems = compare(before, after)
     for line in problems:
         print(line)

@@ -30,3 +30,24 @@ def test_a_changed_or_missing_run_fails(tmp_path, capsys):
     assert main([str(a / "results.jsonl"), str(b)]) == 1
     out = capsys.readouterr().out
     assert "cycles 140 -> 141" in out and "k2: only in before" in out
+
+
+def test_paired_differences_of_two_settings_from_gzipped_records(tmp_path, capsys):
+    import gzip
+
+    def run(i: int, success: bool, moving: bool | None) -> dict:
+        return {"key": f"map1/300/dynamic2/namr_rrt/{i}", "planner": "namr_rrt", "success": success, "contact_robot_moving": moving}
+
+    before = [run(0, False, True), run(1, False, True), run(2, True, None), run(3, False, False)]
+    after = [run(0, False, False), run(1, True, None), run(2, True, None), run(3, False, False), run(4, True, None)]
+    paths = []
+    for name, rows in (("before", before), ("after", after)):
+        path = tmp_path / f"{name}.jsonl.gz"
+        with gzip.open(path, "wt") as fh:
+            fh.write("".join(json.dumps(r) + "\n" for r in rows))
+        paths.append(str(path))
+    assert main([*paths, "--paired"]) == 0
+    out = capsys.readouterr().out
+    # run 4 has no partner; success diffs (0, 1, 0, 0): +25.0 ± 25.0 pp; moving (-1, -1, 0, 0): -50.0 ± 28.9
+    assert "success, all: after - before +25.0 ± 25.0 pp over 4 paired runs (1 -> 2)" in out
+    assert "contact with the robot moving, namr_rrt: after - before -50.0 ± 28.9 pp over 4 paired runs (2 -> 0)" in out
