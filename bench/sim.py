@@ -499,7 +499,8 @@ def run_episode(
     except Exception as exc:  # a planner bug must not kill a sweep
         return finish(Outcome.PLANNER_ERROR, f"reset: {type(exc).__name__}: {exc}", 0.0, 0.0, start)
     if status in _RESET_OUTCOMES:
-        return finish(_RESET_OUTCOMES[status], f"planner reset returned {status.value}", 0.0, 0.0, start)
+        detail = getattr(planner, "status_detail", "")
+        return finish(_RESET_OUTCOMES[status], f"planner reset returned {status.value}" + (f": {detail}" if detail else ""), 0.0, 0.0, start)
 
     pose = start.copy()
     t = 0.0

@@ -43,7 +43,7 @@ from plugin.planners.tree import TimeTree
 from plugin.planners.validity import MotionChecker
 from plugin.guidance.samplers import GoalBiasSampler, UniformSampler
 from plugin.world.crowd import CrowdConfig, CrowdTracker, check_pedestrians
-from plugin.world.geodesic import GoalDistance, passage_radius
+from plugin.world.geodesic import GoalDistance, connected, passage_radius
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.risk import RiskConfig, RiskModel
 from plugin.world.robot import RobotModel, wrap_angle
@@ -53,6 +53,11 @@ __all__ = ["TreePlanner"]
 
 _EMPTY_TRAJ = np.zeros((0, 3))
 _EMPTY_TIMES = np.zeros(0)
+
+
+def _xy(p: np.ndarray) -> str:
+    """``(x, y)`` of a pose or point, in metres to the centimetre."""
+    return f"({float(p[0]):.2f}, {float(p[1]):.2f}) m"
 
 
 def _finite_vector(value: Any, size: int, name: str) -> np.ndarray:
@@ -111,6 +116,8 @@ class TreePlanner(TreeGrowth):
         self._sigmas = np.ones((0, config.horizon_steps + 1))
         self._goal_node = -1
         self._goal_distance: GoalDistance | None = None
+        #: one line on why the last reset was not RUNNING ("" when it was)
+        self.status_detail = ""
         #: clearance (m) the narrowest passage from start to goal leaves, capped at the braking
         #: clearance and the start's own; None before a RUNNING reset
         self.passage_clearance: float | None = None
@@ -160,12 +167,22 @@ class TreePlanner(TreeGrowth):
         self.sampler = None
         start[2] = float(wrap_angle(start[2]))
         self.tree.reset(start, np.zeros(2), 0.0)
+        self.status_detail = ""
         if not bool(self.map.is_free_m(start[:2], r)):
             self.status = Status.INVALID_START
+            self.status_detail = f"the robot's disc (radius {r:.3f} m) at the start {_xy(start)} leaves the map or overlaps an obstacle"
         elif not bool(self.map.is_free_m(goal, r)):
             self.status = Status.INVALID_GOAL
+            self.status_detail = f"the robot's disc (radius {r:.3f} m) at the goal {_xy(goal)} leaves the map or overlaps an obstacle"
         elif (passage := self._passage(start[:2], goal)) is None:
             self.status = Status.GOAL_UNREACHABLE
+            need = 2.0 * self.checker.clearance
+            self.status_detail = (
+                f"start and goal are joined only through passages narrower than the {need:.2f} m this robot needs "
+                f"(its {2.0 * r:.2f} m disc plus clearance_margin on each side)"
+                if connected(self.map, r, start[:2], goal)
+                else f"no way from start to goal is wide enough for the robot's {2.0 * r:.2f} m disc (the goal is enclosed or behind narrower openings)"
+            )
         else:
             self.status = Status.RUNNING
             self.checker.fit_passage(passage)

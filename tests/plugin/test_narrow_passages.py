@@ -55,6 +55,12 @@ def test_a_door_the_robot_does_not_fit_is_goal_unreachable(name: str) -> None:
     p = build(name, m)
     assert p.reset(START, GOAL) is Status.GOAL_UNREACHABLE
     assert p.passage_clearance is None
+    assert "wide enough for the robot's 0.64 m disc" in p.status_detail
+    # 0.7 m: the bare disc fits, but not with the clearance every tree node needs
+    q = build(name, wall_with_door(14))
+    assert q.reset(START, GOAL) is Status.GOAL_UNREACHABLE
+    assert "passages narrower than the 0.68 m this robot needs" in q.status_detail
+    assert q.reset(START, np.array([3.0, 3.0])) is Status.RUNNING and q.status_detail == ""
     assert p.step(0.0, START, np.zeros((0, 3))).status is Status.GOAL_UNREACHABLE
 
 
