@@ -20,7 +20,8 @@ class Status(enum.Enum):
     RUNNING = "running"  #: a safe trajectory was found; follow ``StepResult.command``
     REACHED = "reached"  #: the robot is inside the goal region; command is (0, 0)
     #: no safe branch: the command is the fallback (``evade``: the reachable command that delays
-    #: contact longest; ``brake``: maximal deceleration), see ``StepResult.info["fallback"]``
+    #: contact longest; ``brake``: maximal deceleration; ``escape``: a robot parked closer to an
+    #: obstacle than its clearance backs away from it), see ``StepResult.info["fallback"]``
     STOPPED_NO_SAFE_TRAJECTORY = "stopped_no_safe_trajectory"
     INVALID_START = "invalid_start"  #: the start pose is inside an obstacle or off the map
     INVALID_GOAL = "invalid_goal"  #: the goal is inside an obstacle or off the map

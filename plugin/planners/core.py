@@ -35,7 +35,7 @@ import numpy as np
 
 from plugin.interfaces import PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
-from plugin.planners.fallback import brake_command, evade_command
+from plugin.planners.fallback import brake_command, escape_command, evade_command
 from plugin.planners.growth import CandidateStore, TreeGrowth
 from plugin.planners.selection import ancestors_at, select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
@@ -283,6 +283,10 @@ class TreePlanner(TreeGrowth):
         best = select_branch(self.tree, self.goal, self._goal_distance, self.config, extra)
         if best < 0:
             self.status = Status.STOPPED_NO_SAFE_TRAJECTORY
+            escape = self.escape_command()
+            if escape is not None:
+                info["fallback"] = "escape"
+                return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info, escape)
             evade = self.evade_command() if self.config.fallback == "evade" else None
             info["fallback"] = "brake" if evade is None else "evade"
             return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info, evade)
@@ -303,6 +307,15 @@ class TreePlanner(TreeGrowth):
     def brake_command(self) -> np.ndarray:
         """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""
         return brake_command(self.robot, self._last_command, self.config.dt)
+
+    def escape_command(self) -> np.ndarray | None:
+        """``(2,)`` when the root is closer to an obstacle than the hard clearance (a robot parked
+        next to a wall: no arc from it passes), the control that backs it away
+        (:func:`plugin.planners.fallback.escape_command`, 1 s roll-outs); None otherwise."""
+        root = self.tree.states[0]
+        if float(self.checker.clearance_at(root[None, :2])[0]) >= self.checker.clearance:
+            return None
+        return escape_command(self.checker, root, self._control_set(self._last_command), self.config.dt, 5)
 
     def evade_command(self) -> np.ndarray | None:
         """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest

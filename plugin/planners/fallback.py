@@ -11,7 +11,7 @@ import numpy as np
 from plugin.planners.validity import MotionChecker
 from plugin.world.robot import RobotModel, propagate
 
-__all__ = ["brake_command", "evade_command"]
+__all__ = ["brake_command", "escape_command", "evade_command"]
 
 
 def brake_command(robot: RobotModel, last_command: np.ndarray, dt: float) -> np.ndarray:
@@ -85,3 +85,27 @@ def evade_command(
     eligible = np.concatenate([ok, ok])
     best = int(np.argmax(np.where(eligible, score, -np.inf)))
     return controls[best % k_n].copy()  # held or braked, the first step is the same control
+
+
+def escape_command(checker: MotionChecker, root: np.ndarray, controls: np.ndarray, dt: float, steps: int) -> np.ndarray | None:
+    """``(2,)`` the control that takes a robot parked too close to an obstacle away from it, or None.
+
+    A root closer to an obstacle than the hard clearance (robot radius + ``clearance_margin`` on
+    the conservative field) has no child: every arc from it fails that test. The escape holds each
+    control of ``controls`` ``(K, 2)`` (the set reachable from the last command) for ``steps``
+    steps of ``dt`` from ``root`` ``(3,)`` and keeps those whose every pose passes the test the
+    start passed at ``reset`` (``OccupancyMap.is_free_m``: the robot's disc free, bilinear
+    distance); of these it takes the one that ends farthest from obstacles, the slower among
+    equals. The first step is what is executed; the next cycle decides again, and once the root
+    has the hard clearance the tree grows as usual. None when no control is eligible.
+    """
+    robot = checker.robot
+    s = checker.config.arc_samples
+    arc_t = dt * np.arange(1, s * steps + 1) / s
+    poses = propagate(root[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, s * steps, 3)
+    occ = checker.risk.map
+    ok = occ.is_free_m(poses[..., :2], robot.radius).all(axis=1)
+    if not ok.any():
+        return None
+    far = occ.distance_m(poses[:, -1, :2]) - 1e-3 * np.abs(controls[:, 0])
+    return controls[int(np.argmax(np.where(ok, far, -np.inf)))].copy()

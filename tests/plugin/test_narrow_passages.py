@@ -93,3 +93,21 @@ def test_a_start_near_a_wall_leaves_it(name: str, start: tuple[float, float, flo
     assert status is Status.REACHED, f"{name}: {status}, moved {np.hypot(*(poses[-1, :2] - pose[:2])):.2f} m"
     assert_commands_within_limits(results)
     assert_trajectories_free(m, results, poses)
+
+
+@pytest.mark.parametrize("name", ["risk_rrt", "multi_risk_rrt", "namr_rrt"])
+@pytest.mark.parametrize("start", [(0.34, 2.0, np.pi / 2), (0.33, 2.0, -np.pi / 2), (0.33, 0.33, np.pi)], ids=["along_wall", "along_wall_down", "corner_facing_it"])
+def test_a_start_closer_than_the_hard_clearance_backs_away(name: str, start: tuple[float, float, float]) -> None:
+    """0.29 m of conservative clearance (0.33-0.34 m to the border): the robot's disc is free, but no
+    arc from there keeps the hard clearance, so the tree has no child; the escape
+    (``fallback: escape``) turns and backs the robot away, keeping the disc free, until it does."""
+    m = wall_with_door(40)
+    pose = np.array(start)
+    p: TreePlanner = build(name, m)
+    assert p.reset(pose, np.array([3.0, 3.0])) is Status.RUNNING
+    assert float(p.checker.clearance_at(pose[None, :2])[0]) < p.checker.clearance
+    status, results, poses = closed_loop(p, pose, 200)
+    assert status is Status.REACHED
+    assert any(r.info.get("fallback") == "escape" for r in results)
+    assert_commands_within_limits(results)
+    assert_trajectories_free(m, results, poses)
