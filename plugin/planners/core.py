@@ -315,7 +315,7 @@ class TreePlanner(TreeGrowth):
         root = self.tree.states[0]
         if float(self.checker.clearance_at(root[None, :2])[0]) >= self.checker.clearance:
             return None
-        return escape_command(self.checker, root, self._control_set(self._last_command), self.config.dt, 5)
+        return escape_command(self.checker, root, self._control_set(self._last_command), self._means, self.config.dt, 5)
 
     def evade_command(self) -> np.ndarray | None:
         """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest

@@ -87,7 +87,9 @@ def evade_command(
     return controls[best % k_n].copy()  # held or braked, the first step is the same control
 
 
-def escape_command(checker: MotionChecker, root: np.ndarray, controls: np.ndarray, dt: float, steps: int) -> np.ndarray | None:
+def escape_command(
+    checker: MotionChecker, root: np.ndarray, controls: np.ndarray, means: np.ndarray, dt: float, steps: int
+) -> np.ndarray | None:
     """``(2,)`` the control that takes a robot parked too close to an obstacle away from it, or None.
 
     A root closer to an obstacle than the hard clearance (robot radius + ``clearance_margin`` on
@@ -95,8 +97,9 @@ def escape_command(checker: MotionChecker, root: np.ndarray, controls: np.ndarra
     control of ``controls`` ``(K, 2)`` (the set reachable from the last command) for ``steps``
     steps of ``dt`` from ``root`` ``(3,)`` and keeps those whose every pose passes the test the
     start passed at ``reset`` (``OccupancyMap.is_free_m``: the robot's disc free, bilinear
-    distance); of these it takes the one that ends farthest from obstacles, the slower among
-    equals. The first step is what is executed; the next cycle decides again, and once the root
+    distance) and whose step ends keep the contact radius from every predicted person (``means``
+    ``(M, T, 2)`` at ``now + n dt``); of these it takes the one that ends farthest from obstacles,
+    the slower among equals. The first step is what is executed; the next cycle decides again, and once the root
     has the hard clearance the tree grows as usual. None when no control is eligible.
     """
     robot = checker.robot
@@ -105,6 +108,11 @@ def escape_command(checker: MotionChecker, root: np.ndarray, controls: np.ndarra
     poses = propagate(root[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, s * steps, 3)
     occ = checker.risk.map
     ok = occ.is_free_m(poses[..., :2], robot.radius).all(axis=1)
+    if means.shape[0]:
+        ends = poses[:, s - 1 :: s, :2]  # (K, steps, 2) at now + dt, ..., now + steps dt
+        mu = means[:, np.minimum(np.arange(1, steps + 1), means.shape[1] - 1)]  # (M, steps, 2)
+        d = np.hypot(ends[:, None, :, 0] - mu[None, :, :, 0], ends[:, None, :, 1] - mu[None, :, :, 1])
+        ok &= (d >= checker.risk.contact_radius).all(axis=(1, 2))
     if not ok.any():
         return None
     far = occ.distance_m(poses[:, -1, :2]) - 1e-3 * np.abs(controls[:, 0])

@@ -15,6 +15,8 @@ import pytest
 from plugin import make_planner
 from plugin.interfaces import Status
 from plugin.planners import PLANNER_NAMES, TreePlanner
+from plugin.planners.fallback import escape_command
+from plugin.world.robot import propagate
 from plugin.world.occupancy import OccupancyMap
 from tests.plugin.test_planners import assert_commands_within_limits, assert_trajectories_free, build, closed_loop
 
@@ -111,3 +113,19 @@ def test_a_start_closer_than_the_hard_clearance_backs_away(name: str, start: tup
     assert any(r.info.get("fallback") == "escape" for r in results)
     assert_commands_within_limits(results)
     assert_trajectories_free(m, results, poses)
+
+
+def test_the_escape_keeps_clear_of_predicted_people() -> None:
+    m = wall_with_door(40)
+    p = build("risk_rrt", m)
+    root = np.array([0.34, 2.0, 0.0])  # facing away from the wall: the escape would drive east
+    controls = p._control_set(np.zeros(2))
+    alone = escape_command(p.checker, root, controls, np.zeros((0, 31, 2)), 0.2, 5)
+    assert alone is not None and alone[0] > 0
+    # a person standing 0.5 m east of the robot: driving east would touch them, so it turns or waits
+    person = np.tile(np.array([[0.84, 2.0]]), (31, 1))[None]
+    near = escape_command(p.checker, root, controls, person, 0.2, 5)
+    assert near is None or not np.allclose(near, alone)
+    if near is not None:  # its held roll-out keeps the contact radius at every step's end
+        ends = propagate(root[None, None, :], near[None, None, :], 0.2 * np.arange(1, 6)[None, :])  # (1, 5, 3)
+        assert (np.hypot(*(ends[0, :, :2] - person[0, 0]).T) >= p.checker.risk.contact_radius).all()
