@@ -369,14 +369,8 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
             planner.crowd = OracleTracker(factory.crowd_config, sc.map, truth, args.sigma)
 
         result, _ = factory.run(job, prepare=oracle)
-        summary = result.summary()
-        return {
-            "map": job.map, "size": job.size, "crowd": job.crowd, "run": job.run, "mode": args.mode, "planner": args.planner,
-            "outcome": result.outcome.value, "success": result.success, "execution_time_s": round(result.execution_time, 3),
-            "trajectory_length_m": round(result.trajectory_length, 3), "contact_robot_moving": summary.get("contact_robot_moving"),
-            "found": result.success, "message": result.message,
-        }
-    if args.mode == "foresight":
+        extra = {"planner": args.planner, "found": result.success}
+    elif args.mode == "foresight":
         plan = foresight_plan(
             sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, dt=sim.dt, goal_tolerance=sim.goal_tolerance,
             max_time=sim.max_time, pedestrian_radius=sim.pedestrian_radius, settings=args.settings,
@@ -388,8 +382,9 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
             sc.map, factory.robot, factory.crowd_config, sim.dt, sim.goal_tolerance, horizon=args.horizon,
             settings=args.settings, sigma_scale=args.sigma_scale, truth=crowd if args.mode == "receding-truth" else None,
         )
-    result = run_episode(planner, sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, sim)
-    if args.mode != "foresight":
+    if args.mode != "tree-truth":
+        result = run_episode(planner, sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, sim)
+    if args.mode in ("predicting", "receding-truth"):
         extra = {"found": result.success, "compute_p95_ms": round(1e3 * float(np.percentile(planner.compute, 95)), 1)}
     summary = result.summary()
     return {

@@ -35,7 +35,7 @@ import numpy as np
 
 from plugin.interfaces import PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
-from plugin.planners.fallback import brake_command, escape_command, evade_command
+from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
 from plugin.planners.growth import CandidateStore, TreeGrowth
 from plugin.planners.selection import ancestors_at, select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
@@ -311,11 +311,11 @@ class TreePlanner(TreeGrowth):
     def escape_command(self) -> np.ndarray | None:
         """``(2,)`` when the root is closer to an obstacle than the hard clearance (a robot parked
         next to a wall: no arc from it passes), the control that backs it away
-        (:func:`plugin.planners.fallback.escape_command`, 1 s roll-outs); None otherwise."""
+        (:func:`plugin.planners.fallback.escape_command`, ``ESCAPE_STEPS`` roll-outs); None otherwise."""
         root = self.tree.states[0]
         if float(self.checker.clearance_at(root[None, :2])[0]) >= self.checker.clearance:
             return None
-        return escape_command(self.checker, root, self._control_set(self._last_command), self._means, self.config.dt, 5)
+        return escape_command(self.checker, root, self._control_set(self._last_command), self._means, self.config.dt, ESCAPE_STEPS)
 
     def evade_command(self) -> np.ndarray | None:
         """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest

@@ -11,7 +11,10 @@ import numpy as np
 from plugin.planners.validity import MotionChecker
 from plugin.world.robot import RobotModel, propagate
 
-__all__ = ["brake_command", "escape_command", "evade_command"]
+__all__ = ["ESCAPE_STEPS", "brake_command", "escape_command", "evade_command"]
+
+#: look-ahead of the escape's roll-outs, in steps of dt (1 s at the planners' 0.2 s)
+ESCAPE_STEPS = 5
 
 
 def brake_command(robot: RobotModel, last_command: np.ndarray, dt: float) -> np.ndarray:

@@ -157,6 +157,8 @@ class MotionChecker:
             :meth:`fit_passage` when a passage the robot must use is narrower.
         static_threshold: ``P_static`` allowance of a node (``risk_threshold``, or that of the
             narrowest passage after :meth:`fit_passage`).
+        people_threshold: ``P_collision`` allowance, ``max(people_risk_threshold,
+            static_threshold)``.
         motions: the memoised arc geometry of the control sets (:class:`MotionTable`).
     """
 
@@ -169,6 +171,7 @@ class MotionChecker:
         self.default_braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
         self.braking_clearance = self.default_braking_clearance
         self.static_threshold = config.risk_threshold
+        self.people_threshold = config.people_risk_threshold
         self._h, self._w = occupancy_map.shape
         self._ox, self._oy = occupancy_map.origin
         self._inv_res = 1.0 / occupancy_map.resolution
@@ -199,6 +202,7 @@ class MotionChecker:
             # P_static reads is too, so its P_static is at most this
             at = static_risk(np.array(self.braking_clearance), self.robot.radius, self.risk.config.static_decay)
             self.static_threshold = max(self.config.risk_threshold, float(at))
+        self.people_threshold = max(self.config.people_risk_threshold, self.static_threshold)
 
     def clearance_at(self, xy: np.ndarray) -> np.ndarray:
         """Lower bound on the distance to the nearest obstacle of points ``(..., 2)`` metres.
@@ -331,8 +335,7 @@ class MotionChecker:
     def risk_ok(self, risk: np.ndarray, p_static: np.ndarray, parent_static: np.ndarray) -> np.ndarray:
         """Whether nodes with ``P_collision`` ``risk`` and ``P_static`` ``p_static`` (broadcast with
         their parents' ``parent_static``) are within the thresholds (module docstring)."""
-        people = max(self.config.people_risk_threshold, self.static_threshold)
-        return (p_static <= np.maximum(self.static_threshold, parent_static)) & (risk <= np.maximum(people, parent_static))
+        return (p_static <= np.maximum(self.static_threshold, parent_static)) & (risk <= np.maximum(self.people_threshold, parent_static))
 
     def rest_risk(self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
         """``(K,)`` the largest pedestrian risk (eq. 4) on the braking stop of K nodes: poses
