@@ -3,6 +3,7 @@
     python -m bench.timing.prediction_error [--crowds dynamic2 replay2] [--maps map1 map2 map3]
         [--seeds 0 1 2] [--duration 240] [--models constant_velocity map_aware oracle_velocity]
         [--window S] [--spec strength=0 wall_strength=0] [--json OUT]
+        [--models ... low_lag turning damped]
 
 For each map, crowd and seed the crowd walks (no robot); a :class:`plugin.world.crowd.CrowdTracker`
 observes it every ``dt`` = 0.2 s, as a planner does, and from every whole second after a 5 s
@@ -12,6 +13,13 @@ crowd and model: median, 90th percentile and the per-axis RMS of the error, the 
 sigma at that look-ahead, and the share of errors within the 90 % radius of its Gaussian
 (``2.146 sigma`` for an isotropic 2-D Gaussian: 90 % when calibrated). ``--fit`` prints the
 ``sigma0, sigma_growth, sigma_accel`` whose 90 % radius matches the measured 90th percentiles.
+
+Besides the plugin's models, three kinematic variants that were measured and not adopted
+(:data:`KINEMATIC`, docs/prediction.md): ``low_lag`` (the velocity at the last sighting from a
+quadratic least-squares fit over 1 s, instead of the mean slope over 0.8 s, which lags by 0.4 s),
+``turning`` (constant speed, turning at the rate measured between the two halves of the last
+1.2 s, the rate decaying with a 1 s time constant) and ``damped`` (the speed decaying with a 4 s
+time constant: the mean future of someone who may stop). None uses the map.
 """
 
 from __future__ import annotations
@@ -55,6 +63,61 @@ class _TrueVelocityTracker(CrowdTracker):
         ).reshape(-1, 2)
 
 
+class _KinematicTracker(CrowdTracker):
+    """The tracker's history and sigma, with one of the :data:`KINEMATIC` means (no map)."""
+
+    def __init__(self, config: CrowdConfig, variant: str) -> None:
+        super().__init__(replace(config, model="constant_velocity"))
+        self.variant = variant
+
+    @staticmethod
+    def _slope(track: np.ndarray, window: float, quadratic: bool) -> np.ndarray:
+        """``(2,)`` velocity at the track's last time from a least-squares polynomial over ``window`` s."""
+        rec = track[track[:, 0] >= track[-1, 0] - window]
+        order = 2 if quadratic and rec.shape[0] >= 4 else 1
+        if rec.shape[0] < 2:
+            return np.zeros(2)
+        basis = np.vander(rec[:, 0] - rec[-1, 0], order + 1, increasing=True)
+        return np.linalg.lstsq(basis, rec[:, 1:], rcond=None)[0][1]
+
+    def _mean(self, track: np.ndarray, ahead: np.ndarray) -> np.ndarray:
+        """``(T, 2)`` predicted positions ``ahead`` ``(T,)`` s after the last sighting."""
+        p = track[-1, 1:]
+        v = self._slope(track, 1.0 if self.variant == "low_lag" else self.config.window, self.variant == "low_lag")
+        speed = float(np.hypot(*v))
+        if speed < self.config.stop_speed:
+            return np.repeat(p[None], ahead.size, axis=0)
+        if self.variant == "damped":
+            return p + v[None] * (4.0 * (1.0 - np.exp(-ahead / 4.0)))[:, None]
+        if self.variant != "turning":
+            return p + v[None] * ahead[:, None]
+        rec = track[track[:, 0] >= track[-1, 0] - 1.2]
+        if rec.shape[0] < 5:
+            return p + v[None] * ahead[:, None]
+        half = rec.shape[0] // 2
+        v1, v2 = self._slope(rec[: half + 1], 10.0, False), self._slope(rec[half:], 10.0, False)
+        turn = math.remainder(math.atan2(v2[1], v2[0]) - math.atan2(v1[1], v1[0]), 2.0 * math.pi)
+        rate = float(np.clip(turn / max(rec[half:, 0].mean() - rec[: half + 1, 0].mean(), 1e-3), -1.5, 1.5))
+        out = np.empty((ahead.size, 2))
+        for j, h in enumerate(ahead):
+            ts = np.linspace(0.0, h, max(2, int(h / 0.05) + 1))
+            heading = math.atan2(v[1], v[0]) + rate * (1.0 - np.exp(-ts))  # rate decays with 1 s
+            out[j] = p + speed * np.array([np.trapezoid(np.cos(heading), ts), np.trapezoid(np.sin(heading), ts)])
+        return out
+
+    def predict(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        means, sigmas = super().predict(times)
+        ts = np.asarray(times, dtype=np.float64)
+        for i, pid in enumerate(self.ids):
+            track = self._tracks[int(pid)]
+            means[i] = self._mean(track, np.maximum(ts - track[-1, 0], 0.0))
+        return means, sigmas
+
+
+#: the kinematic variants of :class:`_KinematicTracker` (module docstring)
+KINEMATIC = ("low_lag", "turning", "damped")
+
+
 def errors(
     map_name: str, crowd: str, seed: int, duration: float, config: CrowdConfig, model: str | None = None, spec: dict[str, object] | None = None,
 ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
@@ -62,7 +125,12 @@ def errors(
     :data:`ORACLE`: the true-velocity extrapolation; ``spec``: crowd overrides)."""
     sc = make_scenario(map_name)
     people = make_crowd(crowd, sc, seed=seed, **(spec or {}))
-    tracker = _TrueVelocityTracker(people, config) if model == ORACLE else CrowdTracker(config, sc.map)
+    if model == ORACLE:
+        tracker: CrowdTracker = _TrueVelocityTracker(people, config)
+    elif model in KINEMATIC:
+        tracker = _KinematicTracker(config, model)
+    else:
+        tracker = CrowdTracker(config, sc.map)
     out: dict[float, tuple[list[float], list[float]]] = {h: ([], []) for h in HORIZONS}
     steps = int(round(duration / DT))
     every = int(round(1.0 / DT))
@@ -105,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--duration", type=float, default=240.0)
-    parser.add_argument("--models", nargs="+", default=["constant_velocity", "map_aware"], help=f"also {ORACLE}: constant velocity from the true velocity")
+    parser.add_argument("--models", nargs="+", default=["constant_velocity", "map_aware"], help=f"also {ORACLE} (constant velocity from the true velocity) and {', '.join(KINEMATIC)}")
     parser.add_argument("--window", type=float, default=None, help="the tracker's velocity window, s (default CrowdConfig's)")
     parser.add_argument("--spec", nargs="*", default=[], metavar="KEY=VALUE", help="crowd overrides, e.g. strength=0 wall_strength=0")
     parser.add_argument("--sigma", nargs=3, type=float, metavar=("S0", "GROWTH", "ACCEL"), help="sigma model to evaluate (default: CrowdConfig's)")
@@ -118,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     for crowd in args.crowds:
         for model in args.models:
-            kw: dict[str, object] = {"model": "constant_velocity" if model == ORACLE else model}
+            kw: dict[str, object] = {"model": "constant_velocity" if model == ORACLE or model in KINEMATIC else model}
             if args.window is not None:
                 kw["window"] = args.window
             if args.sigma:
