@@ -162,6 +162,7 @@ class TreePlanner(TreeGrowth):
         self._goal_node = -1
         self.passage_clearance = None
         self.crowd.reset()
+        self.checker.set_rest_hold(self.config.rest_hold)
         self.traffic.reset()
         self.forest, self.guide = None, None
         self.sampler = None
@@ -264,6 +265,7 @@ class TreePlanner(TreeGrowth):
         info: dict[str, Any] = {"cycle": self._cycle}
         info["rerooted"] = self._move_root(t_now, pose)
         self.crowd.update(t_now, peds)
+        info["rest_hold"] = self._update_rest_hold()
         if self.config.w_traffic > 0:
             self.traffic.update(t_now, peds[:, 1:3])
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
@@ -303,6 +305,18 @@ class TreePlanner(TreeGrowth):
             times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
             info=info,
         )
+
+    def _update_rest_hold(self) -> float:
+        """The rest check's hold this cycle: ``rest_hold_predictable`` while the tracker's own
+        1 s predictions have lately been within ``predictable_error`` (``CrowdTracker.recent_error``:
+        people are predictable enough that a stop nobody reaches for that long can be trusted),
+        else ``rest_hold``; applied to the checker and returned (s)."""
+        cfg = self.config
+        err = self.crowd.recent_error if cfg.predictable_error > 0 else None
+        hold = cfg.rest_hold_predictable if err is not None and err <= cfg.predictable_error else cfg.rest_hold
+        if hold != self.checker.rest_hold:
+            self.checker.set_rest_hold(hold)
+        return hold
 
     def brake_command(self) -> np.ndarray:
         """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""

@@ -38,7 +38,7 @@ share one robot x person distance computation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -183,11 +183,23 @@ class MotionChecker:
         np.subtract(field, occupancy_map.resolution / math.sqrt(2.0), out=self._field)
         np.maximum(self._field, 0.0, out=self._field)
         self._field_flat = padded.reshape(-1)
-        self.motions = MotionTable(robot, config)
+        #: the rest check's hold this cycle, s (:meth:`set_rest_hold`; ``config.rest_hold`` at first)
+        self.rest_hold = config.rest_hold
+        self._tables = {config.rest_hold: MotionTable(robot, config)}
+        self.motions = self._tables[config.rest_hold]
         self._crowd_key: tuple[np.ndarray, np.ndarray] | None = None
         self._crowd: tuple[np.ndarray, ...] | None = None
 
     # ------------------------------------------------------------ static map
+    def set_rest_hold(self, hold: float) -> None:
+        """Check braking stops ``hold`` seconds past rest from now on (Extend and the re-check);
+        each distinct hold keeps its own memoised :class:`MotionTable`."""
+        self.rest_hold = float(hold)
+        table = self._tables.get(self.rest_hold)
+        if table is None:
+            table = self._tables[self.rest_hold] = MotionTable(self.robot, replace(self.config, rest_hold=self.rest_hold))
+        self.motions = table
+
     def fit_passage(self, passage: float) -> None:
         """Set the static limits for one problem whose narrowest passage leaves ``passage`` metres
         of (conservative) clearance: braking may end at ``min(default braking clearance,
@@ -348,7 +360,7 @@ class MotionChecker:
         cfg = self.config
         stop = np.maximum(v, 0.0) / self.robot.a_max  # seconds to rest
         pts = self.braking_points(poses, v)  # (K, 2, 2): half and full braking distance
-        taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + cfg.rest_hold)
+        taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + self.rest_hold)
         steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
         return self._rest_worst(pts, depth, steps, self._crowd_arrays(means, sigmas))
 
@@ -402,7 +414,7 @@ class MotionChecker:
         ``(b, K, 3)``, ``ok`` ``(b, K)`` (arc clearance, braking, risk allowance, passive safety,
         speed near people), ``P_collision`` ``(b, K)`` (inf where a static check failed) and
         ``P_static`` ``(b, K)`` (see :meth:`check_motions`)."""
-        motions = motion_arrays(controls, self.robot, self.config)
+        motions = motion_arrays(controls, self.robot, self.motions.config)
         return self.check_motions(parent_states, parent_depths, parent_static, parent_speed, motions, means, sigmas)
 
     def check_motions(

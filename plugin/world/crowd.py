@@ -19,6 +19,7 @@ stops, whose error grows faster than linearly); ``docs/prediction.md`` calibrate
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,17 @@ import numpy as np
 from plugin.params import param, validate
 from plugin.world.occupancy import OccupancyMap
 
+
+#: The tracker's self-check (:attr:`CrowdTracker.recent_error`): each update predicts everyone
+#: this far ahead, s, on a grid of :data:`CHECK_STEP` s steps ...
+CHECK_AHEAD = 1.0
+CHECK_STEP = 0.2
+#: ... and later compares with where they are; errors of the last :data:`CHECK_SAMPLES` people who
+#: moved (predicted or actual displacement above :data:`CHECK_MOVED` m) are kept, and the median
+#: is reported once :data:`CHECK_MIN_SAMPLES` are in.
+CHECK_SAMPLES = 40
+CHECK_MIN_SAMPLES = 20
+CHECK_MOVED = 0.2
 
 #: ``2**63``: pedestrian ids must lie in ``[-2**63, 2**63)`` (int64), exact in float64.
 _INT64_LIMIT = 2.0**63
@@ -125,6 +137,9 @@ class CrowdTracker:
         self._ids = np.zeros(0, dtype=np.int64)
         self._last = np.zeros((0, 3))  # [t, x, y] of the last sighting
         self._velocity = np.zeros((0, 2))
+        # self-check: (target time, ids, positions then, predicted positions at the target time)
+        self._pending: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
+        self._errors: deque[float] = deque(maxlen=CHECK_SAMPLES)
 
     def update(self, now: float, pedestrians: np.ndarray) -> None:
         """Add one observation.
@@ -144,6 +159,7 @@ class CrowdTracker:
             raise ValueError(f"now={t} is earlier than the previous update ({self._now})")
         obs = check_pedestrians(pedestrians)
         cfg = self.config
+        self._score_predictions(t, obs)
         for pid, x, y in obs:
             key = int(pid)
             row = np.array([[t, x, y]])
@@ -161,6 +177,34 @@ class CrowdTracker:
         self._ids = np.array(ids, dtype=np.int64)
         self._last = np.array([self._tracks[k][-1] for k in ids]).reshape(-1, 3)
         self._velocity = np.array([self._estimate_velocity(self._tracks[k]) for k in ids]).reshape(-1, 2)
+        if ids:
+            means, _ = self.predict(t + CHECK_STEP * np.arange(1, round(CHECK_AHEAD / CHECK_STEP) + 1))
+            self._pending.append((t + CHECK_AHEAD, self._ids.copy(), self._last[:, 1:].copy(), means[:, -1].copy()))
+
+    def _score_predictions(self, t: float, obs: np.ndarray) -> None:
+        """Compare the predictions made :data:`CHECK_AHEAD` s before ``t`` (within half a
+        :data:`CHECK_STEP`) with the observation ``obs`` ``(M, 3)`` at ``t``; older ones are dropped."""
+        tol = 0.5 * CHECK_STEP + 1e-9
+        while self._pending and self._pending[0][0] < t - tol:
+            self._pending.popleft()
+        if not self._pending or self._pending[0][0] > t + tol or obs.shape[0] == 0:
+            return
+        _, ids, start, predicted = self._pending.popleft()
+        seen = {int(r[0]): r[1:] for r in obs}
+        for pid, p0, pred in zip(ids.tolist(), start, predicted):
+            now = seen.get(pid)
+            if now is not None and max(np.hypot(*(pred - p0)), np.hypot(*(now - p0))) > CHECK_MOVED:
+                self._errors.append(float(np.hypot(*(pred - now))))
+
+    @property
+    def recent_error(self) -> float | None:
+        """Median distance (m) between where this tracker predicted people :data:`CHECK_AHEAD` s
+        ahead and where they then were, over the last :data:`CHECK_SAMPLES` people who moved;
+        None until :data:`CHECK_MIN_SAMPLES` have been scored. How predictable the people around
+        are, measured from the observations alone."""
+        if len(self._errors) < CHECK_MIN_SAMPLES:
+            return None
+        return float(np.median(np.fromiter(self._errors, dtype=np.float64)))
 
     def _estimate_velocity(self, track: np.ndarray) -> np.ndarray:
         recent = track[track[:, 0] >= track[-1, 0] - self.config.window]
