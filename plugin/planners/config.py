@@ -71,7 +71,7 @@ class RiskRRTConfig:
     evade_steps: int = _f(10, 1, 1000, "evade: look-ahead of the roll-outs (first control, then held or braked), in steps of dt")
     rest_check: str = _f("hard", doc="passive safety: hard (nodes need a stop at a_max clear of predicted people), soft (a selection cost) or off", choices=("hard", "soft", "off"))
     rest_hold: float = _f(0.0, 0.0, 60.0, "... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched)")
-    rest_hold_predictable: float = _f(0.0, 0.0, 60.0, "... this hold instead while the people are predictable (see predictable_error), s")
+    rest_hold_predictable: float = _f(1.0, 0.0, 60.0, "... this hold instead while the people are predictable (see predictable_error), s")
     predictable_error: float = _f(0.0, 0.0, 100.0, "... predictable: the median error of the tracker's own 1 s predictions (CrowdTracker.recent_error) at or below this, m (0: never)")
     rest_steps: int = _f(3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans")
     w_rest: float = _f(10.0, 0.0, 1e6, "rest_check soft: metres of goal distance per unit of the branch's largest braking-stop risk")

@@ -83,7 +83,7 @@ def test_set_rest_hold_is_the_checker_built_with_that_hold() -> None:
 @pytest.mark.parametrize("people,expected", [(_straight, 1.0), (_zigzag, 0.0)])
 def test_planners_use_the_predictable_hold_only_among_predictable_people(name: str, people, expected: float) -> None:
     occ = OccupancyMap(np.ones((200, 200), dtype=bool), resolution=0.054)
-    planner = make_planner(name, occ, config={"rest_hold_predictable": 1.0, "predictable_error": 0.15}, rng=0)
+    planner = make_planner(name, occ, config={"predictable_error": 0.15}, rng=0)  # rest_hold 0, rest_hold_predictable 1
     assert planner.reset(np.array([0.6, 9.0, 0.0]), np.array([10.0, 9.0])) is Status.RUNNING
     holds = []
     for k in range(40):  # the robot stands still: only the hold is under test
@@ -92,7 +92,7 @@ def test_planners_use_the_predictable_hold_only_among_predictable_people(name: s
     assert holds[0] == 0.0  # nothing scored yet: rest_hold
     assert holds[-1] == expected
     assert planner.checker.rest_hold == expected
-    # off by default
+    # off by default (predictable_error 0)
     plain = make_planner(name, occ, rng=0)
     plain.reset(np.array([0.6, 9.0, 0.0]), np.array([10.0, 9.0]))
     for k in range(40):
