@@ -4,7 +4,8 @@
         [--seeds 55] [--duration 60] [--threshold 0.15]
 
 For each map, crowd and seed the crowd walks (no robot) and a map-aware
-:class:`plugin.world.crowd.CrowdTracker` observes it every 0.2 s, as a planner does. After every
+:class:`plugin.world.crowd.CrowdTracker` observes it every 0.2 s and predicts 6 s ahead, as a
+planner does. After every
 update its :attr:`~plugin.world.crowd.CrowdTracker.recent_error` (the median error of its own 1 s
 predictions over the last people who moved) is read; printed per crowd: its 5th, 50th and 95th
 percentiles over all cycles that had one, and the share of those cycles at or below
@@ -31,6 +32,7 @@ def recent_errors(map_name: str, crowd: str, seed: int, duration: float) -> np.n
     out = []
     for k in range(int(round(duration / DT)) + 1):
         tracker.update(k * DT, people.positions(k * DT))
+        tracker.predict(k * DT + DT * np.arange(31))  # a planner's prediction grid, 6 s
         if (err := tracker.recent_error) is not None:
             out.append(err)
     return np.array(out)

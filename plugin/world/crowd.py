@@ -28,11 +28,13 @@ from plugin.params import param, validate
 from plugin.world.occupancy import OccupancyMap
 
 
-#: The tracker's self-check (:attr:`CrowdTracker.recent_error`): each update predicts everyone
-#: this far ahead, s, on a grid of :data:`CHECK_STEP` s steps ...
+#: The tracker's self-check (:attr:`CrowdTracker.recent_error`): the first :meth:`CrowdTracker.predict`
+#: after each update whose times include ``now + CHECK_AHEAD`` s (a planner's ``now + n dt``
+#: grid with ``dt`` 0.2 s, 0.25 s, 0.1 s ...) keeps that column ...
 CHECK_AHEAD = 1.0
-CHECK_STEP = 0.2
-#: ... and later compares with where they are; errors of the last :data:`CHECK_SAMPLES` people who
+#: ... which is scored at the first update within ``CHECK_TOLERANCE`` s of the time it predicted ...
+CHECK_TOLERANCE = 0.1
+#: ... against where people then are; errors of the last :data:`CHECK_SAMPLES` people who
 #: moved (predicted or actual displacement above :data:`CHECK_MOVED` m) are kept, and the median
 #: is reported once :data:`CHECK_MIN_SAMPLES` are in.
 CHECK_SAMPLES = 40
@@ -139,6 +141,7 @@ class CrowdTracker:
         self._velocity = np.zeros((0, 2))
         # self-check: (target time, ids, positions then, predicted positions at the target time)
         self._pending: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
+        self._check_due = False  # the next predict() may keep its now + CHECK_AHEAD column
         self._errors: deque[float] = deque(maxlen=CHECK_SAMPLES)
 
     def update(self, now: float, pedestrians: np.ndarray) -> None:
@@ -177,14 +180,12 @@ class CrowdTracker:
         self._ids = np.array(ids, dtype=np.int64)
         self._last = np.array([self._tracks[k][-1] for k in ids]).reshape(-1, 3)
         self._velocity = np.array([self._estimate_velocity(self._tracks[k]) for k in ids]).reshape(-1, 2)
-        if ids:
-            means, _ = self.predict(t + CHECK_STEP * np.arange(1, round(CHECK_AHEAD / CHECK_STEP) + 1))
-            self._pending.append((t + CHECK_AHEAD, self._ids.copy(), self._last[:, 1:].copy(), means[:, -1].copy()))
+        self._check_due = bool(ids)
 
     def _score_predictions(self, t: float, obs: np.ndarray) -> None:
-        """Compare the predictions made :data:`CHECK_AHEAD` s before ``t`` (within half a
-        :data:`CHECK_STEP`) with the observation ``obs`` ``(M, 3)`` at ``t``; older ones are dropped."""
-        tol = 0.5 * CHECK_STEP + 1e-9
+        """Compare the predictions made :data:`CHECK_AHEAD` s before ``t`` (within
+        :data:`CHECK_TOLERANCE`) with the observation ``obs`` ``(M, 3)`` at ``t``; older ones are dropped."""
+        tol = CHECK_TOLERANCE + 1e-9
         while self._pending and self._pending[0][0] < t - tol:
             self._pending.popleft()
         if not self._pending or self._pending[0][0] > t + tol or obs.shape[0] == 0:
@@ -199,9 +200,10 @@ class CrowdTracker:
     @property
     def recent_error(self) -> float | None:
         """Median distance (m) between where this tracker predicted people :data:`CHECK_AHEAD` s
-        ahead and where they then were, over the last :data:`CHECK_SAMPLES` people who moved;
-        None until :data:`CHECK_MIN_SAMPLES` have been scored. How predictable the people around
-        are, measured from the observations alone."""
+        ahead (the predictions :meth:`predict` was asked for, see :data:`CHECK_AHEAD`) and where
+        they then were, over the last :data:`CHECK_SAMPLES` people who moved; None until
+        :data:`CHECK_MIN_SAMPLES` have been scored. How predictable the people around are,
+        measured from the observations alone."""
         if len(self._errors) < CHECK_MIN_SAMPLES:
             return None
         return float(np.median(np.fromiter(self._errors, dtype=np.float64)))
@@ -269,6 +271,11 @@ class CrowdTracker:
         else:
             means = self._flow.walk(self._last[:, 1:], vel, ahead, cfg.wall_margin, cfg.pedestrian_radius)
         sigmas = cfg.sigma0 + cfg.sigma_growth * ahead + cfg.sigma_accel * ahead**2
+        if self._check_due and self._now is not None:
+            hit = np.flatnonzero(np.abs(ts - (self._now + CHECK_AHEAD)) < 1e-6)
+            if hit.size:
+                self._pending.append((self._now + CHECK_AHEAD, self._ids.copy(), self._last[:, 1:].copy(), means[:, hit[0]].copy()))
+                self._check_due = False
         return means, sigmas
 
 

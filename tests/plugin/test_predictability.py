@@ -25,6 +25,7 @@ def _feed(tracker: CrowdTracker, people, seconds: float) -> list[float | None]:
     out = []
     for k in range(int(round(seconds / DT)) + 1):
         tracker.update(k * DT, people(k * DT))
+        tracker.predict(k * DT + DT * np.arange(31))  # as a planner: the 1 s column is scored
         out.append(tracker.recent_error)
     return out
 
@@ -47,6 +48,14 @@ def test_recent_error_waits_for_samples_then_is_zero_for_straight_walkers() -> N
     first = next(i for i, e in enumerate(errors) if e is not None)
     assert first * DT >= 1.0 + (CHECK_MIN_SAMPLES / 2 - 1) * DT - 1e-9
     assert errors[-1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_recent_error_needs_predictions_that_reach_one_second() -> None:
+    tracker = CrowdTracker(CrowdConfig(model="constant_velocity"))
+    for k in range(60):
+        tracker.update(k * DT, _straight(k * DT))
+        tracker.predict(k * DT + np.array([0.0, 0.5]))  # never 1 s ahead: nothing to score
+    assert tracker.recent_error is None
 
 
 def test_recent_error_is_large_for_people_who_turn_and_reset_forgets() -> None:
