@@ -4,7 +4,8 @@ The report holds, per ``(map, size, crowd)`` group, the results table (success, 
 bound ratios, failures) and, where the runs met people, a safety table (contacts with the robot
 moving / at rest, with a person only briefly in view, the smallest gap, the time near people);
 then the check of the paper's ordering, a paired comparison of every planner pair in every group
-with people (same crowd per run), where NAMR-RRT's time and length stand, and compute figures.
+with people (same crowd per run), where NAMR-RRT's time and length stand, issue 11's targets
+(:mod:`bench.targets`: met or missed by how much) and compute figures.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from bench.metrics import (
     standing,
 )
 from bench.sim import SimConfig
+from bench.targets import RUNS_PER_CELL, check_targets
 
 _SIM = SimConfig()
 #: The safety thresholds the report names when the caller gives none (``SimConfig`` defaults).
@@ -222,6 +224,30 @@ def _paired_section(records: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _targets_section(stats: dict[CellKey, CellStats], records: Sequence[dict[str, Any]]) -> list[str]:
+    """Issue 11's targets (:mod:`bench.targets`): met, or missed by how much."""
+    checks = check_targets(stats, records)
+    if not checks:
+        return []
+    missed = sum(not c.met for c in checks)
+    lines = [
+        "## Against the targets (issue 11)",
+        "",
+        f"NAMR-RRT's success per crowd, contacts with the robot moving in every cell with people (the "
+        f"worst planner shown), and NAMR-RRT's time and length against the lowest (paired). {len(checks) - missed} "
+        f"of {len(checks)} met. Why a target is missed is measured in docs/benchmark.md, not here.",
+        "",
+    ]
+    few = sorted({c.runs for c in checks if c.runs < RUNS_PER_CELL})
+    if few:
+        lines += [f"The targets are stated for {RUNS_PER_CELL} runs per cell; these cells have {', '.join(map(str, few))}.", ""]
+    lines += ["| group | target | wanted | measured | met | short by |", "|---|---|---|---|---|---|"]
+    for c in checks:
+        lines.append(f"| {_group_title(c.group)} | {c.target} | {c.wanted} | {c.measured} | {'yes' if c.met else '**no**'} | {c.shortfall} |")
+    lines.append("")
+    return lines
+
+
 def _standing_text(st: Standing) -> str:
     unit, digits = (" s", 1) if st.metric == "time" else (" m", 2)
     if st.verdict == "no success":
@@ -353,6 +379,7 @@ def render_report(
 
     if records:
         lines += _paired_section(records)
+        lines += _targets_section(stats, records)
 
     lines += ["## Compute per planning cycle (wall clock)", ""]
     lines += [

@@ -171,7 +171,7 @@ def test_summary_and_report_show_safety_and_the_paired_comparison(tmp_path):
     assert "in view < 0.5 s" in text and "time within 0.5 m" in text
     assert "## Paired comparison (same crowd per run)" in text
     assert "### map1, 300 px, crowd static" in text.split("## Paired comparison")[0]
-    paired_part = text.split("## Paired comparison")[1]
+    paired_part = text.split("## Paired comparison")[1].split("## Against the targets")[0]
     assert "crowd static" not in paired_part  # no paired table for the group without people
     assert "| NAMR-RRT - Risk-RRT | +0 pp ± 41 pp (4) | -4.0 ± 0.0 (2) * | -1.50 ± 0.50 (2) * |" in paired_part
     assert "| NMR-RRT - Risk-RRT | +0 pp ± 41 pp (4) | -4.0 ± 1.0 (2) * | -2.50 ± 0.50 (2) * |" in paired_part
