@@ -82,7 +82,8 @@ def check_targets(stats: dict[CellKey, CellStats], records: Sequence[dict[str, A
                 met = share <= MOVING_CONTACT_MAX + 1e-12
                 out.append(TargetCheck(
                     group, "moving contacts", f"<= {100 * MOVING_CONTACT_MAX:g} % of runs, every planner",
-                    f"worst {PLANNER_LABELS.get(worst.planner, worst.planner)}: {_pct(share)} of {worst.runs} runs",
+                    f"worst {PLANNER_LABELS.get(worst.planner, worst.planner)}: {_pct(share)} of {worst.runs} runs" if share > 0
+                    else f"none in {len(cells)} planner(s) x {min(s.runs for s in cells)} runs",
                     met, "" if met else f"{100.0 * (share - MOVING_CONTACT_MAX):.0f} pp over", min(s.runs for s in cells),
                 ))
             if namr is not None and len(cells) > 1:

@@ -56,6 +56,9 @@ def test_targets_met_and_missed_by_how_much():
     length = checks[("dynamic2", "length")]
     assert not length.met and length.measured.startswith("above: +1.00 ± 0.00 m vs Risk-RRT (18 pairs)")
     assert ("static", "moving contacts") not in checks and ("static", "time") not in checks
+    calm = [r for r in records if r["crowd"] == "dynamic1" and r["run"] not in (3, 7)]
+    none = by_target(check_targets(aggregate(calm), calm))[("dynamic1", "moving contacts")]
+    assert none.met and none.measured == "none in 2 planner(s) x 18 runs"
 
 
 def test_a_planner_that_never_reaches_and_cells_without_namr():
