@@ -102,7 +102,7 @@ def _standing_check(records: Sequence[dict[str, Any]], group: GroupKey, metric: 
         measured, shortfall = "no success", "no run reached the goal"
     elif st.verdict == "undecided":
         best = PLANNER_LABELS.get(str(st.best), str(st.best))
-        measured, shortfall = f"undecided vs {best}: {d.n} runs both reached the goal", "too few runs both reached the goal"
+        measured, shortfall = f"undecided vs {best}: both reached the goal in {d.n} run(s)", "too few runs both reached the goal"
     else:
         best = PLANNER_LABELS.get(str(st.best), str(st.best))
         measured = f"{st.verdict}: {d.mean:+.{digits}f} ± {d.se:.{digits}f}{unit} vs {best} ({d.n} pairs)"
