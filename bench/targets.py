@@ -74,21 +74,26 @@ def check_targets(stats: dict[CellKey, CellStats], records: Sequence[dict[str, A
                 group, "success", f">= {_pct(want)}", f"{_pct(namr.success_rate)} ({namr.successes}/{namr.runs})",
                 met, "" if met else f"{100.0 * (want - namr.success_rate):.0f} pp short", namr.runs,
             ))
-        if crowd in MOVING_CONTACT_CROWDS:
-            cells = [s for s in stats.values() if (s.map, s.size, s.crowd) == group and s.runs]
-            if cells:
-                worst = max(cells, key=lambda s: (_moving_runs(records, s.key) / s.runs, s.planner == PLANNER))
-                share = _moving_runs(records, worst.key) / worst.runs
-                met = share <= MOVING_CONTACT_MAX + 1e-12
-                out.append(TargetCheck(
-                    group, "moving contacts", f"<= {100 * MOVING_CONTACT_MAX:g} % of runs, every planner",
-                    f"worst {PLANNER_LABELS.get(worst.planner, worst.planner)}: {_pct(share)} of {worst.runs} runs" if share > 0
-                    else f"none in {len(cells)} planner(s) x {min(s.runs for s in cells)} runs",
-                    met, "" if met else f"{100.0 * (share - MOVING_CONTACT_MAX):.0f} pp over", min(s.runs for s in cells),
-                ))
+        cells = [s for s in stats.values() if (s.map, s.size, s.crowd) == group and s.runs]
+        if crowd in MOVING_CONTACT_CROWDS and cells:
+            out.append(_moving_check(records, group, cells))
             if namr is not None and len(cells) > 1:
                 out += [_standing_check(records, group, metric, namr.runs) for metric in ("time", "length")]
     return out
+
+
+def _moving_check(records: Sequence[dict[str, Any]], group: GroupKey, cells: list[CellStats]) -> TargetCheck:
+    """The share of runs with a contact with the robot moving, in the group's worst cell."""
+    shares = {s.planner: _moving_runs(records, s.key) / s.runs for s in cells}
+    worst = max(cells, key=lambda s: (shares[s.planner], s.planner == PLANNER))
+    share, fewest = shares[worst.planner], min(s.runs for s in cells)
+    met = share <= MOVING_CONTACT_MAX + 1e-12
+    label = PLANNER_LABELS.get(worst.planner, worst.planner)
+    measured = f"worst {label}: {_pct(share)} of {worst.runs} runs" if share > 0 else f"none in {len(cells)} planner(s) x {fewest} runs"
+    return TargetCheck(
+        group, "moving contacts", f"<= {100 * MOVING_CONTACT_MAX:g} % of runs, every planner", measured, met,
+        "" if met else f"{100.0 * (share - MOVING_CONTACT_MAX):.0f} pp over", fewest,
+    )
 
 
 def _standing_check(records: Sequence[dict[str, Any]], group: GroupKey, metric: str, runs: int) -> TargetCheck:
