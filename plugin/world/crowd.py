@@ -191,11 +191,10 @@ class CrowdTracker:
         if not self._pending or self._pending[0][0] > t + tol or obs.shape[0] == 0:
             return
         _, ids, start, predicted = self._pending.popleft()
-        seen = {int(r[0]): r[1:] for r in obs}
-        for pid, p0, pred in zip(ids.tolist(), start, predicted):
-            now = seen.get(pid)
-            if now is not None and max(np.hypot(*(pred - p0)), np.hypot(*(now - p0))) > CHECK_MOVED:
-                self._errors.append(float(np.hypot(*(pred - now))))
+        _, i_pred, i_obs = np.intersect1d(ids, obs[:, 0].astype(np.int64), assume_unique=True, return_indices=True)
+        p0, pred, now = start[i_pred], predicted[i_pred], obs[i_obs, 1:]
+        moved = np.maximum(np.hypot(*(pred - p0).T), np.hypot(*(now - p0).T)) > CHECK_MOVED
+        self._errors.extend(np.hypot(*(pred - now)[moved].T).tolist())  # in id order, as ids is
 
     @property
     def recent_error(self) -> float | None:
