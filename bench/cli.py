@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import shlex
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from bench import BenchSetupError, run_benchmark
+from namr_conf import CONF_DIR as NAMR_CONF_DIR
 
 
-#: Absolute, so that ``python -m bench`` (which imports this module) finds ``conf/`` too.
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+#: The configs shipped in the package ``namr_conf`` (``conf/`` in the repository), found from any folder.
+CONF_DIR = str(NAMR_CONF_DIR)
 
 
 @hydra.main(version_base=None, config_path=CONF_DIR, config_name="bench")

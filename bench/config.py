@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from executors import EXECUTORS
+from plugin.models import resolve_model_path
 from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, DEFAULT_RELAXED_THRESHOLD
 from plugin.planners import PLANNER_NAMES
 from plugin.planners.config import config_from_mapping
@@ -69,7 +70,8 @@ class HeuristicSettings:
         kind: ``onnx`` (the exported network at ``model_path``), ``standin`` (the shortest-path
             band of :class:`plugin.guidance.standin.ShortestPathHeuristic`, no network) or ``auto``
             (``onnx`` when ``model_path`` exists, else ``standin``; the report says which ran).
-        model_path: the ``.onnx`` file (relative to the working directory).
+        model_path: the ``.onnx`` file, relative to the working directory, or
+            ``shipped:<name>`` for a network shipped in :mod:`plugin.models` (found from any folder).
         threshold: region-class probability threshold; None = the model's metadata value.
         max_iter: most network passes per ``netInfer`` (iterative re-inference).
         link_radius_px: longest BFS link between region points, px at the training size.
@@ -80,7 +82,7 @@ class HeuristicSettings:
     """
 
     kind: str = "onnx"
-    model_path: str = "checkpoints/namr_pointnet2.onnx"
+    model_path: str = "shipped:namr_pointnet2.onnx"
     threshold: float | None = None
     max_iter: int = DEFAULT_MAX_ITER
     link_radius_px: float = DEFAULT_LINK_RADIUS_PX
@@ -93,6 +95,10 @@ class HeuristicSettings:
             raise ValueError(f"heuristic.kind must be one of onnx, standin, auto; got {self.kind!r}")
         if not isinstance(self.model_path, str) or not self.model_path:
             raise ValueError(f"heuristic.model_path must be a non-empty path, got {self.model_path!r}")
+        try:
+            self.model_file()
+        except FileNotFoundError as err:
+            raise ValueError(f"heuristic.model_path: {err}") from None
         if self.threshold is not None:
             _check_number("heuristic", "threshold", self.threshold, 0.0, 1.0)
         _check_number("heuristic", "max_iter", self.max_iter, 1, 1000, integer=True)
@@ -105,8 +111,16 @@ class HeuristicSettings:
     def resolved_kind(self) -> str:
         """``onnx`` or ``standin`` (``auto`` decided by whether ``model_path`` exists)."""
         if self.kind == "auto":
-            return "onnx" if os.path.isfile(self.model_path) else "standin"
+            return "onnx" if self.model_file().is_file() else "standin"
         return self.kind
+
+    def model_file(self) -> Path:
+        """The ``.onnx`` file ``model_path`` names (``shipped:<name>`` resolved into the package).
+
+        Raises:
+            FileNotFoundError: ``shipped:<name>`` naming no shipped model.
+        """
+        return resolve_model_path(self.model_path)
 
 
 @dataclass(frozen=True)

@@ -270,7 +270,7 @@ class EpisodeFactory:
         if self._model is None:
             from plugin.guidance.heuristic import OnnxRegionModel
 
-            self._model = OnnxRegionModel(self.cfg.heuristic.model_path, threads=self.cfg.heuristic.threads)
+            self._model = OnnxRegionModel(self.cfg.heuristic.model_file(), threads=self.cfg.heuristic.threads)
         return self._model
 
     def heuristic(self, job: Job, occupancy_map: OccupancyMap) -> Any:

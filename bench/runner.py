@@ -43,6 +43,7 @@ from bench.config import BenchConfig, BenchSetupError, MissingInputError, bench_
 from bench.episodes import EpisodeFactory, Job
 from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ray_session
 from plugin.filelock import FileLock, LockHeldError
+from plugin.models import SHIPPED_PREFIX, shipped_names
 from bench.metrics import CellKey, CellStats, aggregate
 from bench.report import render_report, write_report, write_summary_csv
 
@@ -153,11 +154,11 @@ def _validate_inputs(factory: EpisodeFactory) -> None:
     unreadable crowd files."""
     cfg = factory.cfg
     if any(p in ("nmr_rrt", "namr_rrt") for p in cfg.planners) and factory.heuristic_kind == "onnx":
-        if not os.path.isfile(cfg.heuristic.model_path):
-            found = sorted(str(p) for p in Path("checkpoints").glob("*.onnx")) if Path("checkpoints").is_dir() else []
+        if not cfg.heuristic.model_file().is_file():
             raise FileNotFoundError(
                 f"heuristic.model_path {cfg.heuristic.model_path!r} does not exist (relative to {os.getcwd()}); "
-                f".onnx files in checkpoints/: {found or 'none'}; or set heuristic.kind=standin (or auto)"
+                f"shipped models: {', '.join(SHIPPED_PREFIX + n for n in shipped_names())}; "
+                "or set heuristic.kind=standin (or auto)"
             )
         factory.load_model()
     for name in cfg.maps:

@@ -279,6 +279,11 @@ _TREE_KEYS = ("tree_size", "root_tree_size", "root_nodes", "nodes")
 _INFERENCE_KEYS = ("inference_count", "inferences", "num_inferences")
 
 
+def _trajectory_row(t: float, pose: np.ndarray) -> tuple[float, float, float, float]:
+    """One row ``(t s, x m, y m, theta rad)`` of an episode's recorded trajectory."""
+    return (float(t), float(pose[0]), float(pose[1]), float(pose[2]))
+
+
 def _info_number(info: dict[str, Any], keys: tuple[str, ...]) -> float | None:
     for key in keys:
         value = info.get(key)
@@ -445,7 +450,7 @@ def run_episode(
     compute: list[float] = []
     cpu: list[float] = []
     trees: list[float] = []
-    traj: list[tuple[float, float, float, float]] = [(0.0, *start.tolist())]
+    traj: list[tuple[float, float, float, float]] = [_trajectory_row(0.0, start)]
     inferences = 0
     stopped = 0
     last_info: dict[str, Any] = {}
@@ -454,7 +459,7 @@ def run_episode(
         outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray, contact_speed: float | None = None
     ) -> EpisodeResult:
         if traj[-1][0] != t:
-            traj.append((t, *pose.tolist()))
+            traj.append(_trajectory_row(t, pose))
         final, t_end = outcome, t
         if decided is not None:  # continued after a contact: the first contact decided the outcome
             outcome = Outcome.COLLISION_PEDESTRIAN
@@ -580,6 +585,6 @@ def run_episode(
         pose = path[-1].copy()
         length += abs(v) * cfg.dt
         if (cycle + 1) % cfg.record_every == 0:
-            traj.append((t + cfg.dt, *pose.tolist()))
+            traj.append(_trajectory_row(t + cfg.dt, pose))
     t_end = n_cycles * cfg.dt
     return finish(Outcome.TIMEOUT, f"goal not reached within {cfg.max_time:g} s", t_end, length, pose)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from datagen.cli import run_stage
+from datagen.cli import CONF_DIR, run_stage
 from datagen.config import ConfigError
 from datagen.generate import OutputConflictError, generate
 from datagen.sampling import UnsolvableError
@@ -16,7 +16,7 @@ from executors import ExecutorError
 USER_ERRORS = (ConfigError, OutputConflictError, FileNotFoundError, UnsolvableError, NoSpaceError, ExecutorError)
 
 
-@hydra.main(config_path="../conf", config_name="datagen", version_base=None)
+@hydra.main(config_path=str(CONF_DIR), config_name="datagen", version_base=None)
 def main(cfg: DictConfig) -> None:
     """Generate, resume or merge the dataset described by ``conf/datagen.yaml`` + overrides."""
     result = run_stage("datagen", generate, cfg, USER_ERRORS)

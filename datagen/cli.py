@@ -19,11 +19,12 @@ from typing import Any, TypeVar, cast
 from omegaconf import DictConfig, OmegaConf
 
 from datagen.config import ConfigError, refuse_unknown
+from namr_conf import CONF_DIR as NAMR_CONF_DIR
 
 #: Exit status of a run stopped by a user error (as ``raise SystemExit("message")`` gives).
 EXIT_ERROR = 1
-#: The Hydra config directory (``config_path="../conf"`` of every entry point).
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+#: The Hydra config directory of every entry point: the package ``namr_conf`` (``conf/`` in the repository).
+CONF_DIR: Path = NAMR_CONF_DIR
 
 T = TypeVar("T")
 

@@ -37,7 +37,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from datagen.cli import check_config_keys, run_stage
+from datagen.cli import CONF_DIR, check_config_keys, run_stage
 from datagen.families import FAMILY_NAMES
 from datagen.schema import SPLITS
 from model.checkpoint import CheckpointError, checkpoint_json, code_version, load_checkpoint, model_from_checkpoint
@@ -521,7 +521,7 @@ def _report_lines(report: dict[str, Any], cfg: DictConfig, grid_split: str | Non
     return lines
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     """``python -m model.evaluate checkpoint=...``; a user error is one line ``model.evaluate: error: ...``, exit 1."""
     run_stage("model.evaluate", evaluate, cfg, (ValueError,))

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -30,7 +31,7 @@ import torch
 from omegaconf import DictConfig
 from torch import Tensor, nn
 
-from datagen.cli import check_config_keys, run_stage
+from datagen.cli import CONF_DIR, check_config_keys, run_stage
 from model.checkpoint import checkpoint_json, code_version, load_checkpoint, model_from_checkpoint
 from model.data import open_checked, prepare_split
 from model.deploy import DeployGraph
@@ -115,6 +116,12 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     """
     check_config_keys(cfg, "export")
     out = Path(cfg.out)
+    if out.is_symlink():  # checkpoints/*.onnx link to plugin/models: write the shipped file, keep the link
+        out = out.resolve()
+    if out.exists() and Path(cfg.checkpoint).exists() and out.resolve() == Path(cfg.checkpoint).resolve():
+        raise ValueError(
+            f"config field 'out' = {cfg.out!r} is the checkpoint being exported; give another .onnx path"
+        )
     if out.is_dir():
         raise ValueError(
             f"config field 'out' = {str(out)!r} is a directory; give the .onnx file to write, e.g. out={out / 'model.onnx'}"
@@ -175,7 +182,10 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         entry = proto.metadata_props.add()
         entry.key, entry.value = key, value
     onnx.checker.check_model(proto)
-    tmp = out.with_name(out.name + ".tmp")
+    # a name of this run's own: two exports to one ``out`` never write the same temporary file
+    handle, tmp_name = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
+    os.close(handle)
+    tmp = Path(tmp_name)
     try:
         onnx.save(proto, str(tmp))
         export_s = time.perf_counter() - t0
@@ -199,7 +209,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     return summary
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="export")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="export")
 def main(cfg: DictConfig) -> None:
     """``python -m model.export checkpoint=... out=...``; a user error is one line ``model.export: error: ...``, exit 1."""
     run_stage("model.export", export, cfg, (ValueError, ParityError))

@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from datagen.cli import check_config_keys, run_stage
+from datagen.cli import CONF_DIR, check_config_keys, run_stage
 from model.checkpoint import (
     CHECKPOINT_FORMAT,
     CHECKPOINT_VERSION,
@@ -536,7 +536,7 @@ def _train(
     return record
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="train")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
 def main(cfg: DictConfig) -> None:
     """``python -m model.train [key=value ...]``; a user error is one line ``model.train: error: ...``, exit 1."""
     run_stage("model.train", train, cfg, (ValueError, OutputExistsError))

@@ -10,7 +10,7 @@ Front door::
 
     import plugin
     occ = plugin.OccupancyMap.from_ros_yaml("map.yaml")
-    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel("checkpoints/namr_pointnet2_geodesic.onnx"), occ)
+    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ)
     planner = plugin.make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
     planner.reset(start_pose, goal_xy)
     result = planner.step(now, robot_pose, pedestrians)   # -> plugin.StepResult
@@ -19,6 +19,8 @@ Front door::
 from __future__ import annotations
 
 import importlib
+
+__version__ = "0.2.0"
 from typing import TYPE_CHECKING, Any
 
 #: public name -> module that defines it
@@ -47,6 +49,9 @@ _EXPORTS: dict[str, str] = {
     "PLANNER_NAMES": "plugin.planners",
     "make_planner": "plugin.planners",
     "ShortestPathHeuristic": "plugin.guidance.standin",
+    # shipped networks
+    "PAPER_MODEL": "plugin.models",
+    "MAP_AWARE_MODEL": "plugin.models",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -76,3 +81,4 @@ if TYPE_CHECKING:  # static checkers see the real names
     from plugin.world.risk import RiskConfig, RiskModel
     from plugin.world.robot import RobotModel
     from plugin.guidance.standin import ShortestPathHeuristic
+    from plugin.models import MAP_AWARE_MODEL, PAPER_MODEL

@@ -251,7 +251,7 @@ class TreeGrowth:
         Returns:
             ``(b,)`` int64 new node indices, -1 where nothing was added.
         """
-        cfg, tree = self.config, self.tree
+        tree = self.tree
         b = targets.shape[0]
         out = np.full(b, -1, dtype=np.int64)
         if tree.full:

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import yaml
 
 from plugin.world.distance import clearance_map
 from plugin.world.mapfiles import (

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pytest
 
 from plugin.world.crowd import CrowdConfig, CrowdTracker, check_pedestrians
+
+if TYPE_CHECKING:
+    from plugin.world.occupancy import OccupancyMap
 
 
 def test_rejects_bad_observations_without_changing_state() -> None:
@@ -117,7 +122,7 @@ def test_check_pedestrians_accepts_empty() -> None:
     assert check_pedestrians([]).shape == (0, 3)
 
 
-def _room() -> "OccupancyMap":
+def _room() -> OccupancyMap:
     from plugin.world.occupancy import OccupancyMap
 
     free = np.ones((200, 100), dtype=bool)

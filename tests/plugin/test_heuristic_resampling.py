@@ -160,7 +160,7 @@ def test_reason_when_start_and_goal_are_apart(model: OnnxRegionModel) -> None:
     assert not res.connected and res.reason.startswith("netInfer passes exhausted")
 
 
-SHIPPED = Path(__file__).resolve().parents[2] / "checkpoints" / "namr_pointnet2.onnx"
+SHIPPED = Path(__file__).resolve().parents[2] / "plugin" / "models" / "namr_pointnet2.onnx"
 
 
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped checkpoint")

@@ -41,7 +41,7 @@ prediction: {}                  # plugin.world.crowd.CrowdConfig fields of the p
 
 heuristic:
   kind: onnx                    # onnx | standin (shortest-path band, no network) | auto (onnx if the file exists)
-  model_path: checkpoints/namr_pointnet2.onnx
+  model_path: shipped:namr_pointnet2.onnx   # shipped:<name> = a network in plugin/models (checkpoints/*.onnx); or a path
   threshold: null               # null = the model's metadata threshold
   max_iter: 5                   # network passes per netInfer (iterative re-inference)
   link_radius_px: 20.0          # longest BFS link between region points, px at the training size (15 before 2026-12-15)
