@@ -184,6 +184,59 @@ def label(img: np.ndarray, text: str, origin: tuple[int, int] = (6, 18), color: 
     return img
 
 
+#: One legend entry: ``(symbol, colour, text)``; symbol is ``line``, ``thin``, ``disc``, ``dot``,
+#: ``cross`` or ``box``.
+LegendEntry = tuple[str, Color, str]
+
+#: What every map picture shows besides the planners: people, their paths, start, goal.
+SCENE_LEGEND: tuple[LegendEntry, ...] = (
+    ("dot", START_COLOR, "start"),
+    ("dot", GOAL_COLOR, "goal"),
+    ("disc", PEDESTRIAN_COLOR, "person"),
+)
+
+
+def with_legend(img: np.ndarray, entries: Sequence[LegendEntry], title: str = "", width: int | None = None) -> np.ndarray:
+    """``img`` with a white band below it holding ``title`` and one key per entry (wrapped to the width)."""
+    w = img.shape[1] if width is None else width
+    rows: list[list[LegendEntry]] = [[]]
+    x = 8
+    for entry in entries:
+        need = 30 + int(cv2.getTextSize(entry[2], cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)[0][0]) + 14
+        if rows[-1] and x + need > w:
+            rows.append([])
+            x = 8
+        rows[-1].append(entry)
+        x += need
+    line_h = 18
+    band = np.full((8 + line_h * (len(rows) + (1 if title else 0)), w, 3), 255, np.uint8)
+    y = 18
+    if title:
+        cv2.putText(band, title, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+        y += line_h
+    for row in rows:
+        x = 8
+        for symbol, color, text in row:
+            c = (x + 11, y - 5)
+            if symbol in ("line", "thin"):
+                cv2.line(band, (x, y - 5), (x + 22, y - 5), color, 3 if symbol == "line" else 1, cv2.LINE_AA)
+            elif symbol == "disc":
+                cv2.circle(band, c, 6, color, -1, cv2.LINE_AA)
+                cv2.circle(band, c, 6, (0, 90, 170), 1, cv2.LINE_AA)
+            elif symbol == "dot":
+                cv2.circle(band, c, 4, color, -1, cv2.LINE_AA)
+            elif symbol == "cross":
+                cv2.drawMarker(band, c, color, cv2.MARKER_TILTED_CROSS, 10, 2)
+            else:
+                cv2.rectangle(band, (x + 5, y - 11), (x + 17, y + 1), color, 2)
+            cv2.putText(band, text, (x + 30, y), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1, cv2.LINE_AA)
+            x += 30 + int(cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)[0][0]) + 14
+        y += line_h
+    if img.shape[1] < w:
+        img = np.hstack([img, np.full((img.shape[0], w - img.shape[1], 3), 255, np.uint8)])
+    return np.vstack([img, band])
+
+
 def trajectory_overlay(
     occupancy_map: OccupancyMap,
     start_xy: np.ndarray,
@@ -221,16 +274,15 @@ def trajectory_overlay(
             end = _pixels(occupancy_map, xy[-1], scale)
             cv2.drawMarker(img, (int(end[0]), int(end[1])), (0, 0, 0), cv2.MARKER_TILTED_CROSS, 6 * scale, 2)
     draw_start_goal(img, occupancy_map, start_xy, goal_xy, scale)
-    y = 18
-    if title:
-        label(img, title, (6, y))
-        y += 20
-    for name in trajectories:
-        color = PLANNER_COLORS.get(name, (0, 0, 0))
-        cv2.line(img, (8, y - 5), (28, y - 5), color, 3)
-        label(img, (labels or {}).get(name, name), (34, y), color)
-        y += 18
-    return img
+    entries: list[LegendEntry] = [
+        ("line", PLANNER_COLORS.get(name, (0, 0, 0)), (labels or {}).get(name, name)) for name in trajectories
+    ]
+    entries += list(SCENE_LEGEND)
+    if crowd_tracks:
+        entries.append(("thin", (170, 200, 240), "people's paths"))
+    if failed:
+        entries.append(("cross", (0, 0, 0), "where a failed run ended"))
+    return with_legend(img, entries, title, width=max(img.shape[1], 420))
 
 
 @dataclass(frozen=True)
@@ -268,7 +320,7 @@ def capture_search(record: Any, goal_xy: np.ndarray, executed: np.ndarray) -> Se
     subtrees = list(planner.subtrees()) if hasattr(planner, "subtrees") else []
     region = getattr(planner, "region", None)
     waypoints = getattr(planner, "waypoints", None)
-    bias = record.result.info.get("bias")
+    bias = record.result.info.bias
     return SearchSnapshot(
         now=float(record.now),
         pose=np.asarray(record.pose, dtype=np.float64).copy(),
@@ -360,6 +412,18 @@ def search_snapshot(
         text += f"  bias {snap.bias:.2f}"
     label(img, text)
     return img
+
+
+#: The key of :func:`search_snapshot` pictures (drawn once below a tiled set).
+SEARCH_LEGEND: tuple[LegendEntry, ...] = (
+    ("dot", REGION_COLOR, "network region"),
+    ("dot", WAYPOINT_COLOR, "waypoints"),
+    ("thin", ROOT_TREE_COLOR, "root tree"),
+    ("thin", SUBTREE_COLORS[0], "sub-trees"),
+    ("line", PLANNED_COLOR, "chosen branch"),
+    ("line", EXECUTED_COLOR, "driven path"),
+    ("box", (200, 60, 20), "robot"),
+) + SCENE_LEGEND
 
 
 def tile(images: Sequence[np.ndarray], cols: int = 3, pad: int = 6) -> np.ndarray:

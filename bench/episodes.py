@@ -197,6 +197,16 @@ class EpisodeFactory:
         except ValueError as exc:
             raise ValueError(f"map_configs.{map_name}: {exc}") from None
 
+    def map_label(self, map_name: str, size: int) -> str:
+        """How pictures and reports name a map: ``map1, 300 px (16.2 x 16.2 m)`` for a built-in map,
+        ``office, 400 x 240 cells (20.0 x 12.0 m)`` for a map file (whose size is its own)."""
+        occ = self.scenario(map_name, size).map
+        h, w = occ.shape
+        metres = f"({occ.width_m:.1f} x {occ.height_m:.1f} m)"
+        if self.cfg.map_spec(map_name).get("kind") == "file":
+            return f"{map_name}, {w} x {h} cells {metres}"
+        return f"{map_name}, {size} px {metres}"
+
     def check_map(self, map_name: str) -> None:
         """Build a file map's scenarios of the first and last run, so a missing or malformed map
         or ``.scen`` file, a start or goal off the map or too few ``.scen`` rows fail before any run."""

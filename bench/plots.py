@@ -26,9 +26,12 @@ def _rgb(name: str) -> tuple[float, float, float]:
     return (r / 255.0, g / 255.0, b / 255.0)
 
 
-def bar_charts(stats: dict[CellKey, CellStats], out_dir: Path) -> list[Path]:
+def bar_charts(
+    stats: dict[CellKey, CellStats], out_dir: Path, map_labels: dict[tuple[str, int], str] | None = None
+) -> list[Path]:
     """One figure per ``(map, size)``: success rate, execution time and trajectory length per
-    crowd (groups) and planner (bars), with standard deviations as error bars.
+    crowd (groups) and planner (bars), with standard deviations as error bars where a cell has
+    at least two successful runs (none for one run). ``map_labels`` name the maps in titles.
 
     Returns:
         The PNG files written (none when matplotlib is not installed).
@@ -54,15 +57,16 @@ def bar_charts(stats: dict[CellKey, CellStats], out_dir: Path) -> list[Path]:
         x = np.arange(len(crowds))
         panels = (
             ("Success rate (%)", lambda s: 100 * s.success_rate, lambda s: 0.0),
-            ("Execution time (s)", lambda s: s.time_mean, lambda s: s.time_std),
-            ("Trajectory length (m)", lambda s: s.length_mean, lambda s: s.length_std),
+            ("Execution time (s)", lambda s: s.time_mean, lambda s: s.time_std if s.successes >= 2 else 0.0),
+            ("Trajectory length (m)", lambda s: s.length_mean, lambda s: s.length_std if s.successes >= 2 else 0.0),
         )
         for ax, (title, value, err) in zip(axes, panels):
             for i, p in enumerate(planners):
                 vals = [value(cells[(c, p)]) if (c, p) in cells else math.nan for c in crowds]
                 errs = [err(cells[(c, p)]) if (c, p) in cells else 0.0 for c in crowds]
+                yerr = np.nan_to_num(errs) if any(e > 0 for e in np.nan_to_num(errs)) else None
                 ax.bar(x + (i - (len(planners) - 1) / 2) * width, np.nan_to_num(vals), width,
-                       yerr=np.nan_to_num(errs), capsize=2, color=_rgb(p), label=PLANNER_LABELS.get(p, p))
+                       yerr=yerr, capsize=2, color=_rgb(p), label=PLANNER_LABELS.get(p, p))
             ax.set_xticks(x, crowds)
             ax.set_title(title)
             ax.grid(axis="y", alpha=0.3)
@@ -70,7 +74,9 @@ def bar_charts(stats: dict[CellKey, CellStats], out_dir: Path) -> list[Path]:
             ax.set_ylim(bottom=0)
         axes[0].set_ylim(0, 105)
         runs = max(s.runs for s in cells.values())
-        fig.suptitle(f"{map_name}, {size} px ({runs} runs per cell; time and length over successful runs)")
+        name = (map_labels or {}).get((map_name, size), f"{map_name}, {size} px")
+        per = f"{runs} run{'s' if runs != 1 else ''} per cell"
+        fig.suptitle(f"{name} ({per}; time and length over successful runs)")
         axes[2].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
         path = out_dir / f"bars_{map_name}_{size}.png"
@@ -110,7 +116,7 @@ def trajectory_overlays(factory: EpisodeFactory, records: list[dict[str, Any]], 
             img = draw.trajectory_overlay(
                 sc.map, sc.start_pose[:2], sc.goal_xy, trajs,
                 pedestrians=crowd.positions(0.0), pedestrian_radius=factory.pedestrian_radius,
-                crowd_tracks=tracks, title=f"{map_name} {size}px {crowd_name}, run {run}",
+                crowd_tracks=tracks, title=f"{factory.map_label(map_name, size)}, crowd {crowd_name}, run {run}",
                 labels=labels, failed=[p for p in order if recs[p]["outcome"] != "reached"],
                 scale=cfg.pictures.scale,
             )
@@ -181,7 +187,7 @@ def search_snapshots(
             for i, s in enumerate(snaps)
         ]
         name = f"search_{job.planner}_{job.map}_{job.size}_{job.crowd}_run{job.run}.png"
-        files.insert(0, draw.write_image(out_dir / name, draw.tile(imgs, cols=3)))
+        files.insert(0, draw.write_image(out_dir / name, draw.with_legend(draw.tile(imgs, cols=3), draw.SEARCH_LEGEND)))
     return files, notes
 
 
@@ -198,7 +204,8 @@ def draw_all(
     files: list[Path] = []
     notes: list[str] = []
     if pc.bars:
-        files += bar_charts(stats, out_dir)
+        labels = {(s.map, s.size): factory.map_label(s.map, s.size) for s in stats.values()}
+        files += bar_charts(stats, out_dir, labels)
     if pc.trajectories:
         files += trajectory_overlays(factory, records, out_dir)
     if pc.snapshots or pc.video:

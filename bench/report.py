@@ -229,13 +229,21 @@ def _targets_section(stats: dict[CellKey, CellStats], records: Sequence[dict[str
     checks = check_targets(stats, records)
     if not checks:
         return []
+    runs = max(c.runs for c in checks)
+    if runs < RUNS_PER_CELL:  # a quick look: a table of targets over a handful of runs says nothing
+        return [
+            "## Against the targets (issue 11)",
+            "",
+            f"Not checked: the targets are stated for {RUNS_PER_CELL} runs per cell, this run has at most {runs}.",
+            "",
+        ]
     missed = sum(not c.met for c in checks)
     lines = [
         "## Against the targets (issue 11)",
         "",
         f"NAMR-RRT's success per crowd, contacts with the robot moving in every cell with people (the "
         f"worst planner shown), and NAMR-RRT's time and length against the lowest (paired). {len(checks) - missed} "
-        f"of {len(checks)} met. Why a target is missed is measured in docs/benchmark.md, not here.",
+        f"of {len(checks)} met. Why a target is missed is measured in docs/results/benchmark-history.md, not here.",
         "",
     ]
     few = sorted({c.runs for c in checks if c.runs < RUNS_PER_CELL})
@@ -269,6 +277,7 @@ def render_report(
     notes: Sequence[str] = (),
     records: Sequence[dict[str, Any]] | None = None,
     thresholds: Mapping[str, float] | None = None,
+    map_labels: Mapping[tuple[str, int], str] | None = None,
 ) -> str:
     """The Markdown report: per map x crowd x size table (and safety table), ordering check,
     paired comparison, compute, pictures.
@@ -282,6 +291,11 @@ def render_report(
         records: the run records behind ``stats``; without them there is no paired comparison.
         thresholds: ``rest_speed``, ``short_view_s``, ``near_gap`` the runs were measured with
             (default :data:`DEFAULT_THRESHOLDS`).
+        map_labels: ``(map, size)`` -> the name a group title gives it (a map file's real size);
+            default ``<map>, <size> px``.
+
+    Sections that do not apply to the run are left out: the paper's ordering needs two of its
+    planners, the targets table the runs per cell they are stated for.
     """
     th = {**DEFAULT_THRESHOLDS, **(thresholds or {})}
     lines: list[str] = [f"# {title}", ""]
@@ -324,7 +338,8 @@ def render_report(
     people_groups = set(dynamic_groups(records)) if records else set()
     lines += ["## Results", ""]
     for (map_name, size, crowd), cells in groups.items():
-        lines += [f"### {map_name}, {size} px, crowd {crowd}", ""]
+        name = (map_labels or {}).get((map_name, size), f"{map_name}, {size} px")
+        lines += [f"### {name}, crowd {crowd}", ""]
         lines += [
             "| planner | success | time (s) | length (m) | len/opt | time/opt | failures |",
             "|---|---|---|---|---|---|---|",
@@ -352,7 +367,26 @@ def render_report(
                 lines.append("Agrees with the paper's ordering on success, time and length.")
             lines.append("")
 
-    lines += ["## Agreement with the paper's claims", ""]
+    paper_planners = {s.planner for s in stats.values()} & set(PAPER_ORDER)
+    if len(paper_planners) >= 2:
+        lines += _agreement_section(inversions, groups)
+
+    if records:
+        lines += _paired_section(records)
+        lines += _targets_section(stats, records)
+    lines += _compute_section(stats)
+    if pictures:
+        lines += ["## Pictures", ""]
+        for pic in pictures:
+            rel = Path(pic).relative_to(out_dir) if out_dir is not None else Path(pic)
+            lines.append(f"![{rel.stem}]({rel.as_posix()})")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def _agreement_section(inversions: list[Inversion], groups: Mapping[tuple[str, int, str], list[CellStats]]) -> list[str]:
+    """The paper's ordering NAMR > NMR > Multi > Bi > Risk against every group."""
+    lines = ["## Agreement with the paper's claims", ""]
     if not inversions:
         lines.append("Every cell agrees with the claimed ordering NAMR > NMR > Multi > Bi > Risk.")
     else:
@@ -376,12 +410,12 @@ def render_report(
             text = ", ".join(f"{_label(p)} {n}" for p, n in sorted(counts.items(), key=lambda kv: -kv[1]))
             lines.append(f"- {metric}: {text or '-'}")
     lines.append("")
+    return lines
 
-    if records:
-        lines += _paired_section(records)
-        lines += _targets_section(stats, records)
 
-    lines += ["## Compute per planning cycle (wall clock)", ""]
+def _compute_section(stats: dict[CellKey, CellStats]) -> list[str]:
+    """Compute per planning cycle, per planner, weighted by runs."""
+    lines = ["## Compute per planning cycle (wall clock)", ""]
     lines += [
         "| planner | mean (ms) | p95 (ms) | max (ms) | CPU mean (ms) | cycles/run | tree nodes | inferences/run |",
         "|---|---|---|---|---|---|---|---|",
@@ -408,13 +442,7 @@ def render_report(
             f"{_num(wmean('inference_mean'), '.1f')} |"
         )
     lines.append("")
-    if pictures:
-        lines += ["## Pictures", ""]
-        for pic in pictures:
-            rel = Path(pic).relative_to(out_dir) if out_dir is not None else Path(pic)
-            lines.append(f"![{rel.stem}]({rel.as_posix()})")
-            lines.append("")
-    return "\n".join(lines)
+    return lines
 
 
 def _winner(cells: list[CellStats], metric: str) -> str | None:

@@ -463,6 +463,7 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
         notes=_wall_notes(records, config, workers) + picture_notes,
         records=records,
         thresholds=thresholds,
+        map_labels={(s.map, s.size): factory.map_label(s.map, s.size) for s in stats.values()},
     )
     files.append(write_report(text, out_dir / "report.md"))
     files.extend(pictures)
@@ -504,14 +505,18 @@ def _wall_notes(records: list[dict[str, Any]], cfg: BenchConfig, workers: int) -
         f"mean wall clock per run at {sizes} px (episode + crowd building; measured on this machine, "
         "possibly shared with other jobs): " + ", ".join(f"{p} {mean(v):.1f} s" for p, v in wall.items())
     ]
-    cells = 100 * 3 * 4
-    notes.append(
-        f"projection from these wall-clock means: 100 runs x 3 maps x 4 crowds of the {len(wall)} planner(s) "
-        f"above with {workers} worker(s) would take about {sum(mean(v) for v in wall.values()) * cells / max(workers, 1) / 3600:.1f} h"
-    )
+    groups = {(r["map"], r["size"], r["crowd"]) for r in records}
+    paper_runs = 100
+    if cfg.runs < paper_runs and len(groups) > 1:  # what these cells would take at the paper's runs per cell
+        cells = paper_runs * len(groups)
+        notes.append(
+            f"projection from these wall-clock means: these {len(groups)} map/size/crowd groups at the paper's "
+            f"{paper_runs} runs per cell, {len(wall)} planner(s), {workers} worker(s): about "
+            f"{sum(mean(v) for v in wall.values()) * cells / max(workers, 1) / 3600:.1f} h"
+            + (f" ({sum(mean(v) for v in cpu.values()) * cells / 3600:.1f} CPU-hours)" if cpu else "")
+        )
     if cpu:
         notes.append(
             "mean CPU seconds per run (planning, plus crowd building): " + ", ".join(f"{p} {mean(v):.1f} s" for p, v in cpu.items())
-            + f"; the same sweep is about {sum(mean(v) for v in cpu.values()) * cells / 3600:.1f} CPU-hours"
         )
     return notes

@@ -189,7 +189,7 @@ class EpisodeResult:
             heuristic's background inference counts) during each ``step`` call: less sensitive
             than wall clock to other jobs sharing the machine.
         trajectory: ``(K, 4)`` float64 ``[t, x, y, theta]`` at cycle ends (and the final instant).
-        tree_sizes: ``(cycles,)`` float64 root-tree node count per cycle (nan when not reported).
+        tree_sizes: ``(cycles,)`` float64 root-tree node count per cycle (nan for a step that did not plan: ``CycleInfo.planned``).
         inference_count: network (or stand-in) inferences in the episode, from the planner's info.
         stopped_cycles: cycles in which the planner found no safe trajectory and stopped the robot.
         info: the last cycle's ``StepResult.info`` (scalars only).
@@ -275,21 +275,11 @@ class EpisodeResult:
         }
 
 
-_TREE_KEYS = ("tree_size", "root_tree_size", "root_nodes", "nodes")
-_INFERENCE_KEYS = ("inference_count", "inferences", "num_inferences")
 
 
 def _trajectory_row(t: float, pose: np.ndarray) -> tuple[float, float, float, float]:
     """One row ``(t s, x m, y m, theta rad)`` of an episode's recorded trajectory."""
     return (float(t), float(pose[0]), float(pose[1]), float(pose[2]))
-
-
-def _info_number(info: dict[str, Any], keys: tuple[str, ...]) -> float | None:
-    for key in keys:
-        value = info.get(key)
-        if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
-            return float(value)
-    return None
 
 
 class _Checker:
@@ -529,12 +519,9 @@ def run_episode(
         elapsed = time.perf_counter() - tic
         compute.append(elapsed)
         cpu.append(time.process_time() - cpu_tic)
-        last_info = dict(result.info)
-        size = _info_number(last_info, _TREE_KEYS)
-        trees.append(math.nan if size is None else size)
-        count = _info_number(last_info, _INFERENCE_KEYS)
-        if count is not None:
-            inferences = max(inferences, int(count))
+        last_info = result.info.as_dict()
+        trees.append(float(result.info.tree_size) if result.info.planned else math.nan)
+        inferences = max(inferences, int(result.info.inference_count))
         if on_cycle is not None:
             on_cycle(CycleRecord(cycle, t, pose.copy(), peds, result, planner, elapsed))
         if result.status is Status.STOPPED_NO_SAFE_TRAJECTORY:

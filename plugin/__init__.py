@@ -32,6 +32,7 @@ _EXPORTS: dict[str, str] = {
     # contracts
     "Status": "plugin.interfaces",
     "StepResult": "plugin.interfaces",
+    "CycleInfo": "plugin.interfaces",
     "RegionResult": "plugin.interfaces",
     "RegionHeuristic": "plugin.interfaces",
     "PositionSampler": "plugin.interfaces",
@@ -75,7 +76,7 @@ if TYPE_CHECKING:  # static checkers see the real names
     from plugin.guidance.features import FEATURE_SCHEMA_VERSION, featurise, sample_points
     from plugin.guidance.heuristic import NeuralHeuristic
     from plugin.guidance.onnx_model import OnnxRegionModel
-    from plugin.interfaces import PositionSampler, RegionHeuristic, RegionResult, Status, StepResult
+    from plugin.interfaces import CycleInfo, PositionSampler, RegionHeuristic, RegionResult, Status, StepResult
     from plugin.world.occupancy import OccupancyMap
     from plugin.planners import PLANNER_NAMES, make_planner
     from plugin.world.risk import RiskConfig, RiskModel

@@ -7,7 +7,7 @@ Frames: world coordinates are metres (ROS ``map_server`` convention, see
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -21,11 +21,76 @@ class Status(enum.Enum):
     REACHED = "reached"  #: the robot is inside the goal region; command is (0, 0)
     #: no safe branch: the command is the fallback (``evade``: the reachable command that delays
     #: contact longest; ``brake``: maximal deceleration; ``escape``: a robot parked closer to an
-    #: obstacle than its clearance backs away from it), see ``StepResult.info["fallback"]``
+    #: obstacle than its clearance backs away from it), see ``StepResult.info.fallback``
     STOPPED_NO_SAFE_TRAJECTORY = "stopped_no_safe_trajectory"
     INVALID_START = "invalid_start"  #: the start pose is inside an obstacle or off the map
     INVALID_GOAL = "invalid_goal"  #: the goal is inside an obstacle or off the map
     GOAL_UNREACHABLE = "goal_unreachable"  #: no collision-free path exists in the static map
+    #: the last ``reset`` raised (e.g. a closed heuristic); ``status_detail`` says why; reset again
+    RESET_FAILED = "reset_failed"
+
+
+#: The robot counts as holding still below this commanded speed, m/s (``CycleInfo.holding_for_people``).
+HOLD_SPEED = 0.05
+#: ... while a tracked person is within this distance of the robot's centre, m.
+HOLD_RADIUS = 2.0
+
+
+@dataclass(frozen=True)
+class CycleInfo:
+    """Diagnostics of one ``Planner.step``: the same fields in every status, None where they do not apply.
+
+    Attributes:
+        cycle: planning cycles run before this step (the index of this one when it planned).
+        planned: True when this step grew the tree (RUNNING or STOPPED_NO_SAFE_TRAJECTORY);
+            False at the goal or after an invalid reset (the fields marked "planned" are None).
+        compute_s: wall-clock seconds the step took, s.
+        tree_size: nodes of the root tree.
+        subtree_nodes: live nodes of the sub-trees (0 for the single-tree planners).
+        inference_count: network (or stand-in) inferences since ``reset``.
+        rerooted: planned: how the root moved: ``start``, ``kept`` (a step less than dt/2 after
+            the last), ``child`` (the executed child became the root) or ``measured`` (restart at
+            the measured pose).
+        pruned: planned: nodes dropped because the new prediction made them risky.
+        iterations: planned: growth iterations run.
+        requested: planned: True when a heuristic (netInfer) request started this cycle.
+        rest_hold: planned: the rest check's hold this cycle, s.
+        best_node: RUNNING: the tree node whose branch is followed.
+        fallback: STOPPED_NO_SAFE_TRAJECTORY: the command used instead of a branch: ``escape``
+            (back away from an obstacle), ``evade`` (delay contact longest) or ``brake``.
+        bias: guided samplers: the region's sampling bias now (in [0, 1]); None otherwise.
+        guide: guided samplers: ``network`` while the network's region connects start and goal,
+            ``fallback:<reason>`` while the planner samples without it; None without guidance.
+        guidance_fallback: True while a guided planner runs without its region (``guide``
+            starts with ``fallback:``); a warning is logged (logger ``plugin.planners``) when it starts.
+        holding_for_people: True when the command is (near) standstill (``|v| <= HOLD_SPEED``)
+            while a tracked person is within ``HOLD_RADIUS`` of the robot: the robot waits for people.
+        held_s: how long ``holding_for_people`` has been True without a break, s (0 when False);
+            a person standing in a door shows here as a growing number.
+    """
+
+    cycle: int = 0
+    planned: bool = False
+    compute_s: float = 0.0
+    tree_size: int = 0
+    subtree_nodes: int = 0
+    inference_count: int = 0
+    rerooted: str | None = None
+    pruned: int | None = None
+    iterations: int | None = None
+    requested: bool | None = None
+    rest_hold: float | None = None
+    best_node: int | None = None
+    fallback: str | None = None
+    bias: float | None = None
+    guide: str | None = None
+    guidance_fallback: bool = False
+    holding_for_people: bool = False
+    held_s: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field by name (plain Python values), for records and logs."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)
@@ -39,14 +104,15 @@ class StepResult:
         trajectory: ``(K, 3)`` float64 planned poses ``(x, y, theta)`` in metres/radians, from the
             current root (first row) along the selected branch; empty ``(0, 3)`` when stopped.
         times: ``(K,)`` float64 timestamps of ``trajectory`` in seconds (``now + n * dt``).
-        info: diagnostics for benchmarks and pictures (tree sizes, compute time, inference count).
+        info: the cycle's diagnostics (:class:`CycleInfo`: tree sizes, compute time, fallbacks,
+            whether the robot waits for people).
     """
 
     status: Status
     command: tuple[float, float]
     trajectory: np.ndarray
     times: np.ndarray
-    info: dict[str, Any] = field(default_factory=dict)
+    info: CycleInfo = field(default_factory=CycleInfo)
 
 
 @dataclass(frozen=True)

@@ -75,8 +75,8 @@ def run_cycles(
         res = planner.step(t, pose, peds)
         compute.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-        iters.append(res.info.get("iterations", 0))
-        sizes.append(res.info.get("tree_size", 0))
+        iters.append(res.info.iterations or 0)
+        sizes.append(res.info.tree_size)
         statuses.append(res.status.value)
         if res.status.value == "reached":
             break

@@ -40,7 +40,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]
         ids = planner.crowd.ids if hasattr(planner, "crowd") else np.zeros(0)
         means = getattr(planner, "_means", np.zeros((0, 1, 2)))
         cycles.append((rec.now, rec.pose.copy(), rec.pedestrians.copy(), rec.result.status.value,
-                       rec.result.info.get("fallback"), np.array(rec.result.command), ids.copy(), means.copy()))
+                       rec.result.info.fallback, np.array(rec.result.command), ids.copy(), means.copy()))
 
     result, _ = factory.run(job, on_cycle=hook)
     out: dict[str, Any] = {"key": job.key, "outcome": result.outcome.value, "message": result.message}

@@ -326,7 +326,7 @@ class PredictingBeamPlanner:
         u = plan.controls[0] if plan.controls.shape[0] else _brake(self._last, self.robot, self.dt)
         self._last = np.asarray(u, dtype=np.float64)
         self.compute.append(time.perf_counter() - tic)
-        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
+        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0))
 
 
 def _backtrack(parents: list[np.ndarray], controls: list[np.ndarray]) -> np.ndarray:
@@ -354,7 +354,7 @@ class ReplayPlanner:
         k = int(round(now / self.dt))
         u = self.plan.controls[k] if k < self.plan.controls.shape[0] else _brake(self._last, self.robot, self.dt)
         self._last = np.asarray(u, dtype=np.float64)
-        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0), {})
+        return StepResult(Status.RUNNING, (float(u[0]), float(u[1])), np.zeros((0, 3)), np.zeros(0))
 
 
 def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -> dict[str, Any]:

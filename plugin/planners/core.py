@@ -27,13 +27,14 @@ is safe is :mod:`plugin.planners.fallback`.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import Any
 
 import numpy as np
 
-from plugin.interfaces import PositionSampler, Status, StepResult
+from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CycleInfo, PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
 from plugin.planners.growth import CandidateStore, TreeGrowth
@@ -51,6 +52,7 @@ from plugin.world.traffic import TrafficMap
 
 __all__ = ["TreePlanner"]
 
+_log = logging.getLogger("plugin.planners")
 _EMPTY_TRAJ = np.zeros((0, 3))
 _EMPTY_TIMES = np.zeros(0)
 
@@ -112,6 +114,10 @@ class TreePlanner(TreeGrowth):
         self._cycle = 0
         self._last_now: float | None = None
         self._last_command = np.zeros(2)
+        #: time (s) since which the robot holds still among people (CycleInfo.holding_for_people)
+        self._held_since: float | None = None
+        #: the guidance fallback reason last logged (one warning per fallback, not per cycle)
+        self._guide_warned: str | None = None
         self._means = np.zeros((0, config.horizon_steps + 1, 2))
         self._sigmas = np.ones((0, config.horizon_steps + 1))
         self._goal_node = -1
@@ -160,6 +166,8 @@ class TreePlanner(TreeGrowth):
         self._last_now = None
         self._last_command = np.zeros(2)
         self._goal_node = -1
+        self._held_since = None
+        self._guide_warned = None
         self.passage_clearance = None
         self.crowd.reset()
         self.checker.set_rest_hold(self.config.rest_hold)
@@ -185,16 +193,25 @@ class TreePlanner(TreeGrowth):
                 else f"no way from start to goal is wide enough for the robot's {2.0 * r:.2f} m disc (the goal is enclosed or behind narrower openings)"
             )
         else:
+            # RESET_FAILED until every part is built: a reset that raises (a closed heuristic, one
+            # built for another map) leaves a planner whose step() says so instead of failing inside
+            self.status = Status.RESET_FAILED
+            self.status_detail = "reset() raised before planning could start"
+            try:
+                self.checker.fit_passage(passage)
+                self.passage_clearance = passage
+                if self.config.selection == "geodesic":
+                    # nodes need the braking clearance (P_static <= threshold) on the conservative field
+                    need = self.checker.braking_clearance + self.map.resolution / math.sqrt(2.0)
+                    self._goal_distance = GoalDistance(self.map, need, goal, start[:2], r)
+                else:
+                    self._goal_distance = None
+                self._setup_parts(start[:2])
+            except Exception as err:
+                self.status_detail = f"reset() failed: {type(err).__name__}: {err}"
+                raise
             self.status = Status.RUNNING
-            self.checker.fit_passage(passage)
-            self.passage_clearance = passage
-            if self.config.selection == "geodesic":
-                # nodes need the braking clearance (P_static <= threshold) on the conservative field
-                need = self.checker.braking_clearance + self.map.resolution / math.sqrt(2.0)
-                self._goal_distance = GoalDistance(self.map, need, goal, start[:2], r)
-            else:
-                self._goal_distance = None
-            self._setup_parts(start[:2])
+            self.status_detail = ""
         return self.status
 
     def _passage(self, start_xy: np.ndarray, goal: np.ndarray) -> float | None:
@@ -255,14 +272,14 @@ class TreePlanner(TreeGrowth):
         pose[2] = float(wrap_angle(pose[2]))
         if self.status is not Status.RUNNING and self.status is not Status.STOPPED_NO_SAFE_TRAJECTORY:
             self._last_now = t_now
-            return self._stop(self.status, t_start)
+            return self._stop(self.status, t_start, t_now, pose, peds)
         if np.hypot(*(pose[:2] - self.goal)) <= self.config.goal_tolerance:
             self.status = Status.REACHED
         if self.status is Status.REACHED:
             self._last_now = t_now
-            return self._stop(Status.REACHED, t_start)
+            return self._stop(Status.REACHED, t_start, t_now, pose, peds)
 
-        info: dict[str, Any] = {"cycle": self._cycle}
+        info: dict[str, Any] = {"cycle": self._cycle, "planned": True}
         info["rerooted"] = self._move_root(t_now, pose)
         self.crowd.update(t_now, peds)
         info["rest_hold"] = self._update_rest_hold()
@@ -273,7 +290,7 @@ class TreePlanner(TreeGrowth):
         self.checker.prepare_crowd(self._means, self._sigmas)
         info["pruned"] = self._recheck()
         assert self.sampler is not None
-        info["requested"] = self.sampler.begin_cycle(pose[:2], self.tree.states[:, :2])
+        info["requested"] = bool(self.sampler.begin_cycle(pose[:2], self.tree.states[:, :2]))
         if self.guide is not None and not self.guide.active:
             self._check_meet(self.tree.states[:, :2])
         info["iterations"] = self._grow(self._cycle == 0, t_start)
@@ -288,22 +305,21 @@ class TreePlanner(TreeGrowth):
             escape = self.escape_command()
             if escape is not None:
                 info["fallback"] = "escape"
-                return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info, escape)
+                return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, t_now, pose, peds, info, escape)
             evade = self.evade_command() if self.config.fallback == "evade" else None
             info["fallback"] = "brake" if evade is None else "evade"
-            return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, info, evade)
+            return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, t_now, pose, peds, info, evade)
         self.status = Status.RUNNING
         path = self.tree.path(best)
         command = self.tree.controls[path[1]].copy()
         self._last_command = command
-        info.update(self._info(t_start))
         info["best_node"] = int(best)
         return StepResult(
             status=Status.RUNNING,
             command=(float(command[0]), float(command[1])),
             trajectory=self.tree.states[path].copy(),
             times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
-            info=info,
+            info=self._cycle_info(t_start, t_now, pose, peds, command, info),
         )
 
     def _update_rest_hold(self) -> float:
@@ -339,23 +355,59 @@ class TreePlanner(TreeGrowth):
         return evade_command(self.checker, self.tree.states[0], controls, self._means, self._sigmas, cfg.dt, cfg.evade_steps)
 
     def _stop(
-        self, status: Status, t_start: float, info: dict[str, Any] | None = None, command: np.ndarray | None = None
+        self,
+        status: Status,
+        t_start: float,
+        t_now: float,
+        pose: np.ndarray,
+        peds: np.ndarray,
+        info: dict[str, Any] | None = None,
+        command: np.ndarray | None = None,
     ) -> StepResult:
         cmd = self.brake_command() if command is None else command
         self._last_command = cmd
-        out = dict(info or {})
-        out.update(self._info(t_start))
-        return StepResult(status=status, command=(float(cmd[0]), float(cmd[1])), trajectory=_EMPTY_TRAJ.copy(), times=_EMPTY_TIMES.copy(), info=out)
+        planned = info if info is not None else {"cycle": self._cycle, "planned": False}
+        return StepResult(
+            status=status,
+            command=(float(cmd[0]), float(cmd[1])),
+            trajectory=_EMPTY_TRAJ.copy(),
+            times=_EMPTY_TIMES.copy(),
+            info=self._cycle_info(t_start, t_now, pose, peds, cmd, planned),
+        )
 
-    def _info(self, t_start: float) -> dict[str, Any]:
-        return {
-            "tree_size": self.tree.size,
-            "subtree_nodes": int(self.forest.alive.sum()) if self.forest is not None else 0,
-            "inference_count": self.inference_count,
-            "bias": self.sampler.bias if self.sampler is not None else None,
-            "guide": self.sampler.guide_state if self.sampler is not None else None,
-            "compute_s": time.perf_counter() - t_start,
-        }
+    def _cycle_info(
+        self, t_start: float, t_now: float, pose: np.ndarray, peds: np.ndarray, command: np.ndarray,
+        values: dict[str, Any],
+    ) -> CycleInfo:
+        """The step's :class:`CycleInfo` from the cycle's own ``values``; updates the hold timer and
+        logs a warning when the guidance starts to fall back."""
+        near = peds.shape[0] > 0 and bool(
+            np.min(np.hypot(peds[:, 1] - pose[0], peds[:, 2] - pose[1])) <= HOLD_RADIUS
+        )
+        holding = bool(values["planned"]) and abs(float(command[0])) <= HOLD_SPEED and near
+        if not holding:
+            self._held_since = None
+        elif self._held_since is None:
+            self._held_since = t_now
+        guide = self.sampler.guide_state if self.sampler is not None else None
+        falling_back = guide is not None and guide.startswith("fallback:")
+        if falling_back and guide != self._guide_warned:
+            _log.warning("%s: guidance falls back to sampling without the network's region (%s)",
+                         type(self).__name__, guide.split(":", 1)[1])
+        self._guide_warned = guide if falling_back else None
+        bias = self.sampler.bias if self.sampler is not None else None
+        return CycleInfo(
+            **values,
+            compute_s=time.perf_counter() - t_start,
+            tree_size=int(self.tree.size),
+            subtree_nodes=int(self.forest.alive.sum()) if self.forest is not None else 0,
+            inference_count=int(self.inference_count),
+            bias=None if bias is None else float(bias),
+            guide=guide,
+            guidance_fallback=falling_back,
+            holding_for_people=holding,
+            held_s=0.0 if self._held_since is None else t_now - self._held_since,
+        )
 
     # ------------------------------------------------------------ cycle parts
     def _move_root(self, now: float, pose: np.ndarray) -> str:

@@ -79,7 +79,10 @@ def test_tiny_sweep_writes_results_summary_report_and_pictures(conf_dir, tmp_pat
 
     report = (out / "report.md").read_text()
     assert "python -m bench tiny" in report
-    assert "### map1, 300 px, crowd static" in report
+    assert "### map1, 300 px (16.2 x 16.2 m), crowd static" in report  # the map's real size in the title
+    assert "projection" not in report  # one map and crowd at 2 runs: no paper-scale projection
+    assert "Not checked: the targets are stated for 20 runs per cell, this run has at most 2." in report or \
+        "## Against the targets" not in report
     for label in ("Risk-RRT", "Multi-Risk-RRT", "NAMR-RRT"):
         assert f"| {label} |" in report
     assert "paper's ordering" in report and "standin" in report

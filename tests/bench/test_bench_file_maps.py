@@ -73,6 +73,8 @@ def test_a_png_map_runs_static_and_dynamic1_with_the_bound(conf_dir: Path, tmp_p
     occ = factory.scenario("mine", 300).map
     assert occ.origin == pytest.approx((-5.0, -5.0))
     assert occ.is_free_m(people[:, 1:], 0.3).all()  # anchors drawn in this map's free space
+    assert factory.map_label("mine", 300) == "mine, 100 x 100 cells (10.0 x 10.0 m)"  # its own size, not 300 px
+    assert "### mine, 100 x 100 cells (10.0 x 10.0 m), crowd static" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_a_ros_yaml_map(conf_dir: Path, tmp_path: Path) -> None:

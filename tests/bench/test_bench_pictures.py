@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from bench import draw
-from plugin.interfaces import Status, StepResult
+from plugin.interfaces import CycleInfo, Status, StepResult
 from plugin.world.occupancy import OccupancyMap
 
 
@@ -26,7 +26,7 @@ class FakePlanner:
 
 
 def cycle(k: int, dt: float = 0.2) -> SimpleNamespace:
-    result = StepResult(Status.RUNNING, (0.5, 0.0), np.array([[0.5, 0.5, 0.0], [0.6, 0.5, 0.0]]), np.zeros(2), {"bias": 0.7})
+    result = StepResult(Status.RUNNING, (0.5, 0.0), np.array([[0.5, 0.5, 0.0], [0.6, 0.5, 0.0]]), np.zeros(2), CycleInfo(bias=0.7))
     return SimpleNamespace(cycle=k, now=k * dt, pose=np.array([0.5 + 0.01 * k, 0.5, 0.0]),
                            pedestrians=np.array([[3.0, 2.0, 2.0]]), result=result, planner=FakePlanner())
 

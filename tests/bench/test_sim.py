@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from plugin.interfaces import Status, StepResult
+from plugin.interfaces import CycleInfo, Status, StepResult
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel, propagate
 from bench.sim import Outcome, SimConfig, run_episode
@@ -37,7 +37,7 @@ class GoToGoal:
         err = (err + math.pi) % (2 * math.pi) - math.pi
         w = float(np.clip(3.0 * err + self.noise * self.rng.normal(), -self.robot.w_max, self.robot.w_max))
         v = self.robot.v_max if abs(err) < 0.5 else 0.0
-        return StepResult(Status.RUNNING, (v, w), np.zeros((0, 3)), np.zeros(0), {"tree_size": 7 + self.calls})
+        return StepResult(Status.RUNNING, (v, w), np.zeros((0, 3)), np.zeros(0), CycleInfo(planned=True, tree_size=7 + self.calls))
 
 
 class Still(GoToGoal):

@@ -66,11 +66,11 @@ def test_planner_reports_the_fallback_in_info(name: str) -> None:
     planner = make_planner(name, m, heuristic=Scripted(False, "start and goal are in different components at the network's input size"), rng=0)
     assert planner.reset(np.array([0.5, 1.5, 0.0]), np.array([2.8, 1.5])) is Status.RUNNING
     res = planner.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3)))
-    assert res.info["guide"] == "fallback:start and goal are in different components at the network's input size"
-    assert res.info["bias"] == 0
+    assert res.info.guide == "fallback:start and goal are in different components at the network's input size"
+    assert res.info.bias == 0
     ok = make_planner(name, m, heuristic=Scripted(True), rng=0)
     ok.reset(np.array([0.5, 1.5, 0.0]), np.array([2.8, 1.5]))
-    assert ok.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3))).info["guide"] == "network"
+    assert ok.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3))).info.guide == "network"
     plain = make_planner("risk_rrt", m, rng=0)
     plain.reset(np.array([0.5, 1.5, 0.0]), np.array([2.8, 1.5]))
-    assert plain.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3))).info["guide"] is None
+    assert plain.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3))).info.guide is None

@@ -110,7 +110,7 @@ def test_a_start_closer_than_the_hard_clearance_backs_away(name: str, start: tup
     assert float(p.checker.clearance_at(pose[None, :2])[0]) < p.checker.clearance
     status, results, poses = closed_loop(p, pose, 200)
     assert status is Status.REACHED
-    assert any(r.info.get("fallback") == "escape" for r in results)
+    assert any(r.info.fallback == "escape" for r in results)
     assert_commands_within_limits(results)
     assert_trajectories_free(m, results, poses)
 

@@ -182,20 +182,20 @@ def test_root_moves_to_the_executed_child_or_restarts_at_the_measured_pose() -> 
     start = np.array([0.6, 0.6, 0.8])
     p.reset(start, np.array([2.8, 2.8]))
     r0 = p.step(0.0, start, NO_PEDS)
-    assert r0.status is Status.RUNNING and r0.info["rerooted"] == "start"
+    assert r0.status is Status.RUNNING and r0.info.rerooted == "start"
     np.testing.assert_allclose(r0.trajectory[0], start)
     np.testing.assert_allclose(r0.times[:2], [0.0, DT])
     executed = propagate(start, np.array(r0.command), DT)
     np.testing.assert_allclose(r0.trajectory[1], executed, atol=1e-9)
     r1 = p.step(DT, executed, NO_PEDS)
-    assert r1.info["rerooted"] == "child"
+    assert r1.info.rerooted == "child"
     np.testing.assert_allclose(r1.trajectory[0], executed, atol=1e-9)
     assert r1.times[0] == pytest.approx(DT)
     # every kept node descends from the executed child: depth-1 nodes are its children
     assert (p.tree.parents[1:] >= 0).all()
     off = propagate(executed, np.array(r1.command), DT) + np.array([0.3, 0.0, 0.0])
     r2 = p.step(2 * DT, off, NO_PEDS)
-    assert r2.info["rerooted"] == "measured"
+    assert r2.info.rerooted == "measured"
     np.testing.assert_allclose(r2.trajectory[0], off)
     assert abs(r2.command[0] - r1.command[0]) <= ROBOT.a_max * DT + 1e-9
 
@@ -220,7 +220,7 @@ def _surrounded(fallback: str) -> tuple[TreePlanner, np.ndarray, np.ndarray, np.
 
 def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
     p, pose, prev, ring, res = _surrounded("brake")
-    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info["fallback"] == "brake"
+    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info.fallback == "brake"
     assert res.trajectory.shape == (0, 3)
     expected_v = max(prev[0] - ROBOT.a_max * DT, 0.0)
     assert res.command[0] == pytest.approx(expected_v)
@@ -234,7 +234,7 @@ def test_stops_with_maximal_deceleration_when_no_safe_branch() -> None:
 
 def test_evades_within_the_limits_when_no_safe_branch() -> None:
     p, pose, prev, ring, res = _surrounded("evade")
-    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info["fallback"] == "evade"
+    assert res.status is Status.STOPPED_NO_SAFE_TRAJECTORY and res.info.fallback == "evade"
     assert res.trajectory.shape == (0, 3)
     v, w = res.command
     assert ROBOT.v_min <= v <= ROBOT.v_max and abs(w) <= ROBOT.w_max
@@ -265,7 +265,7 @@ def test_time_budget_grows_for_the_given_wall_clock() -> None:
     start = np.array([0.5, 0.5, 0.0])
     p.reset(start, np.array([5.0, 5.0]))
     res = p.step(0.0, start, NO_PEDS)
-    assert res.info["iterations"] > 0 and 0.05 <= res.info["compute_s"] < 1.0
+    assert res.info.iterations > 0 and 0.05 <= res.info.compute_s < 1.0
 
 
 def test_iteration_budget_is_deterministic() -> None:
@@ -355,4 +355,4 @@ def test_introspection_of_the_neural_adaptive_planner() -> None:
     assert len(p.bias_history) > 0 and all(0.0 < b <= 1.0 for b in p.bias_history)
     assert p.inference_count > 1  # re-inference as the robot passed waypoints
     assert all(isinstance(s[0], np.ndarray) for s in p.subtrees())
-    assert results[0].info["inference_count"] == 1
+    assert results[0].info.inference_count == 1

@@ -97,7 +97,7 @@ def test_planners_use_the_predictable_hold_only_among_predictable_people(name: s
     holds = []
     for k in range(40):  # the robot stands still: only the hold is under test
         res = planner.step(k * DT, np.array([0.6, 9.0, 0.0]), people(k * DT))
-        holds.append(res.info.get("rest_hold"))
+        holds.append(res.info.rest_hold)
     assert holds[0] == 0.0  # nothing scored yet: rest_hold
     assert holds[-1] == expected
     assert planner.checker.rest_hold == expected
@@ -106,4 +106,4 @@ def test_planners_use_the_predictable_hold_only_among_predictable_people(name: s
     plain.reset(np.array([0.6, 9.0, 0.0]), np.array([10.0, 9.0]))
     for k in range(40):
         res = plain.step(k * DT, np.array([0.6, 9.0, 0.0]), people(k * DT))
-    assert res.info["rest_hold"] == 0.0
+    assert res.info.rest_hold == 0.0
