@@ -12,6 +12,7 @@ import dataclasses
 import math
 import time
 import zlib
+from pathlib import Path
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -190,6 +191,12 @@ class EpisodeFactory:
                 raise ValueError(
                     f"map_configs.{map_name}: row {row} of {spec['scen']} is needed (scen_index {spec['scen_index']}"
                     f"{', one row per run' if spec['scen_per_run'] else ''}) but the file holds {len(problems)} problems"
+                )
+            made_for, given = Path(problems[row].map_name).name, Path(spec["path"]).name
+            if made_for != given:
+                raise ValueError(
+                    f"map_configs.{map_name}.scen: row {row} of {spec['scen']} was made for {made_for!r}, "
+                    f"but map_configs.{map_name}.path is {given!r}; give the .scen of this map"
                 )
             start, goal = problem_start_goal(problems[row], occ)
         try:

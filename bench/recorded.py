@@ -28,6 +28,9 @@ import numpy as np
 
 #: Seconds per frame id in the ETH/UCY processed files (ids step 10 = 0.4 s).
 SECONDS_PER_FRAME = 0.04
+#: Largest accepted |coordinate| of a recorded person, m, in the file and after scaling: beyond it is a
+#: unit or format mistake (and 1e308 overflows the interpolation).
+MAX_COORDINATE_M = 1e6
 
 
 class TrajectoryCrowd:
@@ -263,6 +266,8 @@ def load_eth_ucy(
                 raise ValueError(f"{file}:{lineno}: non-numeric value in {text!r}") from None
             if not all(math.isfinite(v) for v in (frame, pid, x, y)):
                 raise ValueError(f"{file}:{lineno}: non-finite value in {text!r}")
+            if max(abs(x), abs(y)) > MAX_COORDINATE_M:
+                raise ValueError(f"{file}:{lineno}: coordinate beyond {MAX_COORDINATE_M:g} m in {text!r}")
             if frame != round(frame) or pid != round(pid):
                 raise ValueError(f"{file}:{lineno}: frame and id must be integers, got {cols[0]}, {cols[1]}")
             if frame < prev_frame:
@@ -287,6 +292,8 @@ def load_eth_ucy(
             )
         data, t = data[keep], np.maximum(t[keep] - time_window[0], 0.0)
     xy = (scale * data[:, 2:4]) @ place.T + off
+    if not np.isfinite(xy).all() or np.abs(xy).max() > MAX_COORDINATE_M:
+        raise ValueError(f"{file}: scale {scale:g} and offset {tuple(off)} put people beyond {MAX_COORDINATE_M:g} m")
     pids = data[:, 1].astype(np.int64)
     order = np.lexsort((t, pids))  # by id, then time (stable for equal times)
     pids, t, xy = pids[order], t[order], xy[order]

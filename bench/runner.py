@@ -90,10 +90,12 @@ def enumerate_jobs(cfg: BenchConfig) -> list[Job]:
 
 
 def load_results(path: Path) -> list[dict[str, Any]]:
-    """Records of a ``results.jsonl``; a torn last line (interrupted write) is cut off the file.
+    """Records of a ``results.jsonl``. A last line without its newline is judged by parsing it:
+    a complete record gets its newline back and counts, a torn one (interrupted write) is cut off.
 
     Raises:
-        BenchSetupError: a malformed line other than the last (file and line number named).
+        BenchSetupError: a malformed line other than the last, or bytes that are not UTF-8 (file
+            and line number named).
     """
     path = Path(path)
     if not path.exists():
@@ -101,11 +103,22 @@ def load_results(path: Path) -> list[dict[str, Any]]:
     raw = path.read_bytes()
     if raw and not raw.endswith(b"\n"):
         cut = raw.rfind(b"\n") + 1
-        with path.open("r+b") as fh:
-            fh.truncate(cut)
-        raw = raw[:cut]
+        if _record_or_none(raw[cut:]) is not None:  # complete, only its newline was lost
+            with path.open("ab") as fh:
+                fh.write(b"\n")
+            raw += b"\n"
+        else:
+            with path.open("r+b") as fh:
+                fh.truncate(cut)
+            raw = raw[:cut]
     records = []
-    for lineno, line in enumerate(raw.decode().splitlines(), start=1):
+    for lineno, line_bytes in enumerate(raw.split(b"\n"), start=1):
+        try:
+            line = line_bytes.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise BenchSetupError(
+                f"{path}:{lineno}: not UTF-8 text (byte {exc.start + 1} of the line); delete the line or the file"
+            ) from None
         if not line.strip():
             continue
         try:
@@ -116,6 +129,15 @@ def load_results(path: Path) -> list[dict[str, Any]]:
             raise BenchSetupError(f"{path}:{lineno}: a record must be a JSON object with a 'key'")
         records.append(rec)
     return records
+
+
+def _record_or_none(line: bytes) -> dict[str, Any] | None:
+    """The record one line holds, or None when it is not a whole JSON object with a ``key``."""
+    try:
+        rec = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return rec if isinstance(rec, dict) and "key" in rec else None
 
 
 def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool) -> None:

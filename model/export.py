@@ -59,6 +59,10 @@ class ProbGraph(nn.Module):
         return self.model.region_prob(features, dict(zip(self.names, indices)))
 
 
+#: Oldest ONNX opset accepted: the one the shipped networks were exported and tested with.
+MIN_OPSET = 18
+
+
 def parity_samples(dataset: str, config: PointNet2Config, num_points: int, count: int, split: str = "test") -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Features ``(n, N, F)`` and int64/float32 indices of the first ``count`` clouds of ``split``."""
     ds = open_checked(dataset, num_points)
@@ -126,6 +130,12 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         raise ValueError(
             f"config field 'out' = {str(out)!r} is a directory; give the .onnx file to write, e.g. out={out / 'model.onnx'}"
         )
+    samples = cfg.parity_samples
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
+        raise ValueError(f"config field 'parity_samples' must be an integer >= 2 (clouds compared), got {samples!r}")
+    opset, newest = cfg.opset, onnx.defs.onnx_opset_version()
+    if isinstance(opset, bool) or not isinstance(opset, int) or not MIN_OPSET <= opset <= newest:
+        raise ValueError(f"config field 'opset' must be an integer in [{MIN_OPSET}, {newest}] (this onnx), got {opset!r}")
     for noisy in ("onnx_ir", "onnxscript", "torch.onnx", "torch.export"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     ckpt = load_checkpoint(cfg.checkpoint)
@@ -161,6 +171,9 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     if program is None:
         raise RuntimeError("torch.onnx.export returned no program")
     proto = program.model_proto
+    written = next((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), None)
+    if written != opset:
+        raise ValueError(f"config field 'opset' = {opset}: the exporter wrote opset {written}; choose an opset it supports")
     best = checkpoint_json(ckpt, "best_metrics") or checkpoint_json(ckpt, "metrics")
     metadata = {
         "feature_schema_version": str(FEATURE_SCHEMA_VERSION),

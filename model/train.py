@@ -315,7 +315,22 @@ def _truncate_metrics(path: Path, last_epoch: int) -> None:
     """Keep the metrics lines of epochs ``<= last_epoch`` (those after the resumed checkpoint are redone)."""
     if not path.is_file():
         return
-    kept = [line for line in path.read_text().splitlines() if line.strip() and json.loads(line)["epoch"] <= last_epoch]
+    lines = path.read_bytes().split(b"\n")
+    kept = []
+    for lineno, raw in enumerate(lines, start=1):
+        if not raw.strip():
+            continue
+        try:
+            record = json.loads(raw.decode("utf-8"))
+            epoch = int(record["epoch"])
+        except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            if lineno == len(lines):  # the last line, without its newline: torn by an interrupted write
+                continue
+            raise CheckpointError(
+                f"{path}:{lineno}: not a metrics record ({type(exc).__name__}); delete the line or train into a new out_dir"
+            ) from None
+        if epoch <= last_epoch:
+            kept.append(raw.decode("utf-8"))
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(line + "\n" for line in kept))
     os.replace(tmp, path)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import onnxruntime as ort
 
-from plugin.guidance.features import FEATURE_SCHEMA_VERSION, FEATURE_SETS, num_features
+from plugin.guidance.features import FEATURE_SCHEMA_VERSION, FEATURE_SETS, featurise, num_features, sample_points
 from plugin.guidance.pointnet_indices import compute_indices, index_names, validate_levels
 
 #: ``metadata_props`` keys an ONNX region model must carry.
@@ -95,6 +95,8 @@ class OnnxRegionModel:
         self._check_io()
         self._stats_lock = threading.Lock()
         self._stats = {"clouds": 0, "runs": 0, "indices_s": 0.0, "ort_s": 0.0}
+        self._check_probe()
+        self._stats = {"clouds": 0, "runs": 0, "indices_s": 0.0, "ort_s": 0.0}
 
     def _parse_metadata(self) -> None:
         meta = self.metadata
@@ -156,6 +158,22 @@ class OnnxRegionModel:
         outputs = [item.name for item in self._session.get_outputs()]
         if "prob" not in outputs:
             raise ModelError(f"{self.path}: graph has no output 'prob' (outputs: {outputs})")
+
+    def _check_probe(self) -> None:
+        """One pass on an open map of the training size: the probabilities must be finite and in
+        [0, 1], so a broken export fails here, at load, not as a silently missing region later."""
+        size = self.map_size
+        free = np.ones((size, size), dtype=bool)
+        start, goal = (2, 2), (size - 3, size - 3)
+        points = sample_points(free, self.num_points, start, goal, np.random.default_rng(0))
+        feats = featurise(free, points, start, goal, feature_set=self.feature_set)[None]
+        prob = OnnxRegionModel.predict_batch(self, feats)[0]  # the graph itself, whatever a subclass overrides
+        if not np.isfinite(prob).all():
+            raise ModelError(f"{self.path}: output 'prob' is not finite on a probe cloud ({int((~np.isfinite(prob)).sum())} "
+                             f"of {prob.size} values NaN or inf)")
+        if prob.min() < 0.0 or prob.max() > 1.0:
+            raise ModelError(f"{self.path}: output 'prob' leaves [0, 1] on a probe cloud "
+                             f"(min {float(prob.min()):.3g}, max {float(prob.max()):.3g})")
 
     def predict(self, features: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
         """Region-class probability of every point of one cloud.

@@ -391,7 +391,7 @@ class TreePlanner(TreeGrowth):
             self._held_since = t_now
         guide = self.sampler.guide_state if self.sampler is not None else None
         falling_back = guide is not None and guide.startswith("fallback:")
-        if falling_back and guide != self._guide_warned:
+        if guide is not None and falling_back and guide != self._guide_warned:
             _log.warning("%s: guidance falls back to sampling without the network's region (%s)",
                          type(self).__name__, guide.split(":", 1)[1])
         self._guide_warned = guide if falling_back else None

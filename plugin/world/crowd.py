@@ -56,6 +56,8 @@ def check_pedestrians(pedestrians: np.ndarray, name: str = "pedestrians") -> np.
         ValueError: not numbers, wrong shape, non-finite values, non-integer ids, ids outside
             int64 or repeated ids (one line naming ``name`` and the field).
     """
+    if np.iscomplexobj(pedestrians):
+        raise ValueError(f"{name} must be real numbers [id, x_m, y_m], got a complex array")
     try:
         arr = np.asarray(pedestrians, dtype=np.float64)
     except (TypeError, ValueError):

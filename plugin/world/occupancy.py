@@ -76,6 +76,12 @@ def _threshold_image(img: np.ndarray, negate: bool, free_thresh: float) -> np.nd
     return np.asarray(p < free_thresh)
 
 
+#: Largest accepted cell size, m: coarser grids are a unit mistake, and 1e300 overflows later maths.
+MAX_RESOLUTION = 1000.0
+#: Largest accepted |coordinate| of a map origin, m (a planet's size: anything beyond is a mistake).
+MAX_COORDINATE = 1e7
+
+
 class OccupancyMap:
     """A binary occupancy grid with resolution and origin, plus a metric distance field.
 
@@ -109,12 +115,16 @@ class OccupancyMap:
             raise ValueError(f"resolution and origin must be numbers, got {resolution!r}, {origin!r}") from None
         if not np.isfinite(res) or res <= 0.0:
             raise ValueError(f"resolution must be a positive number of metres per cell, got {resolution}")
+        if res > MAX_RESOLUTION:
+            raise ValueError(f"resolution must be at most {MAX_RESOLUTION:g} m per cell, got {resolution} (a unit mix-up?)")
         if org.size == 3:
             if org[2] != 0.0:
                 raise ValueError(f"origin yaw must be 0 (rotated maps are not supported), got {org[2]}")
             org = org[:2]
         if org.size != 2 or not np.isfinite(org).all():
             raise ValueError(f"origin must be finite (x, y) metres, got {origin}")
+        if np.abs(org).max() > MAX_COORDINATE:
+            raise ValueError(f"origin must lie within {MAX_COORDINATE:g} m of (0, 0), got {origin}")
         self._free = grid.astype(bool, copy=True)
         self._free.flags.writeable = False
         self._resolution = res

@@ -169,3 +169,15 @@ def test_script_helpers_give_map_start_and_goal_in_one_call(tmp_path: Path) -> N
     sc = file_scenario(load_map_file(write_png(tmp_path / "r.png"), resolution=0.1), start=[1.0, 1.0], goal=[9.0, 1.0])
     assert sc.start_pose == pytest.approx([1.0, 1.0, 0.0])  # [x, y] alone faces the goal
     assert sc.obstacles_m() == [] and sc.size == 100
+
+
+def test_a_scen_made_for_another_map_is_refused(conf_dir: Path, tmp_path: Path) -> None:
+    rows = ["".join("." if ok else "@" for ok in line) for line in room()]
+    (tmp_path / "room.map").write_text("type octile\nheight 100\nwidth 100\nmap\n" + "\n".join(rows) + "\n")
+    (tmp_path / "other.map.scen").write_text("version 1\n0\tmaps/other.map\t100\t100\t10\t10\t90\t10\t80\n")
+    cfg = composed(conf_dir, tmp_path / "out", f"map_configs.mine.path={tmp_path / 'room.map'}",
+                   "map_configs.mine.resolution=0.1", f"map_configs.mine.scen={tmp_path / 'other.map.scen'}",
+                   "crowds=[static]")
+    with pytest.raises(Exception, match=r"map_configs.mine.scen: row 0 of .* was made for 'other.map', but map_configs.mine.path is 'room.map'"):
+        run_benchmark(cfg)
+    assert not (tmp_path / "out" / "results.jsonl").exists()

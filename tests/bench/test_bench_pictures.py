@@ -53,7 +53,9 @@ def test_overlay_draws_each_planner_in_its_colour():
     m = OccupancyMap(np.ones((100, 100), bool), resolution=0.054)
     traj = np.column_stack([np.linspace(0.5, 4.5, 50), np.full(50, 2.7)])
     img = draw.trajectory_overlay(m, np.array([0.3, 0.3]), np.array([5.0, 5.0]), {"namr_rrt": traj}, scale=2)
-    assert img.shape == (200, 200, 3)
+    assert img.shape[0] > 200 and img.shape[1] == 420  # the 200 x 200 map, a legend band below, widened for it
+    band = img[200:]
+    assert (band < 200).any() and (img[:200, 200:] == 255).all()  # keys drawn below; white beside the map
     row = int(round(m.world_to_grid(np.array([2.5, 2.7]))[1] * 2 + 0.5))
     colour = np.array(draw.PLANNER_COLORS["namr_rrt"])
     assert (np.abs(img[row - 1 : row + 2, 60:140].astype(int) - colour).sum(axis=-1) < 60).any(axis=0).all()

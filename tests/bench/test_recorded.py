@@ -227,3 +227,13 @@ def test_the_benchmark_replays_a_file_crowd_per_run(tmp_path: Path) -> None:
     np.testing.assert_allclose(run0.positions(0.0)[:, 1:], [[2.0, 3.0]])  # person 1 at file (0, 0)
     np.testing.assert_allclose(run1.positions(0.0)[:, 1:], [[2.0, 3.0 + 1.0]])  # 1 s later: x_file 1 -> y
     assert factory.crowd(Job("map1", 300, "eth", 1, "nmr_rrt")) is run1  # shared by the planners of a run
+
+
+def test_coordinates_beyond_a_million_metres_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "huge.txt"
+    path.write_text("0 1 1e308 0.0\n10 1 1e308 0.0\n")
+    with pytest.raises(ValueError, match=r"huge.txt:1: coordinate beyond 1e\+06 m"):
+        load_eth_ucy(path)
+    path.write_text("0 1 1.0 0.0\n10 1 2.0 0.0\n")
+    with pytest.raises(ValueError, match=r"scale 1e\+300 and offset .* put people beyond"):
+        load_eth_ucy(path, scale=1e300)

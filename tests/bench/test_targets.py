@@ -78,4 +78,4 @@ def test_report_lists_the_targets_and_flags_few_runs():
     assert "| map1, 300 px, crowd dynamic2 | success | >= 95 % | 90 % (18/20) | **no** | 5 pp short |" in part
     assert "stated for 20 runs per cell" not in part
     few = [r for r in records if r["run"] < 5]
-    assert "The targets are stated for 20 runs per cell; these cells have 5." in render_report(aggregate(few), records=few)
+    assert "Not checked: the targets are stated for 20 runs per cell, this run has at most 5." in render_report(aggregate(few), records=few)

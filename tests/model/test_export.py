@@ -99,3 +99,37 @@ def test_bad_checkpoints_fail_before_export(conf_dir: Path, tiny_checkpoint: Pat
     with pytest.raises(CheckpointError, match="do not match its model_config"):
         export(_cfg(conf_dir, f"checkpoint={tmp_path / 'other_config.pt'}", f"out={tmp_path / 'b.onnx'}"))
     assert not (tmp_path / "a.onnx").exists() and not (tmp_path / "b.onnx").exists()
+
+
+def test_export_refuses_to_overwrite_its_checkpoint(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path) -> None:
+    ckpt = tmp_path / "best.pt"
+    ckpt.write_bytes(tiny_checkpoint.read_bytes())
+    before = ckpt.read_bytes()
+    with pytest.raises(ValueError, match="'out' = .* is the checkpoint being exported"):
+        export(_cfg(conf_dir, f"checkpoint={ckpt}", f"out={ckpt}"))
+    assert ckpt.read_bytes() == before
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("parity_samples=-3", "'parity_samples' must be an integer >= 2"),
+    ("parity_samples=0", "'parity_samples' must be an integer >= 2"),
+    ("opset=99", r"'opset' must be an integer in \[18, "),
+    ("opset=7", r"'opset' must be an integer in \[18, "),
+])
+def test_bad_export_settings_fail_before_export(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path, override: str,
+                                                message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        export(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out={tmp_path / 'm.onnx'}", override))
+    assert not (tmp_path / "m.onnx").exists()
+
+
+def test_export_through_a_link_writes_the_linked_file(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path) -> None:
+    target = tmp_path / "models" / "net.onnx"
+    target.parent.mkdir()
+    target.write_bytes(b"old")
+    link = tmp_path / "net.onnx"
+    link.symlink_to(target)
+    export(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out={link}", "parity_samples=2"))
+    assert link.is_symlink() and link.resolve() == target.resolve()  # the link is kept ...
+    assert OnnxRegionModel(target).num_points > 0  # ... and the file it names is the new network
+    assert not list(tmp_path.glob("*.tmp")) and not list(target.parent.glob("*.tmp"))

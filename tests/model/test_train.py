@@ -174,3 +174,16 @@ def test_init_starts_from_weights_and_patience_stops(conf_dir: Path, tiny_datase
         train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'x'}", "patience=0"))
     with pytest.raises(ValueError, match="'init'"):
         train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'y'}", f"init={tmp_path / 'none.pt'}"))
+
+
+def test_a_torn_last_metrics_line_is_dropped_and_a_bad_one_named(tmp_path: Path) -> None:
+    from model.checkpoint import CheckpointError
+    from model.train import _truncate_metrics
+
+    path = tmp_path / "metrics.jsonl"
+    path.write_text('{"epoch": 1, "lr": 0.001}\n{"epoch": 2, "lr": 0.001}\n{"epoch": 3, "l')
+    _truncate_metrics(path, 2)
+    assert path.read_text() == '{"epoch": 1, "lr": 0.001}\n{"epoch": 2, "lr": 0.001}\n'
+    path.write_bytes(b'{"epoch": 1}\n{"epo\xff\n{"epoch": 2}\n')
+    with pytest.raises(CheckpointError, match=r"metrics.jsonl:2: not a metrics record"):
+        _truncate_metrics(path, 2)
