@@ -321,7 +321,7 @@ class EpisodeFactory:
         """Run one episode; returns the result and the extra record fields (seeds, heuristic stats).
 
         ``prepare(planner, crowd)``, when given, is called with the fresh planner and the run's
-        crowd before the episode starts (diagnostics, e.g. ``bench.timing.foresight``'s oracle
+        crowd before the episode starts (diagnostics, e.g. ``studies.foresight``'s oracle
         predictor)."""
         sc = self.scenario(job.map, job.size, job.run)
         tic = time.perf_counter()

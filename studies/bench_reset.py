@@ -1,6 +1,6 @@
 """Time a planner's reset on big maps: map load, distance field, planner construction, reset.
 
-    .venv/bin/python -m bench.timing.bench_reset [--sizes 300 1000 2000 5000 10000] [--planner risk_rrt]
+    .venv/bin/python -m studies.bench_reset [--sizes 300 1000 2000 5000 10000] [--planner risk_rrt]
         [--repeat N] [--vs OTHER_CHECKOUT] [--no-parts] [--traced] [--json FILE]
 
 Every size runs in a fresh subprocess (so each peak memory is its own): a random rectangle map

@@ -1,4 +1,4 @@
-"""Draw the three benchmark maps side by side: ``python -m bench.timing.world_maps [--out PNG]``.
+"""Draw the three benchmark maps side by side: ``python -m studies.world_maps [--out PNG]``.
 
 Writes ``docs/img/maps.png`` by default: the 300 px maps drawn at 2x with start (red), goal
 (green), and the ``dynamic2`` crowd (seed 0) at t = 0 with its next 30 s of walking; see

@@ -1,6 +1,6 @@
 """Time the world model: scenario maps, synthetic crowds, crowd replay and risk evaluation.
 
-    .venv/bin/python -m bench.timing.bench_world [--sizes 300 700] [--repeats 3]
+    .venv/bin/python -m studies.bench_world [--sizes 300 700] [--repeats 3]
 
 Prints a markdown table of medians over ``--repeats`` (seconds or milliseconds as labelled):
 building the map (rasterise + distance field), generating the ``dynamic3`` crowd (730 s of

@@ -1,4 +1,4 @@
-"""The perfect-foresight bound (bench.timing.foresight): its search and its replay in the simulator."""
+"""The perfect-foresight bound (studies.foresight): its search and its replay in the simulator."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 from bench.recorded import TrajectoryCrowd
 from bench.sim import Outcome, SimConfig, run_episode
-from bench.timing.foresight import BeamSettings, OracleTracker, PredictingBeamPlanner, ReplayPlanner, foresight_plan
+from studies.foresight import BeamSettings, OracleTracker, PredictingBeamPlanner, ReplayPlanner, foresight_plan
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel

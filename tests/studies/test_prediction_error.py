@@ -1,4 +1,4 @@
-"""The prediction-error diagnostic's kinematic variants and its sigma fit (bench/timing/prediction_error.py)."""
+"""The prediction-error diagnostic's kinematic variants and its sigma fit (studies/prediction_error.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bench.timing.prediction_error import KINEMATIC, R90, _KinematicTracker, fit_sigma
+from studies.prediction_error import KINEMATIC, R90, _KinematicTracker, fit_sigma
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 
 DT = 0.2

@@ -1,7 +1,7 @@
 """Data-stage throughput: per-stage timings and end-to-end samples/s at several map sizes.
 
-    .venv/bin/python -m bench.timing.bench_datagen                 # stages + 300/500/700 px runs
-    .venv/bin/python -m bench.timing.bench_datagen --full          # + the full default run (10000 maps)
+    .venv/bin/python -m studies.bench_datagen                 # stages + 300/500/700 px runs
+    .venv/bin/python -m studies.bench_datagen --full          # + the full default run (10000 maps)
 
 ``--full`` writes the default dataset to ``--out`` (default ``data/dataset``, refused if a
 different dataset is there, resumed if the same). Prints a Markdown table; figures depend on the

@@ -1,6 +1,6 @@
 """How people-like are the built-in crowds? Close encounters, walking into a standing robot, timing.
 
-    .venv/bin/python -m bench.timing.crowd_stats [--seeds 5] [--duration 300] [--points 3]
+    .venv/bin/python -m studies.crowd_stats [--seeds 5] [--duration 300] [--points 3]
 
 For the replay crowd ``replay2``, the social-force crowd ``dynamic2`` and ``dynamic2`` with
 ``react_to_robot`` on (12 people each), on the three 300 px maps and ``--seeds`` seeds:

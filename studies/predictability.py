@@ -1,6 +1,6 @@
 """How predictable is each crowd to the planners' tracker? Its self-check, read every cycle.
 
-    python -m bench.timing.predictability [--crowds dynamic1 ... replay3] [--maps map1 map2 map3]
+    python -m studies.predictability [--crowds dynamic1 ... replay3] [--maps map1 map2 map3]
         [--seeds 55] [--duration 60] [--threshold 0.15]
 
 For each map, crowd and seed the crowd walks (no robot) and a map-aware

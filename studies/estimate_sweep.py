@@ -1,6 +1,6 @@
 """Project the cost of a full benchmark sweep from a measured (partial or reduced) one.
 
-    python bench/timing/estimate_sweep.py outputs/reduced/results.jsonl --max-time 720 --runs 100 --cores 2
+    python studies/estimate_sweep.py outputs/reduced/results.jsonl --max-time 720 --runs 100 --cores 2
 
 Reads the per-run records of ``results.jsonl`` (``bench``) and prints, per planner, the CPU
 and wall-clock seconds per planning cycle and the cycles per run; then the projected cost of

@@ -3,7 +3,7 @@
 Runs in a process without torch (checked at the end). Maps are the training distribution
 (``datagen.maps.random_map`` with the default ``DatagenConfig``), start/goal as in the data set.
 
-    .venv/bin/python -m bench.timing.bench_netinfer --runs 100
+    .venv/bin/python -m studies.bench_netinfer --runs 100
 
 Prints a markdown table of medians (ms) per stage: ``featurise`` (sampling + features),
 ``indices`` (``compute_indices``), ``ort`` (``session.run``), ``net/pass`` (indices + ort per network
@@ -24,7 +24,7 @@ re-infers toward its goal.
 Side by side with another version of the code (e.g. the commit before a speed-up)::
 
     mkdir -p /tmp/base && git archive HEAD~1 plugin bench datagen checkpoints | tar -x -C /tmp/base
-    .venv/bin/python -m bench.timing.bench_netinfer --runs 100 --compare-tree /tmp/base --rounds 3
+    .venv/bin/python -m studies.bench_netinfer --runs 100 --compare-tree /tmp/base --rounds 3
 
 runs this script alternately on the other tree's ``plugin`` (``PYTHONPATH``; its own
 ``checkpoints/*.onnx`` unless ``--compare-model``) and on this one, ``--rounds`` times each, and

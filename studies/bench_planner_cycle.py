@@ -10,11 +10,11 @@ Reports, per planner, the mean / p50 / p95 / max compute per cycle (first cycle,
 ``initial_iterations``, reported apart) and the mean tree size; then, for ``--scaling`` planners,
 how the cycle time grows with the per-cycle budget (tree size) and the number of people.
 
-    .venv/bin/python bench/timing/bench_planner_cycle.py                 # all planners, defaults
-    .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 60 --scaling risk_rrt namr_rrt
-    .venv/bin/python bench/timing/bench_planner_cycle.py --time-budget 0.04 --json out.json
-    .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 2 --episodes 0 1   # full episodes, contacts
-    .venv/bin/python bench/timing/bench_planner_cycle.py --cycles 60 --compare-tree /tmp/base --rounds 3
+    .venv/bin/python studies/bench_planner_cycle.py                 # all planners, defaults
+    .venv/bin/python studies/bench_planner_cycle.py --cycles 60 --scaling risk_rrt namr_rrt
+    .venv/bin/python studies/bench_planner_cycle.py --time-budget 0.04 --json out.json
+    .venv/bin/python studies/bench_planner_cycle.py --cycles 2 --episodes 0 1   # full episodes, contacts
+    .venv/bin/python studies/bench_planner_cycle.py --cycles 60 --compare-tree /tmp/base --rounds 3
 
 ``--compare-tree`` runs the main table alternately on the other checkout's ``plugin`` and ``bench``
 (``PYTHONPATH``) and on this one, ``--rounds`` times each, and prints per planner the median over

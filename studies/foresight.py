@@ -1,6 +1,6 @@
 """How often could *any* planner of this robot reach the goal? A bound from perfect foresight.
 
-    python -m bench.timing.foresight [--maps map1 map2 map3] [--crowds dynamic1 dynamic2 dynamic3]
+    python -m studies.foresight [--maps map1 map2 map3] [--crowds dynamic1 dynamic2 dynamic3]
         [--runs 5] [--first-run 0] [--beam 1500] [--out runs.jsonl] [bench override key=value ...]
 
 The world is the sweep's: ``conf/bench.yaml`` composed with the overrides (``seed=0``,

@@ -1,6 +1,6 @@
 """Prediction error of the planners' crowd predictor, 1, 2 and 4 s ahead, and its calibration.
 
-    python -m bench.timing.prediction_error [--crowds dynamic2 replay2] [--maps map1 map2 map3]
+    python -m studies.prediction_error [--crowds dynamic2 replay2] [--maps map1 map2 map3]
         [--seeds 0 1 2] [--duration 240] [--models constant_velocity map_aware oracle_velocity]
         [--window S] [--spec strength=0 wall_strength=0] [--json OUT]
         [--models ... low_lag turning damped]

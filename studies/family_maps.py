@@ -1,6 +1,6 @@
 """The planners on the data stage's map families (maps unlike the paper's), without people.
 
-    python -m bench.timing.family_maps [--families rooms offices maze] [--maps 8]
+    python -m studies.family_maps [--families rooms offices maze] [--maps 8]
         [--planners risk_rrt namr_rrt] [--max-time 240]
 
 For map ``k`` of each family (``datagen.families.draw_map`` at 300 px, 0.054 m/px, seed

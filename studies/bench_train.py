@@ -1,6 +1,6 @@
 """Training-speed benchmark of the default PointNet++ config on this CPU.
 
-``python -m bench.timing.bench_train [--dataset data/dataset] [--batch 64] [--threads 2] [--steps 5]``
+``python -m studies.bench_train [--dataset data/dataset] [--batch 64] [--threads 2] [--steps 5]``
 
 Reports (JSON on stdout): parameters, seconds per optimizer step, training clouds/s, the implied
 time per epoch for a 10000-map dataset (8000 training clouds + 1000 validation clouds), the

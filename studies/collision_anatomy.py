@@ -1,6 +1,6 @@
 """Why a run ended in a pedestrian contact: re-run it and show its last seconds.
 
-    python -m bench.timing.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3]
+    python -m studies.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3]
 
 Re-runs the pedestrian-contact runs of a finished benchmark (``OUT_DIR/results.jsonl`` and its
 ``settings.json``; the iteration budget makes the re-run identical) and, per run, prints the
