@@ -20,6 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from bench.config import BenchConfig
+from plugin.interfaces import CrowdPredictor
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.planners import config_class, make_planner
@@ -317,12 +318,14 @@ class EpisodeFactory:
         return f"onnx:{self.cfg.heuristic.model_path}"
 
     # ------------------------------------------------------------------ runs
-    def run(self, job: Job, on_cycle: Any = None, prepare: Callable[[Any, CrowdSource], None] | None = None) -> tuple[EpisodeResult, dict[str, Any]]:
+    def run(
+        self, job: Job, on_cycle: Any = None, predictor: Callable[[CrowdSource], CrowdPredictor] | None = None
+    ) -> tuple[EpisodeResult, dict[str, Any]]:
         """Run one episode; returns the result and the extra record fields (seeds, heuristic stats).
 
-        ``prepare(planner, crowd)``, when given, is called with the fresh planner and the run's
-        crowd before the episode starts (diagnostics, e.g. ``studies.foresight``'s oracle
-        predictor)."""
+        ``predictor(crowd)``, when given, builds the planner's crowd predictor from the run's crowd
+        (the planner's ``crowd`` slot: e.g. ``studies.foresight``'s oracle that knows the true
+        future); None = the default tracker with the sweep's ``prediction`` settings."""
         sc = self.scenario(job.map, job.size, job.run)
         tic = time.perf_counter()
         crowd = self.crowd(job)
@@ -337,10 +340,9 @@ class EpisodeFactory:
                 heuristic=heuristic,
                 config=self._planner_cfgs.get(job.planner) or self.planner_config(job.planner),
                 rng=np.random.default_rng(self.planner_seed(job)),
-                crowd_config=self.crowd_config,
+                crowd_config=None if predictor is not None else self.crowd_config,
+                crowd=None if predictor is None else predictor(crowd),
             )
-            if prepare is not None:
-                prepare(planner, crowd)
             tic = time.perf_counter()
             result = run_episode(planner, sc.map, self.robot, crowd, sc.start_pose, sc.goal_xy, sim_cfg, on_cycle)
             wall = time.perf_counter() - tic

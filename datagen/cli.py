@@ -12,6 +12,7 @@ Only omegaconf and :mod:`datagen.config` are imported, so any stage can use this
 from __future__ import annotations
 
 import sys
+import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar, cast
@@ -91,3 +92,24 @@ def _check_level(given: dict[str, Any], reference: dict[str, Any], opaque: set[s
         known = reference.get(key)
         if isinstance(value, dict) and isinstance(known, dict):
             _check_level(value, known, set(), f"{prefix}{key}.")
+
+
+def writable_dir(path: Path, field: str) -> Path:
+    """Make ``path`` (a stage's output folder) and prove that a file can be written in it, before
+    any long work, so a file in the way, a read-only disk or a missing permission is one line.
+
+    Args:
+        path: the folder (created with its parents).
+        field: the config field that named it, for the message (``out_dir``, ``out``).
+
+    Raises:
+        ConfigError: ``config field '<field>' = '<path>': <reason>``.
+    """
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-", delete=True)
+        probe.close()
+    except OSError as err:
+        reason = err.strerror or str(err)
+        raise ConfigError(f"config field {field!r} = {str(path)!r}: {reason} ({type(err).__name__})") from None
+    return path

@@ -30,6 +30,7 @@ import h5py
 import numpy as np
 from tqdm import tqdm
 
+from datagen.cli import writable_dir
 from datagen.config import ConfigError, DatagenConfig, config_differences
 from plugin.filelock import FileLock, LockHeldError
 from datagen.sampling import SampleSpec, make_sample
@@ -93,7 +94,10 @@ def generate(cfg: Mapping[str, Any] | DatagenConfig) -> GenerateResult:
         done = _check_existing(out_dir, config)
         return GenerateResult(out_dir, (), tuple(sorted(done)), merge_shards(out_dir, config), 0, 0.0)
     wanted = config.shards()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        writable_dir(out_dir, "out_dir")
+    except ConfigError as err:
+        raise OutputConflictError(str(err)) from None
     with _lock_shards(out_dir, config.num_shards, wanted):
         done = _check_existing(out_dir, config)
         todo = [k for k in wanted if k not in done]

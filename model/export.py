@@ -31,7 +31,7 @@ import torch
 from omegaconf import DictConfig
 from torch import Tensor, nn
 
-from datagen.cli import CONF_DIR, check_config_keys, run_stage
+from datagen.cli import CONF_DIR, check_config_keys, run_stage, writable_dir
 from model.checkpoint import checkpoint_json, code_version, load_checkpoint, model_from_checkpoint
 from model.data import open_checked, prepare_split
 from model.deploy import DeployGraph
@@ -130,6 +130,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         raise ValueError(
             f"config field 'out' = {str(out)!r} is a directory; give the .onnx file to write, e.g. out={out / 'model.onnx'}"
         )
+    writable_dir(out.parent, "out")
     samples = cfg.parity_samples
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
         raise ValueError(f"config field 'parity_samples' must be an integer >= 2 (clouds compared), got {samples!r}")
@@ -152,7 +153,6 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     graph = DeployGraph(model).eval()
     example = (torch.from_numpy(features[:2]), *(torch.from_numpy(indices[name][:2]) for name in names))
     batch = torch.export.Dim("batch", min=1, max=4096)
-    out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         # one shared batch Dim for every input: the exporter notes that it renames nothing

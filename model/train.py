@@ -52,11 +52,14 @@ from model.data import (
     save_cloudset,
 )
 from model.pointnet2 import PointNet2Config, PointNet2Seg, count_parameters
+from plugin.filelock import FileLock, LockHeldError
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
 
 SPLITS = ("train", "val")
 #: Files of a run in ``out_dir``; any of them there means an earlier run.
 RUN_FILES = ("last.pt", "best.pt", "metrics.jsonl")
+#: Held in ``out_dir`` while a run trains there: a second run on the same folder is refused.
+LOCK_FILE = "train.lock"
 
 
 class OutputExistsError(RuntimeError):
@@ -353,6 +356,37 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     _check_cfg(cfg)
     config = PointNet2Config.from_dict(_plain_cfg(cfg.model))
     out_dir = Path(cfg.out_dir)
+    lock = _run_lock(out_dir)
+    try:
+        return _train_locked(cfg, config, out_dir)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_lock(out_dir: Path) -> FileLock | None:
+    """Take the lock of one training run on ``out_dir``; None on ranks other than 0 (the ranks of
+    one DDP run share rank 0's lock).
+
+    Raises:
+        OutputExistsError: another ``model.train`` process holds it (its pid named), or ``out_dir``
+            cannot be made (a file is in the way, no permission).
+    """
+    if int(os.environ.get("RANK", "0")) != 0:
+        return None
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        return FileLock(out_dir / LOCK_FILE).acquire()
+    except LockHeldError as err:
+        raise OutputExistsError(
+            f"out_dir {out_dir} is in use: another model.train run ({err.holder}) is training there; "
+            "wait for it to finish or choose another out_dir"
+        ) from None
+    except OSError as err:
+        raise OutputExistsError(f"out_dir {out_dir}: {err.strerror or err}") from None
+
+
+def _train_locked(cfg: DictConfig, config: PointNet2Config, out_dir: Path) -> dict[str, Any]:
     resume_path = _resume_path(cfg, out_dir)
     _refuse_earlier_run(cfg, out_dir, resume_path)
     resume_ckpt = load_checkpoint(resume_path) if resume_path is not None else None

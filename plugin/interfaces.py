@@ -167,6 +167,38 @@ class RegionHeuristic(Protocol):
 
 
 @runtime_checkable
+class CrowdPredictor(Protocol):
+    """The planner's crowd slot: what it knows of the people and where it expects them.
+
+    :class:`plugin.world.crowd.CrowdTracker` (constant velocity, map-aware) fills it by default; pass
+    another object with these members to ``make_planner(..., crowd=...)`` (an oracle that knows
+    the true future, a learned predictor) without touching the planner's internals.
+    """
+
+    @property
+    def radius(self) -> float:
+        """A person's disc radius, m."""
+        ...
+
+    @property
+    def recent_error(self) -> float | None:
+        """How well the last predictions came true, m (None when unknown: a predictor may always say None)."""
+        ...
+
+    def reset(self) -> None:
+        """Forget everyone (a new problem)."""
+        ...
+
+    def update(self, now: float, pedestrians: np.ndarray) -> None:
+        """Observations at ``now`` s: ``(M, 3)`` ``[id, x_m, y_m]``."""
+        ...
+
+    def predict(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(means (M, T, 2) m, sigmas (M, T) m)`` of every tracked person at the ``(T,)`` times, s."""
+        ...
+
+
+@runtime_checkable
 class PositionSampler(Protocol):
     """The planner's sampling slot (as OMPL's ``StateSampler``), with the hooks guided samplers need.
 

@@ -365,10 +365,10 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
     sim = factory.sim_config(job.planner)
     extra: dict[str, Any] = {}
     if args.mode == "tree-truth":
-        def oracle(planner: Any, truth: CrowdSource) -> None:
-            planner.crowd = OracleTracker(factory.crowd_config, sc.map, truth, args.sigma)
+        def oracle(truth: CrowdSource) -> OracleTracker:
+            return OracleTracker(factory.crowd_config, sc.map, truth, args.sigma)
 
-        result, _ = factory.run(job, prepare=oracle)
+        result, _ = factory.run(job, predictor=oracle)
         extra = {"planner": args.planner, "found": result.success}
     elif args.mode == "foresight":
         plan = foresight_plan(

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from plugin.world.crowd import CrowdConfig
-from plugin.interfaces import RegionHeuristic
+from plugin.interfaces import CrowdPredictor, RegionHeuristic
 from plugin.world.occupancy import OccupancyMap
 from plugin.planners.config import (
     BiRiskRRTConfig,
@@ -93,6 +93,7 @@ def make_planner(
     rng: np.random.Generator | int | None = None,
     crowd_config: CrowdConfig | None = None,
     risk_config: RiskConfig | None = None,
+    crowd: CrowdPredictor | None = None,
 ) -> TreePlanner:
     """Build planner ``name`` (one of :data:`PLANNER_NAMES`).
 
@@ -106,6 +107,8 @@ def make_planner(
             ``conf/planner/<name>.yaml`` as Hydra composes it); None for the defaults.
         rng: generator or seed for every random draw (default seed 0, so runs are reproducible).
         crowd_config, risk_config: crowd tracker / risk model parameters (defaults when None).
+        crowd: the crowd predictor (:class:`plugin.interfaces.CrowdPredictor`: an oracle, a
+            learned model); None = a :class:`plugin.world.crowd.CrowdTracker` with ``crowd_config``.
 
     Raises:
         ValueError: unknown name (valid names listed), unknown or out-of-range config fields
@@ -141,5 +144,5 @@ def make_planner(
         rng = np.random.default_rng(int(rng))
     if neural:
         assert heuristic is not None and issubclass(cls, NeuralPlanner)
-        return cls(occupancy_map, robot, cfg, rng, heuristic, crowd_config=crowd_config, risk_config=risk_config)  # type: ignore[arg-type]
-    return cls(occupancy_map, robot, cfg, rng, crowd_config=crowd_config, risk_config=risk_config)
+        return cls(occupancy_map, robot, cfg, rng, heuristic, crowd_config=crowd_config, risk_config=risk_config, crowd=crowd)  # type: ignore[arg-type]
+    return cls(occupancy_map, robot, cfg, rng, crowd_config=crowd_config, risk_config=risk_config, crowd=crowd)

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CycleInfo, PositionSampler, Status, StepResult
+from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CrowdPredictor, CycleInfo, PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
 from plugin.planners.growth import CandidateStore, TreeGrowth
@@ -80,6 +80,8 @@ class TreePlanner(TreeGrowth):
         config: the planner's parameter dataclass (an instance of :attr:`config_class`).
         rng: generator for every random draw.
         crowd_config, risk_config: parameters of the crowd tracker and the risk model.
+        crowd: the crowd slot (:class:`plugin.interfaces.CrowdPredictor`); None = a
+            :class:`plugin.world.crowd.CrowdTracker` with ``crowd_config``.
     """
 
     #: the parameter dataclass this planner takes (subclasses narrow it)
@@ -93,6 +95,7 @@ class TreePlanner(TreeGrowth):
         rng: np.random.Generator,
         crowd_config: CrowdConfig | None = None,
         risk_config: RiskConfig | None = None,
+        crowd: CrowdPredictor | None = None,
     ) -> None:
         if not isinstance(config, self.config_class):
             raise TypeError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
@@ -100,7 +103,11 @@ class TreePlanner(TreeGrowth):
         self.robot = robot
         self.config = config
         self.rng = rng
-        self.crowd = CrowdTracker(crowd_config, occupancy_map)
+        if crowd is not None and crowd_config is not None:
+            raise ValueError("give crowd (a predictor) or crowd_config (for the default tracker), not both")
+        if crowd is not None and not isinstance(crowd, CrowdPredictor):
+            raise TypeError(f"crowd must implement plugin.interfaces.CrowdPredictor, got {type(crowd).__name__}")
+        self.crowd: CrowdPredictor = crowd if crowd is not None else CrowdTracker(crowd_config, occupancy_map)
         self.traffic = TrafficMap(occupancy_map.bounds_m, 0.5, self.config.traffic_half_life)
         self.risk = RiskModel(occupancy_map, robot.radius, self.crowd.radius, risk_config)
         self.checker = MotionChecker(occupancy_map, robot, config, self.risk)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from plugin.guidance.neural import NeuralGuide
-from plugin.interfaces import PositionSampler, RegionHeuristic
+from plugin.interfaces import CrowdPredictor, PositionSampler, RegionHeuristic
 from plugin.planners.config import NeuralConfig, NMRRRTConfig
 from plugin.planners.multi_risk_rrt import MultiRiskRRT
 from plugin.world.crowd import CrowdConfig
@@ -41,10 +41,11 @@ class NeuralPlanner(MultiRiskRRT):
         heuristic: RegionHeuristic,
         crowd_config: CrowdConfig | None = None,
         risk_config: RiskConfig | None = None,
+        crowd: CrowdPredictor | None = None,
     ) -> None:
         if not isinstance(heuristic, RegionHeuristic):
             raise ValueError(f"heuristic must implement RegionHeuristic for neural guidance, got {heuristic!r}")
-        super().__init__(occupancy_map, robot, config, rng, crowd_config, risk_config)
+        super().__init__(occupancy_map, robot, config, rng, crowd_config, risk_config, crowd)
         self.heuristic = heuristic
 
 

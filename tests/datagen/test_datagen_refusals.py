@@ -133,3 +133,25 @@ def test_no_space_is_recognised_in_plain_and_hdf5_errors() -> None:
     assert not is_no_space(OSError(errno.EACCES, "Permission denied"))
     assert not is_no_space(RuntimeError("Can't write data (errno = 5, error message = 'Input/output error')"))
     assert str(NoSpaceError(Path("/d/shard.h5"))) == "no space left on device writing /d/shard.h5"
+
+
+def test_an_out_dir_inside_a_file_or_read_only_is_one_line_before_any_work(tmp_path: Path) -> None:
+    import os
+
+    from datagen.cli import writable_dir
+    from datagen.config import ConfigError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ConfigError, match=r"config field 'out_dir' = '.*file/data': Not a directory"):
+        writable_dir(blocker / "data", "out_dir")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o555)
+    try:
+        if os.access(ro, os.W_OK):  # root ignores the mode bits: nothing to test then
+            pytest.skip("running as a user who may write anywhere")
+        with pytest.raises(ConfigError, match=r"Permission denied"):
+            writable_dir(ro / "out", "out_dir")
+    finally:
+        os.chmod(ro, 0o755)

@@ -71,6 +71,16 @@ def test_train_refuses_an_earlier_run_in_one_line_before_any_work(
     assert sorted(p.name for p in earlier_run.iterdir()) == sorted(RUN_FILES), "no config.yaml, no prepared/"
 
 
+def test_a_second_train_run_on_one_out_dir_is_refused(conf_dir: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+    from model.train import LOCK_FILE
+    from plugin.filelock import FileLock
+
+    with FileLock(tmp_path / LOCK_FILE):  # as a first run holds it while it trains
+        with pytest.raises(OutputExistsError, match=rf"out_dir {tmp_path} is in use: another model.train run \(pid \d+\)"):
+            train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={tmp_path}"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing written, the lock gone with its holder
+
+
 def test_train_refuses_any_single_file_of_an_earlier_run(conf_dir: Path, tiny_dataset: Path, tmp_path: Path) -> None:
     (tmp_path / "metrics.jsonl").write_text('{"epoch": 1}\n')
     with pytest.raises(OutputExistsError, match=r"\(metrics\.jsonl\): continue it with resume=true"):
