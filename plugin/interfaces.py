@@ -54,7 +54,6 @@ class CycleInfo:
         pruned: planned: nodes dropped because the new prediction made them risky.
         iterations: planned: growth iterations run.
         requested: planned: True when a heuristic (netInfer) request started this cycle.
-        rest_hold: planned: the rest check's hold this cycle, s.
         best_node: RUNNING: the tree node whose branch is followed.
         fallback: STOPPED_NO_SAFE_TRAJECTORY: the command used instead of a branch: ``escape``
             (back away from an obstacle), ``evade`` (delay contact longest) or ``brake``.
@@ -79,7 +78,6 @@ class CycleInfo:
     pruned: int | None = None
     iterations: int | None = None
     requested: bool | None = None
-    rest_hold: float | None = None
     best_node: int | None = None
     fallback: str | None = None
     bias: float | None = None
@@ -178,11 +176,6 @@ class CrowdPredictor(Protocol):
     @property
     def radius(self) -> float:
         """A person's disc radius, m."""
-        ...
-
-    @property
-    def recent_error(self) -> float | None:
-        """How well the last predictions came true, m (None when unknown: a predictor may always say None)."""
         ...
 
     def reset(self) -> None:

@@ -29,13 +29,8 @@ pose_tolerance: 0.1  # re-root on the child within this distance of the measured
 angle_tolerance: 0.2  # ... and within this heading difference, rad [0, 3.14159]
 fallback: evade  # no safe branch: evade (control of widest predicted gap) or brake {evade, brake}
 evade_steps: 10  # evade: look-ahead of the roll-outs (first control, then held or braked), in steps of dt [1, 1000]
-rest_check: hard  # passive safety: hard (nodes need a stop at a_max clear of predicted people), soft (a selection cost) or off {hard, soft, off}
+rest_check: hard  # passive safety: hard (nodes need a stop at a_max clear of predicted people) or off {hard, off}
 rest_hold: 0.0  # ... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched) [0, 60]
-rest_hold_predictable: 1.0  # ... this hold instead while the people are predictable (see predictable_error), s [0, 60]
-predictable_error: 0.0  # ... predictable: the median error of the tracker's own 1 s predictions (CrowdTracker.recent_error) at or below this, m (0: never) [0, 100]
 rest_steps: 3  # ... checked for nodes up to this depth: the branch the robot commits to before it replans [1, 1000]
-w_rest: 10.0  # rest_check soft: metres of goal distance per unit of the branch's largest braking-stop risk [0, 1e+06]
 slow_gap: 1.0  # near people the speed limit falls linearly below this predicted surface gap, m (0: off) [0, 100]
 slow_speed: 0.3  # ... to this speed at zero gap, m/s (faster nodes must brake at a_max) [0, 100]
-w_traffic: 0.0  # selection: metres of goal distance per person/m^2 of observed pedestrian density along the branch (0: off) [0, 1e+06]
-traffic_half_life: 60.0  # ... observations count half after this long, s [0.001, 1e+06]

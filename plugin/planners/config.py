@@ -69,16 +69,11 @@ class RiskRRTConfig:
     angle_tolerance: float = _f(0.2, 0.0, math.pi, "... and within this heading difference, rad")
     fallback: str = _f("evade", doc="no safe branch: evade (control of widest predicted gap) or brake", choices=("evade", "brake"))
     evade_steps: int = _f(10, 1, 1000, "evade: look-ahead of the roll-outs (first control, then held or braked), in steps of dt")
-    rest_check: str = _f("hard", doc="passive safety: hard (nodes need a stop at a_max clear of predicted people), soft (a selection cost) or off", choices=("hard", "soft", "off"))
+    rest_check: str = _f("hard", doc="passive safety: hard (nodes need a stop at a_max clear of predicted people) or off", choices=("hard", "off"))
     rest_hold: float = _f(0.0, 0.0, 60.0, "... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched)")
-    rest_hold_predictable: float = _f(1.0, 0.0, 60.0, "... this hold instead while the people are predictable (see predictable_error), s")
-    predictable_error: float = _f(0.0, 0.0, 100.0, "... predictable: the median error of the tracker's own 1 s predictions (CrowdTracker.recent_error) at or below this, m (0: never)")
     rest_steps: int = _f(3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans")
-    w_rest: float = _f(10.0, 0.0, 1e6, "rest_check soft: metres of goal distance per unit of the branch's largest braking-stop risk")
     slow_gap: float = _f(1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)")
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
-    w_traffic: float = _f(0.0, 0.0, 1e6, "selection: metres of goal distance per person/m^2 of observed pedestrian density along the branch (0: off)")
-    traffic_half_life: float = _f(60.0, 1e-3, 1e6, "... observations count half after this long, s")
 
     def __post_init__(self) -> None:
         _validate(self)

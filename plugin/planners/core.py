@@ -38,7 +38,7 @@ from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CrowdPredictor, CycleInfo
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
 from plugin.planners.growth import CandidateStore, TreeGrowth
-from plugin.planners.selection import ancestors_at, select_branch
+from plugin.planners.selection import select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
 from plugin.planners.tree import TimeTree
 from plugin.planners.validity import MotionChecker
@@ -48,7 +48,6 @@ from plugin.world.geodesic import GoalDistance, connected, passage_radius
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.risk import RiskConfig, RiskModel
 from plugin.world.robot import RobotModel, wrap_angle
-from plugin.world.traffic import TrafficMap
 
 __all__ = ["TreePlanner"]
 
@@ -108,7 +107,6 @@ class TreePlanner(TreeGrowth):
         if crowd is not None and not isinstance(crowd, CrowdPredictor):
             raise TypeError(f"crowd must implement plugin.interfaces.CrowdPredictor, got {type(crowd).__name__}")
         self.crowd: CrowdPredictor = crowd if crowd is not None else CrowdTracker(crowd_config, occupancy_map)
-        self.traffic = TrafficMap(occupancy_map.bounds_m, 0.5, self.config.traffic_half_life)
         self.risk = RiskModel(occupancy_map, robot.radius, self.crowd.radius, risk_config)
         self.checker = MotionChecker(occupancy_map, robot, config, self.risk)
         self._uniform_sampler: UniformSampler | None = None  # built at the first RUNNING reset
@@ -177,8 +175,6 @@ class TreePlanner(TreeGrowth):
         self._guide_warned = None
         self.passage_clearance = None
         self.crowd.reset()
-        self.checker.set_rest_hold(self.config.rest_hold)
-        self.traffic.reset()
         self.forest, self.guide = None, None
         self.sampler = None
         start[2] = float(wrap_angle(start[2]))
@@ -289,9 +285,6 @@ class TreePlanner(TreeGrowth):
         info: dict[str, Any] = {"cycle": self._cycle, "planned": True}
         info["rerooted"] = self._move_root(t_now, pose)
         self.crowd.update(t_now, peds)
-        info["rest_hold"] = self._update_rest_hold()
-        if self.config.w_traffic > 0:
-            self.traffic.update(t_now, peds[:, 1:3])
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
         self.checker.prepare_crowd(self._means, self._sigmas)
@@ -302,11 +295,7 @@ class TreePlanner(TreeGrowth):
             self._check_meet(self.tree.states[:, :2])
         info["iterations"] = self._grow(self._cycle == 0, t_start)
         self._cycle += 1
-        extra = self._rest_cost() if self.config.rest_check == "soft" else None
-        if self.config.w_traffic > 0:
-            traffic = self._traffic_cost()
-            extra = traffic if extra is None else extra + traffic
-        best = select_branch(self.tree, self.goal, self._goal_distance, self.config, extra)
+        best = select_branch(self.tree, self.goal, self._goal_distance, self.config)
         if best < 0:
             self.status = Status.STOPPED_NO_SAFE_TRAJECTORY
             escape = self.escape_command()
@@ -328,18 +317,6 @@ class TreePlanner(TreeGrowth):
             times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
             info=self._cycle_info(t_start, t_now, pose, peds, command, info),
         )
-
-    def _update_rest_hold(self) -> float:
-        """The rest check's hold this cycle: ``rest_hold_predictable`` while the tracker's own
-        1 s predictions have lately been within ``predictable_error`` (``CrowdTracker.recent_error``:
-        people are predictable enough that a stop nobody reaches for that long can be trusted),
-        else ``rest_hold``; applied to the checker and returned (s)."""
-        cfg = self.config
-        err = self.crowd.recent_error if cfg.predictable_error > 0 else None
-        hold = cfg.rest_hold_predictable if err is not None and err <= cfg.predictable_error else cfg.rest_hold
-        if hold != self.checker.rest_hold:
-            self.checker.set_rest_hold(hold)
-        return hold
 
     def brake_command(self) -> np.ndarray:
         """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""
@@ -474,32 +451,6 @@ class TreePlanner(TreeGrowth):
         removed = tree.prune(invalid)
         self._goal_node = self._find_goal_node()
         return removed
-
-    def _traffic_cost(self) -> np.ndarray:
-        """``(n,)`` ``w_traffic`` times the mean observed pedestrian density (people/m^2,
-        :class:`plugin.world.traffic.TrafficMap`) over each node's path from the root."""
-        tree = self.tree
-        dens = self.traffic.density(tree.states[:, :2])
-        total = dens.copy()
-        for depth in range(1, int(tree.depths.max(initial=0)) + 1):  # parents come first
-            at = np.flatnonzero(tree.depths == depth)
-            total[at] += total[tree.parents[at]]
-        return self.config.w_traffic * total / (tree.depths + 1.0)
-
-    def _rest_cost(self) -> np.ndarray:
-        """``(n,)`` ``w_rest`` times the largest braking-stop risk (:meth:`MotionChecker.rest_risk`)
-        over each node's first ``rest_steps`` levels (``rest_check: soft``)."""
-        tree, cfg = self.tree, self.config
-        risk = np.zeros(tree.size)
-        shallow = np.flatnonzero((tree.depths >= 1) & (tree.depths <= cfg.rest_steps))
-        if shallow.size and self._means.shape[0]:
-            risk[shallow] = self.checker.rest_risk(
-                tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], self._means, self._sigmas
-            )
-        for depth in range(2, cfg.rest_steps + 1):  # worst along the path (parents come first)
-            at = np.flatnonzero(tree.depths == depth)
-            risk[at] = np.maximum(risk[at], risk[tree.parents[at]])
-        return cfg.w_rest * risk[ancestors_at(tree, cfg.rest_steps)]
 
     def _find_goal_node(self) -> int:
         d = np.hypot(*(self.tree.states[:, :2] - self.goal).T)

@@ -38,7 +38,7 @@ share one robot x person distance computation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -183,23 +183,13 @@ class MotionChecker:
         np.subtract(field, occupancy_map.resolution / math.sqrt(2.0), out=self._field)
         np.maximum(self._field, 0.0, out=self._field)
         self._field_flat = padded.reshape(-1)
-        #: the rest check's hold this cycle, s (:meth:`set_rest_hold`; ``config.rest_hold`` at first)
+        #: the rest check's hold, s (``config.rest_hold``)
         self.rest_hold = config.rest_hold
-        self._tables = {config.rest_hold: MotionTable(robot, config)}
-        self.motions = self._tables[config.rest_hold]
+        self.motions = MotionTable(robot, config)
         self._crowd_key: tuple[np.ndarray, np.ndarray] | None = None
         self._crowd: tuple[np.ndarray, ...] | None = None
 
     # ------------------------------------------------------------ static map
-    def set_rest_hold(self, hold: float) -> None:
-        """Check braking stops ``hold`` seconds past rest from now on (Extend and the re-check);
-        each distinct hold keeps its own memoised :class:`MotionTable`."""
-        self.rest_hold = float(hold)
-        table = self._tables.get(self.rest_hold)
-        if table is None:
-            table = self._tables[self.rest_hold] = MotionTable(self.robot, replace(self.config, rest_hold=self.rest_hold))
-        self.motions = table
-
     def fit_passage(self, passage: float) -> None:
         """Set the static limits for one problem whose narrowest passage leaves ``passage`` metres
         of (conservative) clearance: braking may end at ``min(default braking clearance,

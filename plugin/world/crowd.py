@@ -19,7 +19,6 @@ stops, whose error grows faster than linearly); ``docs/prediction.md`` calibrate
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,19 +26,6 @@ import numpy as np
 from plugin.params import param, validate
 from plugin.world.occupancy import OccupancyMap
 
-
-#: The tracker's self-check (:attr:`CrowdTracker.recent_error`): the first :meth:`CrowdTracker.predict`
-#: after each update whose times include ``now + CHECK_AHEAD`` s (a planner's ``now + n dt``
-#: grid with ``dt`` 0.2 s, 0.25 s, 0.1 s ...) keeps that column ...
-CHECK_AHEAD = 1.0
-#: ... which is scored at the first update within ``CHECK_TOLERANCE`` s of the time it predicted ...
-CHECK_TOLERANCE = 0.1
-#: ... against where people then are; errors of the last :data:`CHECK_SAMPLES` people who
-#: moved (predicted or actual displacement above :data:`CHECK_MOVED` m) are kept, and the median
-#: is reported once :data:`CHECK_MIN_SAMPLES` are in.
-CHECK_SAMPLES = 40
-CHECK_MIN_SAMPLES = 20
-CHECK_MOVED = 0.2
 
 #: ``2**63``: pedestrian ids must lie in ``[-2**63, 2**63)`` (int64), exact in float64.
 _INT64_LIMIT = 2.0**63
@@ -142,9 +128,6 @@ class CrowdTracker:
         self._last = np.zeros((0, 3))  # [t, x, y] of the last sighting
         self._velocity = np.zeros((0, 2))
         # self-check: (target time, ids, positions then, predicted positions at the target time)
-        self._pending: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
-        self._check_due = False  # the next predict() may keep its now + CHECK_AHEAD column
-        self._errors: deque[float] = deque(maxlen=CHECK_SAMPLES)
 
     def update(self, now: float, pedestrians: np.ndarray) -> None:
         """Add one observation.
@@ -164,7 +147,6 @@ class CrowdTracker:
             raise ValueError(f"now={t} is earlier than the previous update ({self._now})")
         obs = check_pedestrians(pedestrians)
         cfg = self.config
-        self._score_predictions(t, obs)
         for pid, x, y in obs:
             key = int(pid)
             row = np.array([[t, x, y]])
@@ -182,32 +164,6 @@ class CrowdTracker:
         self._ids = np.array(ids, dtype=np.int64)
         self._last = np.array([self._tracks[k][-1] for k in ids]).reshape(-1, 3)
         self._velocity = np.array([self._estimate_velocity(self._tracks[k]) for k in ids]).reshape(-1, 2)
-        self._check_due = bool(ids)
-
-    def _score_predictions(self, t: float, obs: np.ndarray) -> None:
-        """Compare the predictions made :data:`CHECK_AHEAD` s before ``t`` (within
-        :data:`CHECK_TOLERANCE`) with the observation ``obs`` ``(M, 3)`` at ``t``; older ones are dropped."""
-        tol = CHECK_TOLERANCE + 1e-9
-        while self._pending and self._pending[0][0] < t - tol:
-            self._pending.popleft()
-        if not self._pending or self._pending[0][0] > t + tol or obs.shape[0] == 0:
-            return
-        _, ids, start, predicted = self._pending.popleft()
-        _, i_pred, i_obs = np.intersect1d(ids, obs[:, 0].astype(np.int64), assume_unique=True, return_indices=True)
-        p0, pred, now = start[i_pred], predicted[i_pred], obs[i_obs, 1:]
-        moved = np.maximum(np.hypot(*(pred - p0).T), np.hypot(*(now - p0).T)) > CHECK_MOVED
-        self._errors.extend(np.hypot(*(pred - now)[moved].T).tolist())  # in id order, as ids is
-
-    @property
-    def recent_error(self) -> float | None:
-        """Median distance (m) between where this tracker predicted people :data:`CHECK_AHEAD` s
-        ahead (the predictions :meth:`predict` was asked for, see :data:`CHECK_AHEAD`) and where
-        they then were, over the last :data:`CHECK_SAMPLES` people who moved; None until
-        :data:`CHECK_MIN_SAMPLES` have been scored. How predictable the people around are,
-        measured from the observations alone."""
-        if len(self._errors) < CHECK_MIN_SAMPLES:
-            return None
-        return float(np.median(np.fromiter(self._errors, dtype=np.float64)))
 
     def _estimate_velocity(self, track: np.ndarray) -> np.ndarray:
         recent = track[track[:, 0] >= track[-1, 0] - self.config.window]
@@ -272,11 +228,6 @@ class CrowdTracker:
         else:
             means = self._flow.walk(self._last[:, 1:], vel, ahead, cfg.wall_margin, cfg.pedestrian_radius)
         sigmas = cfg.sigma0 + cfg.sigma_growth * ahead + cfg.sigma_accel * ahead**2
-        if self._check_due and self._now is not None:
-            hit = np.flatnonzero(np.abs(ts - (self._now + CHECK_AHEAD)) < 1e-6)
-            if hit.size:
-                self._pending.append((self._now + CHECK_AHEAD, self._ids.copy(), self._last[:, 1:].copy(), means[:, hit[0]].copy()))
-                self._check_due = False
         return means, sigmas
 
 

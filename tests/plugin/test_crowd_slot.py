@@ -15,7 +15,6 @@ class WallOfPeople:
     """A predictor that (wrongly) expects a row of people standing across x = 2 m for ever."""
 
     radius = 0.3
-    recent_error = None
 
     def __init__(self) -> None:
         self.updates = 0

@@ -187,7 +187,7 @@ CONFIGS = [
     {},
     {"braking_check": False},
     {"rest_check": "off", "slow_gap": 0.0},
-    {"rest_check": "soft", "arc_samples": 7, "rest_hold": 0.3},
+    {"rest_check": "hard", "arc_samples": 7, "rest_hold": 0.3},
     {"people_risk_threshold": 0.9, "risk_threshold": 0.05, "slow_gap": 2.0},
 ]
 
