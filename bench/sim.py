@@ -431,43 +431,174 @@ def run_episode(
         raise ValueError(f"start_pose must be a finite (3,) (x, y, theta), got {start!r}")
     if goal.shape != (2,) or not np.isfinite(goal).all():
         raise ValueError(f"goal_xy must be a finite (2,) (x, y), got {goal!r}")
-    check = _Checker(occupancy_map, robot, crowd, cfg)
-    people = _Contacts(cfg)
-    # with continue_after_contact: (message, t, length, speed) of the first pedestrian contact
-    decided: tuple[str, float, float, float] | None = None
-    substep_m = cfg.substep_m if cfg.substep_m is not None else 0.5 * min(robot.radius, occupancy_map.resolution)
+    episode = _Episode(planner, occupancy_map, robot, crowd, goal, cfg, on_cycle, start)
+    refused = episode.begin(start)
+    if refused is not None:
+        return refused
+    pose, length = start.copy(), 0.0
+    n_cycles = int(math.ceil(cfg.max_time / cfg.dt - 1e-9))
+    for cycle in range(n_cycles):
+        t = cycle * cfg.dt
+        if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= cfg.goal_tolerance:
+            return episode.finish(Outcome.REACHED, "", t, length, pose)
+        command = episode.plan(cycle, t, pose, length)
+        if isinstance(command, EpisodeResult):
+            return command
+        ended = episode.move(t, pose, length, *command)
+        if isinstance(ended, EpisodeResult):
+            return ended
+        pose = ended
+        length += abs(command[0]) * cfg.dt
+        if (cycle + 1) % cfg.record_every == 0:
+            episode.traj.append(_trajectory_row(t + cfg.dt, pose))
+    return episode.finish(Outcome.TIMEOUT, f"goal not reached within {cfg.max_time:g} s", n_cycles * cfg.dt, length, pose)
 
-    compute: list[float] = []
-    cpu: list[float] = []
-    trees: list[float] = []
-    traj: list[tuple[float, float, float, float]] = [_trajectory_row(0.0, start)]
-    inferences = 0
-    stopped = 0
-    last_info: dict[str, Any] = {}
+
+class _Episode:
+    """The state of one :func:`run_episode`: what is recorded cycle by cycle, the checks, and the
+    three phases (``begin``: start checks and ``reset``; ``plan``: one ``step``; ``move``: the
+    command executed in sub-steps with collision checks), each of which may end the episode."""
+
+    def __init__(
+        self,
+        planner: SteppablePlanner,
+        occupancy_map: OccupancyMap,
+        robot: RobotModel,
+        crowd: CrowdSource,
+        goal: np.ndarray,
+        cfg: SimConfig,
+        on_cycle: Callable[[CycleRecord], None] | None,
+        start: np.ndarray,
+    ) -> None:
+        self.planner, self.robot, self.crowd, self.goal, self.cfg, self.on_cycle = planner, robot, crowd, goal, cfg, on_cycle
+        self.check = _Checker(occupancy_map, robot, crowd, cfg)
+        self.people = _Contacts(cfg)
+        #: with continue_after_contact: (message, t, length, speed) of the first pedestrian contact
+        self.decided: tuple[str, float, float, float] | None = None
+        self.substep_m = cfg.substep_m if cfg.substep_m is not None else 0.5 * min(robot.radius, occupancy_map.resolution)
+        self.compute: list[float] = []
+        self.cpu: list[float] = []
+        self.trees: list[float] = []
+        self.traj: list[tuple[float, float, float, float]] = [_trajectory_row(0.0, start)]
+        self.inferences = 0
+        self.stopped = 0
+        self.last_info: dict[str, Any] = {}
+
+    def begin(self, start: np.ndarray) -> EpisodeResult | None:
+        """Check the start against obstacles and people, then ``reset`` the planner; the result
+        when the episode ends here (an invalid start, a planner error or a refused reset)."""
+        check, people = self.check, self.people
+        if check.obstacle(start):
+            return self.finish(Outcome.INVALID_START, "start pose collides with a static obstacle", 0.0, 0.0, start)
+        peds0, gap0 = check.people(start, 0.0)
+        if gap0.size and bool((gap0 < check.ped_radius).any()):
+            k0 = int(np.argmin(gap0))
+            people.min_gap = 0.0  # in contact; not counted as one: the episode never starts
+            return self.finish(Outcome.INVALID_START, f"start pose collides with {check.describe(peds0, gap0, k0, 0.0)}", 0.0, 0.0, start)
+        people.observe(0.0, peds0, gap0, 0.0, 0.0)
+        try:
+            status = self.planner.reset(start.copy(), self.goal.copy())
+        except Exception as exc:  # a planner bug must not kill a sweep
+            return self.finish(Outcome.PLANNER_ERROR, f"reset: {type(exc).__name__}: {exc}", 0.0, 0.0, start)
+        if status in _RESET_OUTCOMES:
+            detail = getattr(self.planner, "status_detail", "")
+            message = f"planner reset returned {status.value}" + (f": {detail}" if detail else "")
+            return self.finish(_RESET_OUTCOMES[status], message, 0.0, 0.0, start)
+        return None
+
+    def plan(self, cycle: int, t: float, pose: np.ndarray, length: float) -> tuple[float, float] | EpisodeResult:
+        """One planning cycle at ``t``: the command ``(v, w)``, or the result when the planner
+        failed or commanded outside the robot's limits."""
+        cfg, robot = self.cfg, self.robot
+        observe = getattr(self.crowd, "observe_robot", None)  # a reactive crowd sees the robot (bench.pedestrians)
+        if observe is not None:
+            observe(t, pose[:2].copy(), robot.radius)
+        peds = np.asarray(self.crowd.positions(t), dtype=np.float64).reshape(-1, 3)
+        tic, cpu_tic = time.perf_counter(), time.process_time()
+        try:
+            result = self.planner.step(t, pose.copy(), peds)
+        except Exception as exc:
+            self.compute.append(time.perf_counter() - tic)
+            self.cpu.append(time.process_time() - cpu_tic)
+            return self.finish(Outcome.PLANNER_ERROR, f"step at t={t:.3f} s: {type(exc).__name__}: {exc}", t, length, pose)
+        elapsed = time.perf_counter() - tic
+        self.compute.append(elapsed)
+        self.cpu.append(time.process_time() - cpu_tic)
+        self.last_info = result.info.as_dict()
+        self.trees.append(float(result.info.tree_size) if result.info.planned else math.nan)
+        self.inferences = max(self.inferences, int(result.info.inference_count))
+        if self.on_cycle is not None:
+            self.on_cycle(CycleRecord(cycle, t, pose.copy(), peds, result, self.planner, elapsed))
+        if result.status is Status.STOPPED_NO_SAFE_TRAJECTORY:
+            self.stopped += 1
+        v, w = (float(c) for c in result.command)
+        tol = cfg.command_tolerance
+        if not (
+            math.isfinite(v)
+            and math.isfinite(w)
+            and robot.v_min - tol <= v <= robot.v_max + tol
+            and abs(w) <= robot.w_max + tol
+        ):
+            message = (
+                f"command (v={v}, w={w}) at t={t:.3f} s is outside the robot's limits "
+                f"v in [{robot.v_min}, {robot.v_max}], |w| <= {robot.w_max}"
+            )
+            return self.finish(Outcome.PLANNER_ERROR, message, t, length, pose)
+        return v, w
+
+    def move(self, t: float, pose: np.ndarray, length: float, v: float, w: float) -> np.ndarray | EpisodeResult:
+        """Execute ``(v, w)`` for one ``dt`` from ``pose`` in sub-steps checked against obstacles and
+        people: the pose at the end, or the result when the robot hits something or reaches the goal."""
+        cfg, robot, check = self.cfg, self.robot, self.check
+        sweep = (abs(v) + abs(w) * robot.radius) * cfg.dt  # most travel of any footprint point
+        n_sub = max(1, math.ceil(sweep / self.substep_m), math.ceil(cfg.dt / cfg.max_substep_s))
+        taus = cfg.dt * np.arange(1, n_sub + 1) / n_sub
+        span = cfg.dt / n_sub
+        path = propagate(pose[None, :], np.array([[v, w]]), taus)  # (n_sub, 3), exact from the cycle start
+        for k in range(n_sub):
+            tk = t + float(taus[k])
+            xy = path[k, :2]
+            here = length + abs(v) * float(taus[k])
+            if check.obstacle(path[k]):
+                message = f"robot at ({xy[0]:.3f}, {xy[1]:.3f}) m hits a static obstacle at t={tk:.3f} s"
+                return self.finish(Outcome.COLLISION_OBSTACLE, message, tk, here, path[k], abs(v))
+            peds_k, gap_k = check.people(path[k], tk)
+            hit = self.people.observe(tk, peds_k, gap_k, abs(v), span)
+            if hit >= 0 and self.decided is None:
+                msg = f"robot hits {check.describe(peds_k, gap_k, hit, tk)} (v={v:.2f} m/s)"
+                if not cfg.continue_after_contact:
+                    return self.finish(Outcome.COLLISION_PEDESTRIAN, msg, tk, here, path[k], abs(v))
+                self.decided = (msg, tk, here, abs(v))
+            if math.hypot(xy[0] - self.goal[0], xy[1] - self.goal[1]) <= cfg.goal_tolerance:
+                return self.finish(Outcome.REACHED, "", tk, here, path[k])
+        return path[-1].copy()
 
     def finish(
-        outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray, contact_speed: float | None = None
+        self, outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray, contact_speed: float | None = None
     ) -> EpisodeResult:
-        if traj[-1][0] != t:
-            traj.append(_trajectory_row(t, pose))
+        """The episode's result, ended at ``t`` with ``outcome`` (the first contact's outcome when
+        the episode went on after it)."""
+        if self.traj[-1][0] != t:
+            self.traj.append(_trajectory_row(t, pose))
         final, t_end = outcome, t
-        if decided is not None:  # continued after a contact: the first contact decided the outcome
+        if self.decided is not None:  # continued after a contact: the first contact decided the outcome
             outcome = Outcome.COLLISION_PEDESTRIAN
-            message, t, length, contact_speed = decided
+            message, t, length, contact_speed = self.decided
+        people = self.people
         first = people.first
         return EpisodeResult(
             outcome=outcome,
             message=message,
             execution_time=t,
             trajectory_length=length,
-            cycles=len(compute),
-            compute=np.asarray(compute, dtype=np.float64),
-            compute_cpu=np.asarray(cpu, dtype=np.float64),
-            trajectory=np.asarray(traj, dtype=np.float64),
-            tree_sizes=np.asarray(trees, dtype=np.float64),
-            inference_count=inferences,
-            stopped_cycles=stopped,
-            info={k: v for k, v in last_info.items() if isinstance(v, (int, float, str, bool))},
+            cycles=len(self.compute),
+            compute=np.asarray(self.compute, dtype=np.float64),
+            compute_cpu=np.asarray(self.cpu, dtype=np.float64),
+            trajectory=np.asarray(self.traj, dtype=np.float64),
+            tree_sizes=np.asarray(self.trees, dtype=np.float64),
+            inference_count=self.inferences,
+            stopped_cycles=self.stopped,
+            info={k: v for k, v in self.last_info.items() if isinstance(v, (int, float, str, bool))},
             contact_speed=contact_speed,
             contacts=people.count,
             contacts_moving=people.moving,
@@ -480,98 +611,3 @@ def run_episode(
             final_outcome=final,
             final_time=t_end,
         )
-
-    if check.obstacle(start):
-        return finish(Outcome.INVALID_START, "start pose collides with a static obstacle", 0.0, 0.0, start)
-    peds0, gap0 = check.people(start, 0.0)
-    if gap0.size and bool((gap0 < check.ped_radius).any()):
-        k0 = int(np.argmin(gap0))
-        people.min_gap = 0.0  # in contact; not counted as one: the episode never starts
-        return finish(Outcome.INVALID_START, f"start pose collides with {check.describe(peds0, gap0, k0, 0.0)}", 0.0, 0.0, start)
-    people.observe(0.0, peds0, gap0, 0.0, 0.0)
-    try:
-        status = planner.reset(start.copy(), goal.copy())
-    except Exception as exc:  # a planner bug must not kill a sweep
-        return finish(Outcome.PLANNER_ERROR, f"reset: {type(exc).__name__}: {exc}", 0.0, 0.0, start)
-    if status in _RESET_OUTCOMES:
-        detail = getattr(planner, "status_detail", "")
-        return finish(_RESET_OUTCOMES[status], f"planner reset returned {status.value}" + (f": {detail}" if detail else ""), 0.0, 0.0, start)
-
-    pose = start.copy()
-    t = 0.0
-    length = 0.0
-    n_cycles = int(math.ceil(cfg.max_time / cfg.dt - 1e-9))
-    for cycle in range(n_cycles):
-        t = cycle * cfg.dt
-        if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= cfg.goal_tolerance:
-            return finish(Outcome.REACHED, "", t, length, pose)
-        observe = getattr(crowd, "observe_robot", None)  # a reactive crowd sees the robot (bench.pedestrians)
-        if observe is not None:
-            observe(t, pose[:2].copy(), robot.radius)
-        peds = np.asarray(crowd.positions(t), dtype=np.float64).reshape(-1, 3)
-        tic, cpu_tic = time.perf_counter(), time.process_time()
-        try:
-            result = planner.step(t, pose.copy(), peds)
-        except Exception as exc:
-            compute.append(time.perf_counter() - tic)
-            cpu.append(time.process_time() - cpu_tic)
-            return finish(Outcome.PLANNER_ERROR, f"step at t={t:.3f} s: {type(exc).__name__}: {exc}", t, length, pose)
-        elapsed = time.perf_counter() - tic
-        compute.append(elapsed)
-        cpu.append(time.process_time() - cpu_tic)
-        last_info = result.info.as_dict()
-        trees.append(float(result.info.tree_size) if result.info.planned else math.nan)
-        inferences = max(inferences, int(result.info.inference_count))
-        if on_cycle is not None:
-            on_cycle(CycleRecord(cycle, t, pose.copy(), peds, result, planner, elapsed))
-        if result.status is Status.STOPPED_NO_SAFE_TRAJECTORY:
-            stopped += 1
-        v, w = (float(c) for c in result.command)
-        tol = cfg.command_tolerance
-        if not (
-            math.isfinite(v)
-            and math.isfinite(w)
-            and robot.v_min - tol <= v <= robot.v_max + tol
-            and abs(w) <= robot.w_max + tol
-        ):
-            return finish(
-                Outcome.PLANNER_ERROR,
-                f"command (v={v}, w={w}) at t={t:.3f} s is outside the robot's limits "
-                f"v in [{robot.v_min}, {robot.v_max}], |w| <= {robot.w_max}",
-                t,
-                length,
-                pose,
-            )
-        sweep = (abs(v) + abs(w) * robot.radius) * cfg.dt  # most travel of any footprint point
-        n_sub = max(1, math.ceil(sweep / substep_m), math.ceil(cfg.dt / cfg.max_substep_s))
-        taus = cfg.dt * np.arange(1, n_sub + 1) / n_sub
-        span = cfg.dt / n_sub
-        path = propagate(pose[None, :], np.array([[v, w]]), taus)  # (n_sub, 3), exact from the cycle start
-        for k in range(n_sub):
-            tk = t + float(taus[k])
-            xy = path[k, :2]
-            here = length + abs(v) * float(taus[k])
-            if check.obstacle(path[k]):
-                return finish(
-                    Outcome.COLLISION_OBSTACLE,
-                    f"robot at ({xy[0]:.3f}, {xy[1]:.3f}) m hits a static obstacle at t={tk:.3f} s",
-                    tk,
-                    here,
-                    path[k],
-                    abs(v),
-                )
-            peds_k, gap_k = check.people(path[k], tk)
-            hit = people.observe(tk, peds_k, gap_k, abs(v), span)
-            if hit >= 0 and decided is None:
-                msg = f"robot hits {check.describe(peds_k, gap_k, hit, tk)} (v={v:.2f} m/s)"
-                if not cfg.continue_after_contact:
-                    return finish(Outcome.COLLISION_PEDESTRIAN, msg, tk, here, path[k], abs(v))
-                decided = (msg, tk, here, abs(v))
-            if math.hypot(xy[0] - goal[0], xy[1] - goal[1]) <= cfg.goal_tolerance:
-                return finish(Outcome.REACHED, "", tk, here, path[k])
-        pose = path[-1].copy()
-        length += abs(v) * cfg.dt
-        if (cycle + 1) % cfg.record_every == 0:
-            traj.append(_trajectory_row(t + cfg.dt, pose))
-    t_end = n_cycles * cfg.dt
-    return finish(Outcome.TIMEOUT, f"goal not reached within {cfg.max_time:g} s", t_end, length, pose)

@@ -1,0 +1,105 @@
+"""Planning efficiency as motion-planning benchmarks measure it: one plan from a standing start.
+
+The closed loop of :mod:`bench.sim` mixes planning with driving and people. Here a planner plans
+once, with no motion and no people, until its tree first reaches the goal region, as OMPL's
+benchmarks time a planner's ``solve``. The planner is stepped again and again at the same instant,
+so its root stays and every step grows the same tree (the step contract: a step less than
+``dt / 2`` after the last keeps the root). The tree's depth and size limits are raised
+(:data:`ONESHOT_LIMITS`) so that a far goal is reachable at all.
+
+Example::
+
+    from bench.oneshot import plan_once, oneshot_config
+    planner = plugin.make_planner("namr_rrt", occ, heuristic=h, config=oneshot_config("namr_rrt"), rng=0)
+    result = plan_once(planner, start_pose, goal_xy, max_iterations=20000)
+    result.solved, result.iterations, result.planning_time_s
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from plugin.interfaces import Status
+from plugin.planners import config_class
+from plugin.planners.core import TreePlanner
+
+#: Planner fields raised for a one-shot plan: a tree deep and large enough for any goal of the
+#: benchmark's maps (1000 levels of 0.2 s = 200 s of driving), no wall-clock budget.
+ONESHOT_LIMITS: dict[str, Any] = {"horizon_steps": 1000, "max_nodes": 200_000, "budget": "iterations"}
+#: Growth iterations per step while planning once (the stopping check runs after each step).
+ONESHOT_CHUNK = 50
+
+__all__ = ["ONESHOT_LIMITS", "OneShotResult", "oneshot_config", "plan_once"]
+
+
+@dataclass(frozen=True)
+class OneShotResult:
+    """What one plan from a standing start took.
+
+    Attributes:
+        solved: the tree reached the goal region within ``max_iterations``.
+        iterations: growth iterations run (the planner's ``CycleInfo.iterations`` summed).
+        planning_time_s: wall-clock seconds of the steps, s.
+        nodes: root-tree nodes at the end.
+        trajectory_length_m: length of the branch to the goal region, m (None when not solved).
+        status: the planner's reset status (``running`` when it could plan).
+    """
+
+    solved: bool
+    iterations: int
+    planning_time_s: float
+    nodes: int
+    trajectory_length_m: float | None
+    status: str
+
+    def record(self) -> dict[str, Any]:
+        """The fields as a JSON-ready dict (for ``results.jsonl``)."""
+        return asdict(self)
+
+
+def oneshot_config(name: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The config mapping of planner ``name`` for a one-shot plan: ``overrides`` (e.g. the sweep's
+    ``planner_configs.<name>``), then :data:`ONESHOT_LIMITS`, and ``iterations_per_cycle`` =
+    :data:`ONESHOT_CHUNK`, ``initial_iterations`` 0 (the budget is counted here, not per cycle)."""
+    known = {f for f in config_class(name).__dataclass_fields__}
+    merged = {**dict(overrides or {}), **ONESHOT_LIMITS, "iterations_per_cycle": ONESHOT_CHUNK, "initial_iterations": 0}
+    return {k: v for k, v in merged.items() if k in known}
+
+
+def plan_once(planner: TreePlanner, start_pose: np.ndarray, goal_xy: np.ndarray, max_iterations: int) -> OneShotResult:
+    """Reset ``planner`` and grow its tree at ``start_pose`` ``(3,)`` (m, rad) until a node lies in
+    the region of ``goal_xy`` ``(2,)`` m, or ``max_iterations`` growth iterations have run, or the
+    tree can grow no more.
+
+    Raises:
+        ValueError: ``max_iterations`` < 1.
+    """
+    if max_iterations < 1:
+        raise ValueError(f"max_iterations must be >= 1, got {max_iterations}")
+    start = np.asarray(start_pose, dtype=np.float64)
+    goal = np.asarray(goal_xy, dtype=np.float64)
+    status = planner.reset(start, goal)
+    if status is not Status.RUNNING:
+        return OneShotResult(False, 0, 0.0, 0, None, status.value)
+    tolerance = planner.config.goal_tolerance
+    nobody = np.zeros((0, 3))
+    iterations, elapsed, nodes = 0, 0.0, 0
+    while iterations < max_iterations:
+        tic = time.perf_counter()
+        res = planner.step(0.0, start, nobody)  # the same instant: the root stays, the tree grows
+        elapsed += time.perf_counter() - tic
+        grown = int(res.info.iterations or 0)
+        iterations += grown
+        nodes = res.info.tree_size
+        if res.trajectory.shape[0] and math.hypot(*(res.trajectory[-1, :2] - goal)) <= tolerance:
+            length = float(np.hypot(*np.diff(res.trajectory[:, :2], axis=0).T).sum())
+            return OneShotResult(True, iterations, elapsed, nodes, length, status.value)
+        if grown == 0:  # full, or nothing left to grow
+            break
+    return OneShotResult(False, iterations, elapsed, nodes, None, status.value)

@@ -1,0 +1,48 @@
+"""One-shot planning: grow the tree at a standing start until it first reaches the goal region."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import plugin
+from bench.oneshot import ONESHOT_LIMITS, oneshot_config, plan_once
+
+
+def room() -> plugin.OccupancyMap:
+    """A 6 x 4 m room (0.05 m cells) with a wall across the middle, open at the top."""
+    free = np.ones((80, 120), bool)
+    free[20:, 58:62] = False
+    return plugin.OccupancyMap(free, 0.05)
+
+
+@pytest.mark.parametrize("name", ["risk_rrt", "multi_risk_rrt", "namr_rrt"])
+def test_a_plan_around_the_wall_is_found_and_measured(name: str) -> None:
+    m = room()
+    h = plugin.ShortestPathHeuristic(m, plugin.RobotModel().radius) if name == "namr_rrt" else None
+    planner = plugin.make_planner(name, m, heuristic=h, config=oneshot_config(name), rng=0)
+    res = plan_once(planner, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.0]), max_iterations=20000)
+    assert res.solved and res.status == "running"
+    assert 0 < res.iterations <= 20000 and res.nodes > 1 and res.planning_time_s > 0
+    assert res.trajectory_length_m is not None and res.trajectory_length_m > 6.0  # over the wall: >= 2 x 3 m, not 4 m straight
+    assert planner.config.horizon_steps == ONESHOT_LIMITS["horizon_steps"]
+
+
+def test_a_budget_too_small_is_unsolved_and_an_enclosed_goal_is_a_status() -> None:
+    m = room()
+    planner = plugin.make_planner("risk_rrt", m, config=oneshot_config("risk_rrt"), rng=0)
+    res = plan_once(planner, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.0]), max_iterations=10)
+    assert not res.solved and res.iterations <= 50 and res.trajectory_length_m is None
+    free = np.ones((80, 120), bool)
+    free[:, 58:62] = False  # no way across
+    shut = plugin.make_planner("risk_rrt", plugin.OccupancyMap(free, 0.05), config=oneshot_config("risk_rrt"), rng=0)
+    res = plan_once(shut, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.0]), max_iterations=1000)
+    assert not res.solved and res.status == "goal_unreachable" and res.iterations == 0
+    with pytest.raises(ValueError, match="max_iterations"):
+        plan_once(shut, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.0]), max_iterations=0)
+
+
+def test_oneshot_config_keeps_the_sweeps_settings_but_raises_the_limits() -> None:
+    cfg = oneshot_config("namr_rrt", {"bias_decay": 0.9, "horizon_steps": 30, "iterations_per_cycle": 150})
+    assert cfg["bias_decay"] == 0.9 and cfg["horizon_steps"] == 1000 and cfg["iterations_per_cycle"] == 50
+    assert "bias_decay" not in oneshot_config("risk_rrt", {"bias_decay": 0.9})
