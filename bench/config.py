@@ -19,7 +19,7 @@ from plugin.models import resolve_model_path
 from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, DEFAULT_RELAXED_THRESHOLD
 from plugin.planners import PLANNER_NAMES
 from plugin.planners.config import config_from_mapping
-from bench.recorded import axis_matrix
+from bench.recorded import RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
 from bench.scenarios import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, SCENARIO_MAPS, crowd_spec_class, map_file_format
 
 __all__ = [
@@ -207,7 +207,9 @@ class BenchConfig:
         crowd_configs: per crowd name, ``{kind: builtin, name: <built-in crowd>, spec: {overrides of
             bench.pedestrians.SocialForceSpec (dynamic*) or bench.scenarios.CrowdSpec (replay*)},
             react_to_robot: bool}`` or ``{kind: file, path, offset, scale, rotation_deg, axes,
-            time_window, seconds_per_frame, run_offset_s, loop, duration}`` for an ETH/UCY file
+            time_window, seconds_per_frame, run_offset_s, loop, duration}`` for an ETH/UCY file, or
+            ``{kind: recorded, people, data_dir, time_scales, window_s, ...}`` for windows of the
+            recordings of a folder (``recorded1/2/3`` need no entry; ``conf/crowd/recorded1.yaml``)
             (``conf/crowd``, ``docs/crowds.md``).
         heuristic: :class:`HeuristicSettings`.
         pictures: :class:`PictureSettings`.
@@ -286,8 +288,8 @@ class BenchConfig:
                 )
             if kind == "file" and not isinstance(spec.get("path"), str):
                 raise ValueError(f"crowd_configs.{name}.path must be the trajectory file's path, got {spec.get('path')!r}")
-            if kind not in ("builtin", "file"):
-                raise ValueError(f"crowd_configs.{name}.kind must be 'builtin' or 'file', got {kind!r}")
+            if kind not in ("builtin", "file", "recorded"):
+                raise ValueError(f"crowd_configs.{name}.kind must be 'builtin', 'file' or 'recorded', got {kind!r}")
             _check_crowd(name, kind, spec, self.crowd_configs.get(name, {}))
 
     def valid_maps(self) -> list[str]:
@@ -296,7 +298,7 @@ class BenchConfig:
 
     def valid_crowds(self) -> list[str]:
         """Crowd names this config accepts: its ``crowd_configs`` and the built-in crowds."""
-        return list(dict.fromkeys([*self.crowd_configs, *CROWD_SIZES]))
+        return list(dict.fromkeys([*self.crowd_configs, *CROWD_SIZES, *RECORDED_CROWDS]))
 
     def map_spec(self, name: str) -> dict[str, Any]:
         """The settings of map ``name``: ``{scenario, resolution}`` for a built-in map, or the
@@ -315,9 +317,18 @@ class BenchConfig:
         return self.sizes[:1] if self.map_spec(name).get("kind") == "file" else self.sizes
 
     def crowd_spec(self, name: str) -> dict[str, Any]:
-        """The crowd settings of crowd ``name`` (a built-in one when it has no entry)."""
-        spec: dict[str, Any] = {"kind": "builtin", "name": name, "spec": {}}
-        spec.update(self.crowd_configs.get(name, {}))
+        """The crowd settings of crowd ``name`` (a built-in one when it has no entry; ``recorded1/2/3``
+        and ``kind: recorded`` entries with every setting of :data:`bench.recorded.RECORDED_DEFAULTS`
+        filled in, ``people`` from :data:`bench.recorded.RECORDED_CROWDS` by name)."""
+        entry = self.crowd_configs.get(name, {})
+        if entry.get("kind", "recorded" if name in RECORDED_CROWDS else "builtin") == "recorded":
+            spec: dict[str, Any] = {"kind": "recorded", **RECORDED_DEFAULTS}
+            spec.update({k: v for k, v in entry.items() if v is not None})
+            if spec.get("people") is None:
+                spec["people"] = RECORDED_CROWDS.get(str(spec.get("name", name)))
+            return spec
+        spec = {"kind": "builtin", "name": name, "spec": {}}
+        spec.update(entry)
         return spec
 
     def result_settings(self) -> dict[str, Any]:
@@ -419,10 +430,38 @@ _FILE_CROWD_KEYS = ("kind", "path", "offset", "scale", "rotation_deg", "axes", "
                     "run_offset_s", "loop", "duration")
 
 
+_RECORDED_CROWD_KEYS = ("kind", "name", *RECORDED_DEFAULTS)
+
+
+def _check_recorded_crowd(field_of: str, spec: Mapping[str, Any]) -> None:
+    """The settings of a ``kind: recorded`` crowd (the folder itself is read by the runner's input check)."""
+    people = spec.get("people")
+    if people is None:
+        raise ValueError(f"{field_of}.people must be given (mean people in view) for a crowd not named {', '.join(RECORDED_CROWDS)}")
+    for key, low, high in (("people", 1e-9, 1e4), ("seconds_per_frame", 1e-9, 1e4), ("window_s", 1e-9, 1e6),
+                           ("window_step_s", 1e-9, 1e6), ("duration", 1e-9, 1e7), ("extent_quantile", 0.0, 0.49),
+                           ("max_scale", 1e-9, 1e3), ("keep_clear_m", 0.0, 1e3)):
+        value: Any = spec.get(key)
+        if not (_is_number(value) and low <= value <= high):
+            raise ValueError(f"{field_of}.{key} must be a number in [{low:g}, {high:g}], got {value!r}")
+    attempts = spec.get("attempts")
+    if isinstance(attempts, bool) or not isinstance(attempts, int) or not 1 <= attempts <= 1000:
+        raise ValueError(f"{field_of}.attempts must be an integer in [1, 1000], got {attempts!r}")
+    for key in ("rotate", "mirror"):
+        if not isinstance(spec.get(key), bool):
+            raise ValueError(f"{field_of}.{key} must be true or false, got {spec.get(key)!r}")
+    data_dir = spec.get("data_dir")
+    if data_dir is not None and not (isinstance(data_dir, str) and data_dir):
+        raise ValueError(f"{field_of}.data_dir must be a folder's path or null ($NAMR_ETHUCY_DIR), got {data_dir!r}")
+    scales = spec.get("time_scales")
+    if not isinstance(scales, Mapping) or not all(_is_number(v) and v > 0 for v in scales.values()):
+        raise ValueError(f"{field_of}.time_scales must map file stems to factors > 0 on time, got {scales!r}")
+
+
 def _check_crowd(name: str, kind: str, spec: Mapping[str, Any], entry: Mapping[str, Any]) -> None:
     """One-line errors naming the field for one crowd config (``entry`` as written, ``spec`` with
     the defaults filled in), before any work."""
-    valid = _BUILTIN_CROWD_KEYS if kind == "builtin" else _FILE_CROWD_KEYS
+    valid = {"builtin": _BUILTIN_CROWD_KEYS, "file": _FILE_CROWD_KEYS, "recorded": _RECORDED_CROWD_KEYS}[kind]
     unknown = sorted(set(entry) - set(valid))
     if unknown:
         raise ValueError(f"crowd_configs.{name} has unknown key(s) {unknown}; valid keys: {', '.join(valid)}")
@@ -441,6 +480,9 @@ def _check_crowd(name: str, kind: str, spec: Mapping[str, Any], entry: Mapping[s
         bad = sorted(set(overrides) - set(known))
         if bad:
             raise ValueError(f"{field_of}.spec has unknown {crowd_spec_class(crowd).__name__} field(s) {bad}; valid: {', '.join(known)}")
+        return
+    if kind == "recorded":
+        _check_recorded_crowd(field_of, spec)
         return
     try:
         axis_matrix(spec.get("axes", ("x", "y")))

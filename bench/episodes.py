@@ -29,7 +29,7 @@ from plugin.world.robot import RobotModel
 from bench.scenarios import Scenario, file_scenario, load_map_file, make_crowd, make_reactive_crowd, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
-from bench.recorded import RecordedCrowd, recorded_crowd
+from bench.recorded import RecordedCrowd, RecordingSet, place_recorded_crowd, recorded_crowd, recorded_data_dir
 from plugin.world.movingai import ScenProblem, load_scen, problem_start_goal
 
 __all__ = ["EpisodeFactory", "Job", "derive_seed", "shortest_path_length"]
@@ -109,6 +109,7 @@ class EpisodeFactory:
         self._file_maps: dict[str, OccupancyMap] = {}
         self._scen_files: dict[str, list[ScenProblem]] = {}
         self._file_crowds: dict[str, RecordedCrowd] = {}
+        self._recordings: dict[str, RecordingSet] = {}
         self._crowds: OrderedDict[tuple[str, int, str, int], CrowdSource] = OrderedDict()
         self._crowd_cache = int(crowd_cache)
         self._bounds: dict[tuple[str, int, int | None], float | None] = {}
@@ -194,7 +195,7 @@ class EpisodeFactory:
                     f"{', one row per run' if spec['scen_per_run'] else ''}) but the file holds {len(problems)} problems"
                 )
             made_for, given = Path(problems[row].map_name).name, Path(spec["path"]).name
-            if made_for != given:
+            if Path(made_for).stem != Path(given).stem:  # room.map and its image room.png are one map
                 raise ValueError(
                     f"map_configs.{map_name}.scen: row {row} of {spec['scen']} was made for {made_for!r}, "
                     f"but map_configs.{map_name}.path is {given!r}; give the .scen of this map"
@@ -242,6 +243,8 @@ class EpisodeFactory:
             return self._crowds[key]
         if spec["kind"] == "file":
             crowd = self.file_crowd(job.crowd).for_run(job.run)
+        elif spec["kind"] == "recorded":
+            crowd = self.recorded_crowd(job)
         else:
             crowd = make_crowd(spec["name"], self.scenario(job.map, job.size, job.run), self.crowd_seed(job), **dict(spec.get("spec") or {}))
         self._crowds[key] = crowd
@@ -268,6 +271,35 @@ class EpisodeFactory:
                 duration=float(spec.get("duration", 730.0)),
             )
         return self._file_crowds[name]
+
+    def recordings(self, name: str) -> RecordingSet:
+        """The ETH/UCY files of a ``kind: recorded`` crowd's folder (``data_dir``, else
+        ``$NAMR_ETHUCY_DIR``), read once; a missing or unset folder, or one without a usable
+        ``*.txt`` file, is a one-line error naming the folder and the variable."""
+        if name not in self._recordings:
+            spec = self.cfg.crowd_spec(name)
+            what = f"crowd {name}"
+            folder = recorded_data_dir(spec.get("data_dir"), what, f"crowd_configs.{name}.data_dir")
+            self._recordings[name] = RecordingSet(
+                folder, {str(k): float(v) for k, v in dict(spec["time_scales"]).items()},
+                float(spec["seconds_per_frame"]), float(spec["extent_quantile"]), what,
+            )
+        return self._recordings[name]
+
+    def recorded_crowd(self, job: Job) -> Any:
+        """Run ``job.run``'s recorded crowd (:func:`bench.recorded.place_recorded_crowd`): drawn from
+        the run's crowd seed, so the same for every planner of the run; its ``info`` says which
+        file, window, rotation and mirror were drawn and how many walkers and stretches were left out."""
+        spec = self.cfg.crowd_spec(job.crowd)
+        sc = self.scenario(job.map, job.size, job.run)
+        return place_recorded_crowd(
+            self.recordings(job.crowd), sc.map, float(spec["people"]), self.crowd_seed(job),
+            keep_clear=np.stack([sc.start_pose[:2], sc.goal_xy]), radius=self.pedestrian_radius,
+            window_s=float(spec["window_s"]), window_step_s=float(spec["window_step_s"]),
+            duration=float(spec["duration"]), max_scale=float(spec["max_scale"]),
+            keep_clear_m=float(spec["keep_clear_m"]), rotate=bool(spec["rotate"]), mirror=bool(spec["mirror"]),
+            attempts=int(spec["attempts"]),
+        )
 
     def bound(self, map_name: str, size: int, run: int = 0) -> float | None:
         """Shortest collision-free path length (m) of a scenario at the robot's clearance (per
@@ -357,6 +389,9 @@ class EpisodeFactory:
             "v_max": self.robot.v_max,
             "dt": sim_cfg.dt,
         }
+        info = getattr(crowd, "info", None)
+        if info is not None:  # a recorded crowd: what was drawn, what was left out
+            extra["recorded_crowd"] = dict(info)
         if heuristic is not None:
             extra["heuristic"] = self.heuristic_label()
             stats = heuristic.stats() if hasattr(heuristic, "stats") else {"network_passes": getattr(heuristic, "calls", 0)}

@@ -465,3 +465,35 @@ def write_report(text: str, path: Path) -> Path:
     tmp.write_text(text)
     tmp.replace(path)
     return path
+
+
+def recorded_crowd_notes(records: Sequence[dict[str, Any]]) -> list[str]:
+    """One note per recorded crowd (``kind: recorded``, records with ``recorded_crowd``): the mean
+    people in view against the target and how many walkers and stretches were left out (through an
+    obstacle, within a person radius of one or off the map) or dropped at the start or goal, over
+    that crowd's distinct runs (each run's crowd is counted once, not once per planner)."""
+    runs: dict[str, dict[tuple[str, int, int], dict[str, Any]]] = defaultdict(dict)
+    for r in records:
+        info = r.get("recorded_crowd")
+        if isinstance(info, Mapping):
+            runs[r["crowd"]][(r["map"], r["size"], r["run"])] = dict(info)
+    notes = []
+    for crowd, by_run in runs.items():
+        infos = list(by_run.values())
+
+        def total(key: str, infos: list[dict[str, Any]] = infos) -> int:
+            return int(sum(int(i.get(key, 0)) for i in infos))
+
+        files = sorted({str(i.get("file")) for i in infos})
+        short = sum(bool(i.get("short")) for i in infos)
+        notes.append(
+            f"recorded crowd {crowd}: {len(infos)} run crowd(s) from {', '.join(files)}; mean people in view "
+            f"{sum(float(i['mean_in_view']) for i in infos) / len(infos):.1f} (target {float(infos[0]['target']):g})"
+            f"{f', {short} run(s) short of it' if short else ''}; left out (obstacle, map edge): "
+            f"{total('stretches_left_out')} stretch(es) of {total('walkers_cut')} walker(s), "
+            f"{total('walkers_left_out')} of them entirely, of {total('walkers')} in the windows; "
+            f"{total('dropped_start_goal')} dropped on the start or goal at t = 0; {total('thinned')} thinned to the target, "
+            f"{total('walkers_kept')} kept ({total('walkers_kept_cut')} of them vanish at an obstacle or the map edge "
+            "and come back as another id)"
+        )
+    return notes

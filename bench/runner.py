@@ -45,7 +45,7 @@ from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ra
 from plugin.filelock import FileLock, LockHeldError
 from plugin.models import SHIPPED_PREFIX, shipped_names
 from bench.metrics import CellKey, CellStats, aggregate
-from bench.report import render_report, write_report, write_summary_csv
+from bench.report import recorded_crowd_notes, render_report, write_report, write_summary_csv
 
 __all__ = ["BenchResult", "enumerate_jobs", "load_results", "run_benchmark"]
 
@@ -188,6 +188,8 @@ def _validate_inputs(factory: EpisodeFactory) -> None:
     for name in cfg.crowds:
         if cfg.crowd_spec(name)["kind"] == "file":
             factory.file_crowd(name)
+        elif cfg.crowd_spec(name)["kind"] == "recorded":
+            factory.recordings(name)
 
 
 def _bundles(jobs: Iterable[Job]) -> list[list[Job]]:
@@ -482,7 +484,7 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
         settings=settings,
         pictures=pictures,
         out_dir=out_dir,
-        notes=_wall_notes(records, config, workers) + picture_notes,
+        notes=_wall_notes(records, config, workers) + recorded_crowd_notes(records) + picture_notes,
         records=records,
         thresholds=thresholds,
         map_labels={(s.map, s.size): factory.map_label(s.map, s.size) for s in stats.values()},

@@ -13,7 +13,10 @@ Crowds: ``static`` (nobody); ``dynamic1`` / ``dynamic2`` / ``dynamic3`` (6 / 12 
 social force model of :mod:`bench.pedestrians` (people avoid each other and the walls, with
 inertia; see ``docs/crowds.md``); ``replay1`` / ``replay2`` / ``replay3`` (6 / 12 / 20 people),
 the replay crowds that were ``dynamic1/2/3`` before the social force model (bit-identical for
-the same seed). Both walk between the same anchor points of free space (32 per map, drawn once
+the same seed); ``recorded1`` / ``recorded2`` / ``recorded3`` (about 6 / 12 / 20 people in view),
+windows of real recordings (:data:`RECORDED_CROWD_SIZES`, :func:`bench.recorded.place_recorded_crowd`;
+the data are read from ``$NAMR_ETHUCY_DIR``, not shipped). The synthetic ones walk between the
+same anchor points of free space (32 per map, drawn once
 per map), along collision-free routes (a coarse-grid BFS, then shortened by line of sight), and
 pause briefly at each anchor. No anchor lies near the robot's start or goal, so nobody stands
 there at t = 0. The anchor/route network is memoised per map (:func:`route_network`), so the
@@ -51,7 +54,7 @@ from bench.routespec import RouteSpec
 from plugin.params import param
 from plugin.world.occupancy import DEFAULT_RESOLUTION, OccupancyMap
 from bench.pedestrians import ReactiveCrowd, SocialForceSpec, social_force_crowd
-from bench.recorded import TrajectoryCrowd
+from bench.recorded import RECORDED_CROWDS, TrajectoryCrowd
 
 #: Map sizes of the paper's experiments, pixels per side.
 MAP_SIZES = (300, 500, 600, 700)
@@ -126,6 +129,10 @@ CROWD_MODELS = {
     "static": "social_force", "dynamic1": "social_force", "dynamic2": "social_force", "dynamic3": "social_force",
     "replay1": "replay", "replay2": "replay", "replay3": "replay",
 }
+#: Recorded crowds (``kind: recorded``, :func:`bench.recorded.place_recorded_crowd`) and their target
+#: mean number of people in view: windows of the ETH/UCY files in ``$NAMR_ETHUCY_DIR`` (not shipped,
+#: so not in :data:`DEFAULT_CROWDS`; docs/crowds.md, "Recorded crowds").
+RECORDED_CROWD_SIZES = dict(RECORDED_CROWDS)
 
 
 def _normalise(name: str, valid: tuple[str, ...] | list[str], what: str) -> str:
