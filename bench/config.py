@@ -34,6 +34,8 @@ __all__ = [
 
 #: Settings that change results: a resumed sweep must match them (see ``runner``).
 RESULT_KEYS = (
+    "mode",
+    "oneshot_iterations",
     "seed",
     "budget",
     "max_time",
@@ -192,6 +194,11 @@ class BenchConfig:
             (False: start over, discarding that file).
         progress: show a tqdm bar over runs.
         title: report title.
+        mode: ``closed_loop`` (episodes among people, the paper's experiments) or ``oneshot`` (one
+            plan from a standing start until the tree first reaches the goal region, no motion and
+            no people: planning efficiency as motion-planning benchmarks measure it,
+            :mod:`bench.oneshot`; ``crowds`` is ignored).
+        oneshot_iterations: ``mode: oneshot``: growth iterations before a run counts as unsolved.
         robot: :class:`plugin.world.robot.RobotModel` fields.
         sim: :class:`bench.sim.SimConfig` fields other than ``dt``, ``goal_tolerance`` (taken
             from each planner's config) and ``max_time``.
@@ -230,6 +237,8 @@ class BenchConfig:
     resume: bool = True
     progress: bool = True
     title: str = "NAMR-RRT benchmark"
+    mode: str = "closed_loop"
+    oneshot_iterations: int = 20_000
     robot: dict[str, Any] = field(default_factory=dict)
     sim: dict[str, Any] = field(default_factory=dict)
     prediction: dict[str, Any] = field(default_factory=dict)
@@ -267,6 +276,9 @@ class BenchConfig:
             raise ValueError(f"ray_address must be null or a Ray cluster address (host:6379), got {self.ray_address!r}")
         if self.pictures.run >= self.runs:
             raise ValueError(f"pictures.run must be < runs ({self.runs}), got {self.pictures.run}")
+        if self.mode not in ("closed_loop", "oneshot"):
+            raise ValueError(f"mode must be 'closed_loop' or 'oneshot', got {self.mode!r}")
+        _check_number("BenchConfig", "oneshot_iterations", self.oneshot_iterations, 1, 10**9, integer=True)
         if self.budget not in ("iterations", "time"):
             raise ValueError(f"budget must be 'iterations' or 'time', got {self.budget!r}")
         for name in ("resume", "progress"):
@@ -332,8 +344,10 @@ class BenchConfig:
         return spec
 
     def result_settings(self) -> dict[str, Any]:
-        """The settings that determine results (:data:`RESULT_KEYS`), JSON-ready."""
-        return {k: _plain(getattr(self, k)) for k in RESULT_KEYS}
+        """The settings that determine results (:data:`RESULT_KEYS`), JSON-ready; the one-shot keys
+        only in ``mode: oneshot`` (so closed-loop folders written before the mode existed resume)."""
+        skip = () if self.mode == "oneshot" else ("mode", "oneshot_iterations")
+        return {k: _plain(getattr(self, k)) for k in RESULT_KEYS if k not in skip}
 
     def to_dict(self) -> dict[str, Any]:
         """All settings, JSON-ready."""

@@ -20,6 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from bench.config import BenchConfig
+from bench.oneshot import oneshot_config, plan_once
 from plugin.interfaces import CrowdPredictor
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
@@ -397,6 +398,33 @@ class EpisodeFactory:
             stats = heuristic.stats() if hasattr(heuristic, "stats") else {"network_passes": getattr(heuristic, "calls", 0)}
             extra["network_passes"] = int(stats.get("network_passes", 0))
         return result, extra
+
+    def oneshot_record(self, job: Job) -> dict[str, Any]:
+        """``mode: oneshot``: plan run ``job`` once from a standing start (:func:`bench.oneshot.plan_once`
+        with :func:`bench.oneshot.oneshot_config`); its ``results.jsonl`` line (``outcome``
+        ``solved`` / ``unsolved`` / the reset status, ``iterations``, ``planning_time_s``, ``nodes``,
+        ``trajectory_length_m``)."""
+        sc = self.scenario(job.map, job.size, job.run)
+        heuristic = self.heuristic(job, sc.map)
+        overrides = dict(self.cfg.planner_configs.get(job.planner, {}))
+        try:
+            planner = make_planner(
+                job.planner, sc.map, robot=self.robot, heuristic=heuristic,
+                config=oneshot_config(job.planner, overrides),
+                rng=np.random.default_rng(self.planner_seed(job)),
+            )
+            result = plan_once(planner, sc.start_pose, sc.goal_xy, self.cfg.oneshot_iterations)
+        finally:
+            if heuristic is not None:
+                heuristic.close()
+        outcome = ("solved" if result.solved else "unsolved") if result.status == "running" else result.status
+        rec: dict[str, Any] = {**job.fields(), "mode": "oneshot", "outcome": outcome, "success": result.solved}
+        rec.update(result.record())
+        rec["planner_seed"] = self.planner_seed(job)
+        rec["shortest_path_m"] = self.bound(job.map, job.size, job.run)
+        if heuristic is not None:
+            rec["heuristic"] = self.heuristic_label()
+        return rec
 
     def record(self, job: Job, result: EpisodeResult, extra: dict[str, Any]) -> dict[str, Any]:
         """The ``results.jsonl`` line of a run (trajectory ``[t, x, y]`` rounded to mm / ms)."""

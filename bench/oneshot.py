@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -35,7 +36,7 @@ ONESHOT_LIMITS: dict[str, Any] = {"horizon_steps": 1000, "max_nodes": 200_000, "
 #: Growth iterations per step while planning once (the stopping check runs after each step).
 ONESHOT_CHUNK = 50
 
-__all__ = ["ONESHOT_LIMITS", "OneShotResult", "oneshot_config", "plan_once"]
+__all__ = ["ONESHOT_LIMITS", "OneShotResult", "oneshot_config", "plan_once", "render_oneshot_report"]
 
 
 @dataclass(frozen=True)
@@ -103,3 +104,60 @@ def plan_once(planner: TreePlanner, start_pose: np.ndarray, goal_xy: np.ndarray,
         if grown == 0:  # full, or nothing left to grow
             break
     return OneShotResult(False, iterations, elapsed, nodes, None, status.value)
+
+
+#: The planner every other is paired with in the report (NAMR-RRT is Multi-Risk-RRT plus guidance).
+_REFERENCE = "namr_rrt"
+
+
+def _median(values: Sequence[float]) -> float:
+    return float(np.median(values)) if len(values) else math.nan
+
+
+def _fmt(value: float, digits: int = 0) -> str:
+    return "-" if math.isnan(value) else f"{value:.{digits}f}"
+
+
+def render_oneshot_report(records: Sequence[Mapping[str, Any]], title: str, command: str | None = None,
+                          budget: int | None = None, map_labels: Mapping[tuple[str, int], str] | None = None) -> str:
+    """The Markdown report of a ``mode: oneshot`` sweep: per map and size, each planner's solved
+    runs and medians (iterations, planning time, nodes, length over the shortest path), then
+    NAMR-RRT paired with each other planner run by run (the median ratio of iterations, and of
+    planning time, over the runs both solved; an unsolved run counts at the budget)."""
+    lines = [f"# {title}", ""]
+    if command:
+        lines += ["Command:", "", "```", command, "```", ""]
+    lines += [
+        "One plan per run from a standing start, no people, until the tree first reaches the goal region "
+        f"(mode=oneshot; at most {budget if budget is not None else '?'} growth iterations). Medians over the runs "
+        "each planner solved; `len/opt` is the plan's length over the shortest collision-free path.",
+        "",
+    ]
+    groups: dict[tuple[str, int], dict[str, dict[int, Mapping[str, Any]]]] = defaultdict(lambda: defaultdict(dict))
+    for r in records:
+        groups[(str(r["map"]), int(r["size"]))][str(r["planner"])][int(r["run"])] = r
+    for (map_name, size), by_planner in groups.items():
+        name = (map_labels or {}).get((map_name, size), f"{map_name}, {size} px")
+        lines += [f"## {name}", "",
+                  "| planner | solved | iterations | planning time (s) | nodes | len/opt |", "|---|---|---|---|---|---|"]
+        for planner, runs in by_planner.items():
+            ok = [r for r in runs.values() if r["success"]]
+            ratio = [r["trajectory_length_m"] / r["shortest_path_m"] for r in ok if r.get("shortest_path_m")]
+            lines.append(
+                f"| {planner} | {len(ok)}/{len(runs)} | {_fmt(_median([r['iterations'] for r in ok]))} | "
+                f"{_fmt(_median([r['planning_time_s'] for r in ok]), 2)} | {_fmt(_median([r['nodes'] for r in ok]))} | "
+                f"{_fmt(_median(ratio), 2)} |"
+            )
+        lines.append("")
+        ref = by_planner.get(_REFERENCE)
+        others = [p for p in by_planner if p != _REFERENCE]
+        if ref is not None and others:
+            lines += [f"Paired with {_REFERENCE}, run by run (its value over the other's; < 1: {_REFERENCE} needs less):", "",
+                      "| other planner | runs | median iterations ratio | median time ratio |", "|---|---|---|---|"]
+            for planner in others:
+                both = sorted(set(ref) & set(by_planner[planner]))
+                it = [ref[k]["iterations"] / max(by_planner[planner][k]["iterations"], 1) for k in both]
+                tm = [ref[k]["planning_time_s"] / max(by_planner[planner][k]["planning_time_s"], 1e-9) for k in both]
+                lines.append(f"| {planner} | {len(both)} | {_fmt(_median(it), 2)} | {_fmt(_median(tm), 2)} |")
+            lines.append("")
+    return "\n".join(lines)

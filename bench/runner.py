@@ -45,6 +45,7 @@ from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ra
 from plugin.filelock import FileLock, LockHeldError
 from plugin.models import SHIPPED_PREFIX, shipped_names
 from bench.metrics import CellKey, CellStats, aggregate
+from bench.oneshot import render_oneshot_report
 from bench.report import recorded_crowd_notes, render_report, write_report, write_summary_csv
 
 __all__ = ["BenchResult", "enumerate_jobs", "load_results", "run_benchmark"]
@@ -77,14 +78,16 @@ class BenchResult:
 
 def enumerate_jobs(cfg: BenchConfig) -> list[Job]:
     """Every run of the sweep, run index outermost (so a partial sweep covers every cell evenly),
-    then size, map, crowd and planner; a file map at the first size only (``BenchConfig.map_sizes``)."""
+    then size, map, crowd and planner; a file map at the first size only (``BenchConfig.map_sizes``).
+    ``mode: oneshot`` plans without people: one crowd, ``static``."""
+    crowds = ("static",) if cfg.mode == "oneshot" else cfg.crowds
     return [
         Job(m, s, c, r, p)
         for r in range(cfg.runs)
         for s in cfg.sizes
         for m in cfg.maps
         if s in cfg.map_sizes(m)
-        for c in cfg.crowds
+        for c in crowds
         for p in cfg.planners
     ]
 
@@ -223,8 +226,11 @@ def _run_bundle(factory: EpisodeFactory, bundle: list[Job], snap_key: str | None
         recorder = draw.SnapshotRecorder(factory.scenario(job.map, job.size, job.run).goal_xy,
                                          factory.cfg.pictures.snapshot_count) if job.key == snap_key else None
         try:
-            result, extra = factory.run(job, on_cycle=recorder)
-            rec = factory.record(job, result, extra)
+            if factory.cfg.mode == "oneshot":
+                rec = factory.oneshot_record(job)
+            else:
+                result, extra = factory.run(job, on_cycle=recorder)
+                rec = factory.record(job, result, extra)
         except Exception as exc:  # world building failed (bad crowd spec, ...): record, go on
             rec = _error_record(factory, job, exc)
             recorder = None
@@ -455,6 +461,11 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
     by_key = {r["key"]: r for r in previous}
     by_key.update({r["key"]: r for r in fresh})
     records = [by_key[j.key] for j in jobs if j.key in by_key]
+    if config.mode == "oneshot":
+        labels = {(r["map"], r["size"]): factory.map_label(r["map"], r["size"]) for r in records}
+        text = render_oneshot_report(records, config.title, command, config.oneshot_iterations, labels)
+        files = [results_path, write_report(text, out_dir / "report.md")]
+        return BenchResult(out_dir, records, {}, len(fresh), wall, files)
     stats = aggregate(records)
     files = [results_path, write_summary_csv(stats, out_dir / "summary.csv")]
 

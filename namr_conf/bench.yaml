@@ -33,6 +33,9 @@ out_dir: outputs/bench          # results.jsonl, summary.csv, report.md, picture
 resume: true                    # skip runs already in out_dir/results.jsonl
 progress: true
 title: NAMR-RRT benchmark
+mode: closed_loop               # closed_loop (episodes among people) | oneshot (one plan from a standing start until the tree
+                                #   first reaches the goal region, no motion, no people: planning efficiency; crowds ignored)
+oneshot_iterations: 20000       # mode=oneshot: growth iterations before a run counts as unsolved
 
 robot: {}                       # plugin.world.robot.RobotModel fields (default: the paper's 0.45 m robot)
 sim: {}                         # bench.sim.SimConfig fields: pedestrian_radius, footprint, substep_m, max_substep_s, record_every,

@@ -46,3 +46,30 @@ def test_oneshot_config_keeps_the_sweeps_settings_but_raises_the_limits() -> Non
     cfg = oneshot_config("namr_rrt", {"bias_decay": 0.9, "horizon_steps": 30, "iterations_per_cycle": 150})
     assert cfg["bias_decay"] == 0.9 and cfg["horizon_steps"] == 1000 and cfg["iterations_per_cycle"] == 50
     assert "bias_decay" not in oneshot_config("risk_rrt", {"bias_decay": 0.9})
+
+
+def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> None:
+    import json
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from bench import run_benchmark
+
+    room().save_ros_yaml(tmp_path / "room.yaml")
+    overrides = [
+        "mode=oneshot", "planners=[risk_rrt,namr_rrt]", "heuristic.kind=standin", "runs=2", "workers=1", "progress=false",
+        "+map@map_configs.room=file", f"map_configs.room.path={tmp_path / 'room.yaml'}", "maps=[room]",
+        "map_configs.room.start=[1.0,1.0,0.0]", "map_configs.room.goal=[5.0,1.0]", f"out_dir={tmp_path / 'out'}",
+    ]
+    with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
+        cfg = OmegaConf.to_container(compose("bench", overrides=overrides), resolve=True)
+    res = run_benchmark(cfg)  # type: ignore[arg-type]
+    assert len(res.records) == 4 and {r["crowd"] for r in res.records} == {"static"}  # crowds ignored: no people
+    for rec in res.records:
+        assert rec["mode"] == "oneshot" and rec["outcome"] == "solved" and rec["iterations"] > 0
+        assert rec["trajectory_length_m"] >= rec["shortest_path_m"] * 0.95
+    lines = (tmp_path / "out" / "results.jsonl").read_text().splitlines()
+    assert [json.loads(x)["key"] for x in lines] == [r["key"] for r in res.records]
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## room, 120 x 80 cells (6.0 x 4.0 m)" in report and "| risk_rrt | 2/2 |" in report and "Paired with namr_rrt" in report
