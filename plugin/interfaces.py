@@ -55,6 +55,8 @@ class CycleInfo:
         iterations: planned: growth iterations run.
         requested: planned: True when a heuristic (netInfer) request started this cycle.
         best_node: RUNNING: the tree node whose branch is followed.
+        turned: RUNNING: True when the chosen branch pointed behind the robot and it turns toward
+            it at the lowest reachable speed instead (``turn_in_place``).
         fallback: STOPPED_NO_SAFE_TRAJECTORY: the command used instead of a branch: ``escape``
             (back away from an obstacle), ``evade`` (delay contact longest) or ``brake``.
         bias: guided samplers: the region's sampling bias now (in [0, 1]); None otherwise.
@@ -79,6 +81,7 @@ class CycleInfo:
     iterations: int | None = None
     requested: bool | None = None
     best_node: int | None = None
+    turned: bool = False
     fallback: str | None = None
     bias: float | None = None
     guide: str | None = None

@@ -14,3 +14,13 @@ resume: true
 title: NAMR-RRT benchmark (paper scale)
 heuristic:
   kind: onnx
+# The paper's planners as the paper describes them: branch ends ranked by eq. 5 (Euclidean distance
+# and orientation to the goal), not by the product default's shortest path in the inflated map, and
+# no turn-in-place rule. The product defaults (geodesic selection, turn in place) are what
+# `python -m bench` runs; both are reported (docs/benchmark.md).
+planner_configs:
+  risk_rrt: {selection: euclidean, turn_in_place: false}
+  bi_risk_rrt: {selection: euclidean, turn_in_place: false}
+  multi_risk_rrt: {selection: euclidean, turn_in_place: false}
+  nmr_rrt: {selection: euclidean, turn_in_place: false}
+  namr_rrt: {selection: euclidean, turn_in_place: false}

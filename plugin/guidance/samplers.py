@@ -1,4 +1,6 @@
-"""Samplers for the planners' sampling slot, including the neural adaptive guide (paper Algorithm 2).
+"""Samplers for the planners' sampling slot: uniform, goal-biased and region samplers.
+
+The neural guides (paper Algorithm 2) are in :mod:`plugin.guidance.neural`.
 
 Every sampler implements :class:`plugin.interfaces.PositionSampler`: ``sample(rng) -> (2,)``
 metres plus the hooks a guided sampler needs (``start`` at reset, ``begin_cycle`` once per

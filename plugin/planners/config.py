@@ -3,7 +3,7 @@
 Every field declares its range once with :func:`plugin.params.param`; a value of the wrong type or
 outside its range fails at construction with the field's name (:func:`plugin.params.validate`),
 and :func:`config_from_mapping` rejects unknown keys, naming them. The YAML files mirror the fields
-one to one (``tests/test_planners_config.py`` checks it).
+one to one (``tests/plugin/test_planners_config.py`` checks it).
 
 The classes nest by composition of features: :class:`RiskRRTConfig` (root tree, risk, budget,
 selection); :class:`SubTreeConfig` (+ Meet / subTreeSample) with :class:`BiRiskRRTConfig`
@@ -72,6 +72,8 @@ class RiskRRTConfig:
     rest_check: str = _f("hard", doc="passive safety: hard (nodes need a stop at a_max clear of predicted people) or off", choices=("hard", "off"))
     rest_hold: float = _f(0.0, 0.0, 60.0, "... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched)")
     rest_steps: int = _f(3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans")
+    turn_in_place: bool = _f(True, doc="a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first")
+    turn_angle: float = _f(math.pi / 2, 0.0, math.pi, "... the angle, rad")
     slow_gap: float = _f(1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)")
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
 

@@ -37,7 +37,7 @@ import numpy as np
 from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CrowdPredictor, CycleInfo, PositionSampler, Status, StepResult
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
-from plugin.planners.growth import CandidateStore, TreeGrowth
+from plugin.planners.growth import Growth
 from plugin.planners.selection import select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
 from plugin.planners.tree import TimeTree
@@ -52,6 +52,9 @@ from plugin.world.robot import RobotModel, wrap_angle
 __all__ = ["TreePlanner"]
 
 _log = logging.getLogger("plugin.planners")
+#: m along the chosen branch (or its end, when shorter) at which its direction is judged for a turn
+#: in place (``turn_in_place``): far enough that a loop of radius v / w shows as behind
+TURN_LOOKAHEAD = 2.5
 _EMPTY_TRAJ = np.zeros((0, 3))
 _EMPTY_TIMES = np.zeros(0)
 
@@ -70,7 +73,7 @@ def _finite_vector(value: Any, size: int, name: str) -> np.ndarray:
     return arr
 
 
-class TreePlanner(TreeGrowth):
+class TreePlanner:
     """A Risk-RRT-family planner with the receding-horizon step contract (Risk-RRT as it stands).
 
     Args:
@@ -111,6 +114,8 @@ class TreePlanner(TreeGrowth):
         self.checker = MotionChecker(occupancy_map, robot, config, self.risk)
         self._uniform_sampler: UniformSampler | None = None  # built at the first RUNNING reset
         self.tree = TimeTree(config.dt, config.max_nodes)
+        #: growth of the root tree and the sub-trees (Algorithm 1's loop, Extend, Meet)
+        self.growth = Growth(config, robot, rng, self.tree, self.checker)
         self.forest: SubTreeForest | None = None
         self.guide: SubTreeGuide | None = None
         self.sampler: PositionSampler | None = None
@@ -125,15 +130,12 @@ class TreePlanner(TreeGrowth):
         self._guide_warned: str | None = None
         self._means = np.zeros((0, config.horizon_steps + 1, 2))
         self._sigmas = np.ones((0, config.horizon_steps + 1))
-        self._goal_node = -1
         self._goal_distance: GoalDistance | None = None
         #: one line on why the last reset was not RUNNING ("" when it was)
         self.status_detail = ""
         #: clearance (m) the narrowest passage from start to goal leaves, capped at the braking
         #: clearance and the start's own; None before a RUNNING reset
         self.passage_clearance: float | None = None
-        self._control_cache: dict[tuple[float, float], np.ndarray] = {}
-        self._candidates = CandidateStore()
 
     # ================================================================= parts
     def make_base_sampler(self) -> PositionSampler:
@@ -170,13 +172,13 @@ class TreePlanner(TreeGrowth):
         self._cycle = 0
         self._last_now = None
         self._last_command = np.zeros(2)
-        self._goal_node = -1
         self._held_since = None
         self._guide_warned = None
         self.passage_clearance = None
         self.crowd.reset()
         self.forest, self.guide = None, None
         self.sampler = None
+        self.growth.start(self.goal, None)
         start[2] = float(wrap_angle(start[2]))
         self.tree.reset(start, np.zeros(2), 0.0)
         self.status_detail = ""
@@ -244,6 +246,7 @@ class TreePlanner(TreeGrowth):
         base.start(start_xy)
         goal_bias = self.config.goal_bias
         self.sampler = GoalBiasSampler(base, self.goal, goal_bias) if goal_bias > 0 else base
+        self.growth.start(self.goal, self.sampler, self.forest, self.guide, self.grow_subtree)
 
     # ================================================================== step
     def step(self, now: float, robot_pose: np.ndarray, pedestrians: np.ndarray) -> StepResult:
@@ -288,12 +291,13 @@ class TreePlanner(TreeGrowth):
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
         self.checker.prepare_crowd(self._means, self._sigmas)
+        self.growth.set_prediction(self._means, self._sigmas)
         info["pruned"] = self._recheck()
         assert self.sampler is not None
         info["requested"] = bool(self.sampler.begin_cycle(pose[:2], self.tree.states[:, :2]))
         if self.guide is not None and not self.guide.active:
-            self._check_meet(self.tree.states[:, :2])
-        info["iterations"] = self._grow(self._cycle == 0, t_start)
+            self.growth.check_meet(self.tree.states[:, :2])
+        info["iterations"] = self.growth.grow(self._cycle == 0, t_start)
         self._cycle += 1
         best = select_branch(self.tree, self.goal, self._goal_distance, self.config)
         if best < 0:
@@ -307,6 +311,10 @@ class TreePlanner(TreeGrowth):
             return self._stop(Status.STOPPED_NO_SAFE_TRAJECTORY, t_start, t_now, pose, peds, info, evade)
         self.status = Status.RUNNING
         path = self.tree.path(best)
+        turn = self._turn_first(path) if self.config.turn_in_place else -1
+        if turn >= 0:  # the branch points behind the robot: turn toward it where it stands
+            info["turned"] = True
+            best, path = turn, self.tree.path(turn)
         command = self.tree.controls[path[1]].copy()
         self._last_command = command
         info["best_node"] = int(best)
@@ -317,6 +325,39 @@ class TreePlanner(TreeGrowth):
             times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
             info=self._cycle_info(t_start, t_now, pose, peds, command, info),
         )
+
+    def _turn_first(self, path: np.ndarray) -> int:
+        """When the chosen branch ``path`` (node indices from the root) leaves in a direction more
+        than ``turn_angle`` off the robot's heading, the root child that turns toward it at the
+        lowest speed the robot can reach (a turn in place from rest), among the safe candidates of
+        the root; -1 otherwise (follow the branch). Without it the tree turns round by driving
+        circles of radius v / w (issue 24: "no loops")."""
+        tree, cfg = self.tree, self.config
+        xy = tree.states[path, :2]
+        root = tree.states[0]
+        steps = np.hypot(*np.diff(xy, axis=0).T)
+        ahead = np.cumsum(steps)
+        if ahead.size == 0 or ahead[-1] < 1e-6:
+            return -1
+        j = int(np.searchsorted(ahead, min(TURN_LOOKAHEAD, ahead[-1])))  # a point TURN_LOOKAHEAD along the branch
+        d = xy[j + 1] - root[:2]
+        err = float(wrap_angle(math.atan2(d[1], d[0]) - root[2]))
+        if abs(err) <= cfg.turn_angle:
+            return -1
+        controls, ends, ok, risk, static = self.growth.candidates(0)
+        toward = ok & (controls[:, 1] * math.copysign(1.0, err) > 1e-9)
+        if not toward.any():
+            return -1
+        # slowest first, then the fastest turn toward the branch
+        order = np.lexsort((-np.abs(controls[:, 1]), np.round(controls[:, 0], 9)))
+        k = int(next(i for i in order if toward[i]))
+        kids = tree.children(0)
+        same = kids[np.abs(tree.controls[kids] - controls[k]).max(axis=1) < 1e-9] if kids.size else kids
+        if same.size:
+            return int(same[0])
+        if tree.full:
+            return -1
+        return tree.add(0, ends[k], controls[k], float(risk[k]), float(static[k]))
 
     def brake_command(self) -> np.ndarray:
         """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""
@@ -329,13 +370,13 @@ class TreePlanner(TreeGrowth):
         root = self.tree.states[0]
         if float(self.checker.clearance_at(root[None, :2])[0]) >= self.checker.clearance:
             return None
-        return escape_command(self.checker, root, self._control_set(self._last_command), self._means, self.config.dt, ESCAPE_STEPS)
+        return escape_command(self.checker, root, self.growth.control_set(self._last_command), self._means, self.config.dt, ESCAPE_STEPS)
 
     def evade_command(self) -> np.ndarray | None:
         """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest
         (:func:`plugin.planners.fallback.evade_command`), or None (the robot then brakes)."""
         cfg = self.config
-        controls = self._control_set(self._last_command)
+        controls = self.growth.control_set(self._last_command)
         return evade_command(self.checker, self.tree.states[0], controls, self._means, self._sigmas, cfg.dt, cfg.evade_steps)
 
     def _stop(
@@ -449,7 +490,7 @@ class TreePlanner(TreeGrowth):
             rest = self.checker.rest_risk(tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], self._means, self._sigmas)
             invalid[shallow] |= rest > self.config.people_risk_threshold
         removed = tree.prune(invalid)
-        self._goal_node = self._find_goal_node()
+        self.growth.goal_node = self._find_goal_node()
         return removed
 
     def _find_goal_node(self) -> int:

@@ -1,8 +1,9 @@
 """Growth of the time-based root tree and the sub-trees: Algorithm 1's loop body and Extend.
 
-:class:`TreeGrowth` is the growth half of :class:`plugin.planners.core.TreePlanner` (which holds
-the state it uses: ``tree``, ``forest``, ``guide``, ``sampler``, ``checker``, the crowd
-prediction); it is not used on its own.
+:class:`Growth` is a component of :class:`plugin.planners.core.TreePlanner` (``planner.growth``):
+the planner builds it with the tree and the motion checker it shares, hands it each problem's parts
+(:meth:`Growth.start`: goal, sampler, sub-trees) and each cycle's crowd prediction
+(:meth:`Growth.set_prediction`), and calls :meth:`Growth.grow`.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
+from collections.abc import Callable
 
 from plugin.interfaces import PositionSampler
 from plugin.planners.config import RiskRRTConfig
@@ -19,7 +22,7 @@ from plugin.planners.validity import MotionChecker
 from plugin.world.risk import transition_cost
 from plugin.world.robot import RobotModel
 
-__all__ = ["CandidateStore", "TreeGrowth"]
+__all__ = ["CandidateStore", "Growth"]
 
 
 class CandidateStore:
@@ -71,28 +74,58 @@ class CandidateStore:
         return [arr[nodes] for arr in self.arrays]
 
 
-class TreeGrowth:
-    """Growth iterations (sequential and batched), Extend, findClosestTree and Meet."""
+def _no_subtrees(xy: np.ndarray) -> int:
+    raise RuntimeError("grow_subtree called without sub-trees")
 
-    config: RiskRRTConfig
-    robot: RobotModel
-    rng: np.random.Generator
-    tree: TimeTree
-    forest: SubTreeForest | None
-    guide: SubTreeGuide | None
-    sampler: PositionSampler | None
-    checker: MotionChecker
-    goal: np.ndarray
-    _goal_node: int
-    _means: np.ndarray
-    _sigmas: np.ndarray
-    _control_cache: dict[tuple[float, float], np.ndarray]
-    _candidates: CandidateStore
 
-    def grow_subtree(self, xy: np.ndarray) -> int:
-        raise NotImplementedError
+class Growth:
+    """Growth iterations (sequential and batched), Extend, findClosestTree and Meet of one planner.
 
-    def _grow(self, first: bool, t_start: float) -> int:
+    Args:
+        config: the planner's parameters.
+        robot: limits and footprint.
+        rng: the planner's generator (samples).
+        tree: the root tree the planner owns.
+        checker: the planner's motion checker (Extend's candidates).
+
+    Attributes:
+        goal_node: a root-tree node in the goal region, or -1 (growth stops early once there is one;
+            the planner sets it again after its re-check prunes).
+    """
+
+    def __init__(self, config: RiskRRTConfig, robot: RobotModel, rng: np.random.Generator, tree: TimeTree,
+                 checker: MotionChecker) -> None:
+        self.config, self.robot, self.rng, self.tree, self.checker = config, robot, rng, tree, checker
+        self.forest: SubTreeForest | None = None
+        self.guide: SubTreeGuide | None = None
+        self.sampler: PositionSampler | None = None
+        self.goal = np.zeros(2)
+        self.goal_node = -1
+        self.means = np.zeros((0, config.horizon_steps + 1, 2))
+        self.sigmas = np.ones((0, config.horizon_steps + 1))
+        self._grow_subtree: Callable[[np.ndarray], int] = _no_subtrees
+        self._control_cache: dict[tuple[float, float], np.ndarray] = {}
+        self._candidates = CandidateStore()
+
+    def start(
+        self,
+        goal: np.ndarray,
+        sampler: PositionSampler | None,
+        forest: SubTreeForest | None = None,
+        guide: SubTreeGuide | None = None,
+        grow_subtree: Callable[[np.ndarray], int] = _no_subtrees,
+    ) -> None:
+        """A new problem: the goal ``(2,)`` m, the sampler slot, the sub-trees with their guide and
+        the planner's sub-tree step (``grow_subtree(xy) -> new sub-tree node or -1``)."""
+        self.goal, self.sampler, self.forest, self.guide = goal, sampler, forest, guide
+        self._grow_subtree = grow_subtree
+        self.goal_node = -1
+
+    def set_prediction(self, means: np.ndarray, sigmas: np.ndarray) -> None:
+        """This cycle's crowd prediction: ``means (M, T, 2)`` m and ``sigmas (M, T)`` m."""
+        self.means, self.sigmas = means, sigmas
+
+    def grow(self, first: bool, t_start: float) -> int:
         """Grow for the cycle's budget; returns the number of growth iterations done.
 
         ``budget: time`` grows until ``time_per_cycle`` seconds after ``t_start`` (the start of the
@@ -109,7 +142,7 @@ class TreeGrowth:
         done = 0
 
         def more() -> bool:
-            if self._goal_node >= 0 or self.tree.full:
+            if self.goal_node >= 0 or self.tree.full:
                 return False
             return done < budget or (cfg.budget == "time" and time.perf_counter() < deadline)
 
@@ -139,7 +172,7 @@ class TreeGrowth:
                 # a full forest cannot take the sample: the root tree grows instead
                 new = self.extend(x_rand)
             else:
-                sub = self.grow_subtree(x_rand)
+                sub = self._grow_subtree(x_rand)
                 if sub >= 0 and guide is not None and not guide.active:
                     self._meet_from_subtree(sub)
         self._after_extend(new)
@@ -167,7 +200,7 @@ class TreeGrowth:
             if self._root_is_closest(x_rand, root):
                 targets.append(x_rand)
                 continue
-            sub = self.grow_subtree(x_rand)
+            sub = self._grow_subtree(x_rand)
             if sub >= 0 and guide is not None and not guide.active:
                 self._meet_from_subtree(sub, root)
             self.sampler.record_growth(None)
@@ -179,9 +212,9 @@ class TreeGrowth:
     def _after_extend(self, new: int) -> None:
         if new >= 0:
             if self.guide is not None and not self.guide.active:
-                self._check_meet(self.tree.states[new : new + 1, :2])
+                self.check_meet(self.tree.states[new : new + 1, :2])
             if np.hypot(*(self.tree.states[new, :2] - self.goal)) <= self.config.goal_tolerance:
-                self._goal_node = new
+                self.goal_node = new
         assert self.sampler is not None
         self.sampler.record_growth(self.tree.states[new, :2] if new >= 0 else None)
 
@@ -200,7 +233,7 @@ class TreeGrowth:
         d = np.hypot(x - xy[0], y - xy[1])
         return (float(d.min()) if d.size else np.inf) <= d_sub
 
-    def _check_meet(self, root_xy: np.ndarray) -> None:
+    def check_meet(self, root_xy: np.ndarray) -> None:
         assert self.forest is not None and self.guide is not None
         _, node = self.forest.meet(root_xy)
         if node >= 0:
@@ -225,7 +258,7 @@ class TreeGrowth:
         i = int(self._nearest(target)[0])
         if i < 0:
             return -1
-        controls, ends, ok, risk, static = self._checked_one(i)  # (K, ...)
+        controls, ends, ok, risk, static = self.candidates(i)  # (K, ...)
         gap = np.hypot(ends[:, 0] - target[0, 0], ends[:, 1] - target[0, 1])
         kids = np.flatnonzero(tree.parents == i)
         if kids.size:  # the parent keeps one child per control
@@ -298,21 +331,21 @@ class TreeGrowth:
         ok, ``P_collision`` and ``P_static`` ``(b, K)`` (:meth:`MotionChecker.check_motions`), each
         node checked once while it and the prediction stay the same (:class:`CandidateStore`)."""
         tree, store = self.tree, self._candidates
-        store.start(tree.version, self._means, self._sigmas)
+        store.start(tree.version, self.means, self.sigmas)
         todo = store.missing(nodes, tree.size)
         if todo.size:
             motions = self.checker.motions.gather(tree.controls[todo])
             checked = self.checker.check_motions(
                 tree.states[todo], tree.depths[todo], tree.static_risks[todo], tree.controls[todo, 0],
-                motions, self._means, self._sigmas,
+                motions, self.means, self.sigmas,
             )
             store.put(todo, motions.controls, *checked)
         return store.get(nodes)
 
-    def _checked_one(self, node: int) -> list[np.ndarray]:
+    def candidates(self, node: int) -> list[np.ndarray]:
         """:meth:`_checked` of one node: its rows ``(K, ...)`` (views into the store: read only)."""
         store = self._candidates
-        store.start(self.tree.version, self._means, self._sigmas)
+        store.start(self.tree.version, self.means, self.sigmas)
         if node >= store.done.shape[0] or not store.done[node]:
             self._checked(np.array([node], dtype=np.int64))
         return [arr[node] for arr in store.arrays]
@@ -328,7 +361,7 @@ class TreeGrowth:
             np.logical_or.at(used, rows, hit)
         return used
 
-    def _control_set(self, control: np.ndarray) -> np.ndarray:
+    def control_set(self, control: np.ndarray) -> np.ndarray:
         """``RobotModel.control_set`` of one control, memoised (controls repeat across nodes)."""
         key = (float(control[0]), float(control[1]))
         out = self._control_cache.get(key)

@@ -1,7 +1,7 @@
 """NAMR-RRT: Multi-Risk-RRT + neural adaptive guiding (paper Algorithm 2).
 
 What it adds to :mod:`plugin.planners.multi_risk_rrt` (and how it differs from NMR-RRT): the
-sampler slot holds a :class:`plugin.guidance.samplers.AdaptiveNeuralGuide`: the region is sampled
+sampler slot holds a :class:`plugin.guidance.neural.AdaptiveNeuralGuide`: the region is sampled
 with probability ``bias``, which starts at 1 and decays (``bias_decay`` per stalled growth
 iteration after ``bias_patience``, floored at ``bias_floor``) while the root tree makes no
 progress toward the waypoints; when the robot comes within ``delta`` of a waypoint (or strays

@@ -1,7 +1,7 @@
 """NMR-RRT: Multi-Risk-RRT + a neural region inferred once at reset, sampled with a fixed bias.
 
 What it adds to :mod:`plugin.planners.multi_risk_rrt`: the sampler slot holds a
-:class:`plugin.guidance.samplers.NeuralGuide` (a region point plus jitter with probability
+:class:`plugin.guidance.neural.NeuralGuide` (a region point plus jitter with probability
 ``region_bias``, else the whole free map) fed by the injected region heuristic.
 """
 

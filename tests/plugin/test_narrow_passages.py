@@ -119,7 +119,7 @@ def test_the_escape_keeps_clear_of_predicted_people() -> None:
     m = wall_with_door(40)
     p = build("risk_rrt", m)
     root = np.array([0.34, 2.0, 0.0])  # facing away from the wall: the escape would drive east
-    controls = p._control_set(np.zeros(2))
+    controls = p.growth.control_set(np.zeros(2))
     alone = escape_command(p.checker, root, controls, np.zeros((0, 31, 2)), 0.2, 5)
     assert alone is not None and alone[0] > 0
     # a person standing 0.5 m east of the robot: driving east would touch them, so it turns or waits
