@@ -399,6 +399,29 @@ class EpisodeFactory:
             extra["network_passes"] = int(stats.get("network_passes", 0))
         return result, extra
 
+    def input_files(self) -> dict[str, list[Path]]:
+        """Every input file a record depends on, by the config field that names it: the network
+        (when a neural planner runs it), map files and their ``.scen``, crowd files, and the
+        ``*.txt`` of a recorded crowd's folder."""
+        cfg = self.cfg
+        files: dict[str, list[Path]] = {}
+        if any(p in ("nmr_rrt", "namr_rrt") for p in cfg.planners) and self.heuristic_kind == "onnx":
+            files["heuristic.model_path"] = [cfg.heuristic.model_file()]
+        for name in cfg.maps:
+            spec = cfg.map_spec(name)
+            if spec.get("kind") == "file":
+                files[f"map_configs.{name}.path"] = [Path(spec["path"])]
+                if spec.get("scen"):
+                    files[f"map_configs.{name}.scen"] = [Path(spec["scen"])]
+        crowds = () if cfg.mode == "oneshot" else cfg.crowds
+        for name in crowds:
+            spec = cfg.crowd_spec(name)
+            if spec["kind"] == "file":
+                files[f"crowd_configs.{name}.path"] = [Path(spec["path"])]
+            elif spec["kind"] == "recorded":
+                files[f"crowd_configs.{name}.data_dir"] = [rec.path for rec in self.recordings(name).recordings]
+        return files
+
     def oneshot_record(self, job: Job) -> dict[str, Any]:
         """``mode: oneshot``: plan run ``job`` once from a standing start (:func:`bench.oneshot.plan_once`
         with :func:`bench.oneshot.oneshot_config`); its ``results.jsonl`` line (``outcome``

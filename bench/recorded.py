@@ -486,6 +486,7 @@ class Recording:
 
     def __init__(self, path: Path, seconds_per_frame: float, quantile: float) -> None:
         self.name = path.name
+        self.path = Path(path)
         self.crowd = load_eth_ucy(path, seconds_per_frame=seconds_per_frame)
         pts = np.concatenate([xy for _, xy in self.crowd.tracks()])
         self.extent = np.quantile(pts, [quantile, 1.0 - quantile], axis=0)

@@ -22,6 +22,7 @@ a worker that dies loses only the run it was on (the rest of its bundle is submi
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import multiprocessing as mp
 import os
@@ -143,9 +144,28 @@ def _record_or_none(line: bytes) -> dict[str, Any] | None:
     return rec if isinstance(rec, dict) and "key" in rec else None
 
 
-def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool) -> None:
+def input_hashes(factory: EpisodeFactory) -> dict[str, str]:
+    """``{"input <config field>": sha256 of the file(s) it names}``: what a resume compares, so a
+    map, crowd file or network changed at the same path is refused, not mixed into one cell."""
+    out = {}
+    for field_name, paths in factory.input_files().items():
+        digest = hashlib.sha256()
+        for path in sorted(paths):
+            digest.update(path.name.encode() + b"\0")
+            with open(path, "rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(chunk)
+        out[f"{INPUT_PREFIX}{field_name}"] = digest.hexdigest()
+    return out
+
+
+#: Prefix of the input-file hashes in ``settings.json``.
+INPUT_PREFIX = "input "
+
+
+def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool, inputs: dict[str, str] | None = None) -> None:
     path = out_dir / SETTINGS_FILE
-    current = cfg.result_settings()
+    current = {**cfg.result_settings(), **(inputs or {})}
     results = out_dir / RESULTS_FILE
     if resume and results.exists() and results.stat().st_size > 0:
         advice = "use another out_dir, or resume=false to discard them"
@@ -163,7 +183,15 @@ def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool) -> None:
             raise BenchSetupError(
                 f"{path} does not hold a settings object, so the settings of the runs in {results.name} are unknown; {advice}"
             )
-        diff = sorted(k for k in set(previous) | set(current) if previous.get(k) != current.get(k))
+        # input hashes are compared where the folder has them (folders written before they existed resume)
+        keys = {k for k in set(previous) | set(current) if not k.startswith(INPUT_PREFIX) or k in previous}
+        diff = sorted(k for k in keys if previous.get(k) != current.get(k))
+        changed = [k[len(INPUT_PREFIX):] for k in diff if k.startswith(INPUT_PREFIX)]
+        if changed:
+            raise BenchSetupError(
+                f"{results} holds runs made with other contents of the file(s) named by {', '.join(changed)} "
+                "(same path, changed file); use another out_dir, or resume=false to discard them"
+            )
         if diff:
             raise BenchSetupError(
                 f"{results} holds runs made with other settings (differing: {', '.join(diff)}); "
@@ -416,7 +444,7 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
     results_path = out_dir / RESULTS_FILE
     if not config.resume and results_path.exists():
         results_path.unlink()
-    _check_settings(out_dir, config, config.resume)
+    _check_settings(out_dir, config, config.resume, input_hashes(factory))
     previous = load_results(results_path)
     jobs = enumerate_jobs(config)
     wanted = {j.key for j in jobs}
