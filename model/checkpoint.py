@@ -20,6 +20,8 @@ from typing import Any
 
 import torch
 
+from datagen.writer import is_no_space
+
 from model.pointnet2 import PointNet2Config, PointNet2Seg
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
 
@@ -48,15 +50,26 @@ def code_version() -> str:
 
 
 def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
-    """``torch.save`` to ``<path>.tmp``, fsync, then ``os.replace`` onto ``path`` (never a torn file)."""
+    """``torch.save`` to ``<path>.tmp``, fsync, then ``os.replace`` onto ``path`` (never a torn file).
+
+    Raises:
+        CheckpointError: the write failed (a full disk, a read-only folder): the temporary file is
+            removed and ``path`` keeps its previous content, so ``resume=true`` continues from it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as handle:
-        torch.save(payload, handle)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as handle:
+            torch.save(payload, handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except (OSError, RuntimeError) as err:  # torch reports a failed write as a RuntimeError
+        tmp.unlink(missing_ok=True)
+        reason = "no space left on device" if is_no_space(err) else str(err).splitlines()[0] if str(err) else type(err).__name__
+        kept = f"the previous {path.name} is kept" if path.exists() else f"no {path.name} was written"
+        raise CheckpointError(f"could not write {path} ({reason}); {kept}") from None
     return path
 
 

@@ -187,3 +187,24 @@ def test_a_torn_last_metrics_line_is_dropped_and_a_bad_one_named(tmp_path: Path)
     path.write_bytes(b'{"epoch": 1}\n{"epo\xff\n{"epoch": 2}\n')
     with pytest.raises(CheckpointError, match=r"metrics.jsonl:2: not a metrics record"):
         _truncate_metrics(path, 2)
+
+
+def test_a_failed_checkpoint_write_keeps_the_previous_one_and_leaves_no_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    import torch
+
+    from model.checkpoint import CheckpointError, save_atomic
+
+    path = tmp_path / "last.pt"
+    save_atomic({"epoch": 1}, path)
+
+    def full(*args: object, **kwargs: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(torch, "save", full)
+    with pytest.raises(CheckpointError, match=r"could not write .*last.pt \(no space left on device\); the previous last.pt is kept"):
+        save_atomic({"epoch": 2}, path)
+    monkeypatch.undo()
+    assert torch.load(path, weights_only=True) == {"epoch": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["last.pt"]
