@@ -43,7 +43,7 @@ from bench import draw
 from bench.config import BenchConfig, BenchSetupError, MissingInputError, bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
 from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ray_session
-from plugin.filelock import FileLock, LockHeldError
+from plugin.filelock import FileLock, LockHeldError, OutputLocationError, writable_dir
 from plugin.models import SHIPPED_PREFIX, shipped_names
 from bench.metrics import CellKey, CellStats, aggregate
 from bench.oneshot import render_oneshot_report
@@ -423,8 +423,10 @@ def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = No
         raise MissingInputError(str(exc)) from exc
     except (ValueError, TypeError) as exc:
         raise BenchSetupError(str(exc)) from exc
-    out_dir = Path(config.out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir = writable_dir(config.out_dir, "out_dir")
+    except OutputLocationError as exc:
+        raise BenchSetupError(str(exc)) from None
     lock = FileLock(out_dir / LOCK_FILE)
     try:
         lock.acquire()
@@ -480,8 +482,14 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
             if kind == "snapshots":
                 snapshots[rec[0]] = rec[1]
                 continue
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
+            try:
+                fh.write(json.dumps(rec) + "\n")
+                fh.flush()
+            except OSError as exc:  # a full disk: the finished runs stay, resume continues
+                raise BenchSetupError(
+                    f"could not write {results_path} ({exc.strerror or exc}); the {len(fresh)} runs finished this "
+                    "call before it are kept, run the same command again (resume) once there is room"
+                ) from None
             fresh.append(rec)
             bar.update(1)
             bar.set_postfix_str(f"{rec['planner']} {rec['outcome']}", refresh=False)

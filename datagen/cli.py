@@ -12,7 +12,6 @@ Only omegaconf and :mod:`datagen.config` are imported, so any stage can use this
 from __future__ import annotations
 
 import sys
-import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar, cast
@@ -20,6 +19,7 @@ from typing import Any, TypeVar, cast
 from omegaconf import DictConfig, OmegaConf
 
 from datagen.config import ConfigError, refuse_unknown
+from plugin.filelock import OutputLocationError, writable_dir as _writable_dir
 from namr_conf import CONF_DIR as NAMR_CONF_DIR
 
 #: Exit status of a run stopped by a user error (as ``raise SystemExit("message")`` gives).
@@ -95,21 +95,12 @@ def _check_level(given: dict[str, Any], reference: dict[str, Any], opaque: set[s
 
 
 def writable_dir(path: Path, field: str) -> Path:
-    """Make ``path`` (a stage's output folder) and prove that a file can be written in it, before
-    any long work, so a file in the way, a read-only disk or a missing permission is one line.
-
-    Args:
-        path: the folder (created with its parents).
-        field: the config field that named it, for the message (``out_dir``, ``out``).
+    """:func:`plugin.filelock.writable_dir` for the data and model stages.
 
     Raises:
         ConfigError: ``config field '<field>' = '<path>': <reason>``.
     """
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-", delete=True)
-        probe.close()
-    except OSError as err:
-        reason = err.strerror or str(err)
-        raise ConfigError(f"config field {field!r} = {str(path)!r}: {reason} ({type(err).__name__})") from None
-    return path
+        return _writable_dir(path, field)
+    except OutputLocationError as err:
+        raise ConfigError(str(err)) from None

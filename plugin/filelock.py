@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import tempfile
 from pathlib import Path
 from types import TracebackType
 
@@ -113,3 +114,29 @@ def _same_file(fd: int, path: Path) -> bool:
         return False
     own = os.fstat(fd)
     return (st.st_dev, st.st_ino) == (own.st_dev, own.st_ino)
+
+
+class OutputLocationError(OSError):
+    """A stage's output folder cannot be made or written (the message names the config field)."""
+
+
+def writable_dir(path: str | os.PathLike[str], field: str) -> Path:
+    """Make ``path`` (a stage's output folder) and prove that a file can be written in it, before
+    any long work, so a file in the way, a read-only disk or a missing permission is one line.
+
+    Args:
+        path: the folder (created with its parents).
+        field: the config field that named it, for the message (``out_dir``, ``out``).
+
+    Raises:
+        OutputLocationError: ``config field '<field>' = '<path>': <reason> (<OS error>)``.
+    """
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-", delete=True).close()
+    except OSError as err:
+        reason = err.strerror or str(err)
+        raise OutputLocationError(f"config field {field!r} = {str(folder)!r}: {reason} ({type(err).__name__})") from None
+    return folder
+

@@ -52,6 +52,9 @@ from plugin.world.robot import RobotModel, wrap_angle
 __all__ = ["TreePlanner"]
 
 _log = logging.getLogger("plugin.planners")
+#: m/s: the fastest a person is assumed to walk (the default tracker's velocity clip) when people
+#: off the map are judged out of reach
+PERSON_SPEED_BOUND = 3.0
 #: m along the chosen branch (or its end, when shorter) at which its direction is judged for a turn
 #: in place (``turn_in_place``): far enough that a loop of radius v / w shows as behind
 TURN_LOOKAHEAD = 2.5
@@ -285,6 +288,7 @@ class TreePlanner:
             self._last_now = t_now
             return self._stop(Status.REACHED, t_start, t_now, pose, peds)
 
+        peds = self._in_reach(peds, pose)
         info: dict[str, Any] = {"cycle": self._cycle, "planned": True}
         info["rerooted"] = self._move_root(t_now, pose)
         self.crowd.update(t_now, peds)
@@ -325,6 +329,21 @@ class TreePlanner:
             times=self.tree.t0 + self.tree.depths[path] * self.config.dt,
             info=self._cycle_info(t_start, t_now, pose, peds, command, info),
         )
+
+    def _in_reach(self, peds: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """``peds`` without the people who are off the map and farther from the robot than anyone
+        could come within the horizon (the robot at ``v_max`` and a person at
+        :data:`PERSON_SPEED_BOUND` toward each other): they cost nothing, however many there are."""
+        if peds.shape[0] == 0:
+            return peds
+        x0, x1, y0, y1 = self.map.bounds_m
+        off = (peds[:, 1] < x0) | (peds[:, 1] > x1) | (peds[:, 2] < y0) | (peds[:, 2] > y1)
+        if not off.any():
+            return peds
+        cfg = self.config
+        reach = cfg.horizon_steps * cfg.dt * (self.robot.v_max + PERSON_SPEED_BOUND) + 2.0 * (self.robot.radius + self.crowd.radius)
+        far = np.hypot(peds[:, 1] - pose[0], peds[:, 2] - pose[1]) > reach
+        return peds[~(off & far)]
 
     def _turn_first(self, path: np.ndarray) -> int:
         """When the chosen branch ``path`` (node indices from the root) leaves in a direction more

@@ -64,3 +64,13 @@ def test_resume_refuses_a_map_file_changed_at_the_same_path(conf_dir: Path, tmp_
     cv2.imwrite(str(png), np.where(free, 255, 0).astype(np.uint8))  # another map at the same path
     with pytest.raises(BenchSetupError, match=r"other contents of the file\(s\) named by map_configs.room.path"):
         run_benchmark(cfg)  # type: ignore[arg-type]
+
+
+def test_an_out_dir_inside_a_file_is_refused_before_any_run(tmp_path: Path) -> None:
+    from bench import run_benchmark
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(BenchSetupError, match=r"config field 'out_dir' = '.*file/out': Not a directory"):
+        run_benchmark({"planners": ["risk_rrt"], "maps": ["map1"], "crowds": ["static"], "runs": 1,
+                       "out_dir": str(blocker / "out"), "progress": False})

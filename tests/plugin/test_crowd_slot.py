@@ -54,3 +54,17 @@ def test_crowd_and_crowd_config_exclude_each_other() -> None:
         make_planner("risk_rrt", m, crowd=WallOfPeople(), crowd_config=CrowdConfig(), rng=0)
     with pytest.raises(TypeError, match="CrowdPredictor"):
         make_planner("risk_rrt", m, crowd=object(), rng=0)  # type: ignore[arg-type]
+
+
+def test_thousands_of_people_off_the_map_and_out_of_reach_cost_nothing() -> None:
+    m = OccupancyMap(np.ones((60, 80), bool), 0.05)  # 4 x 3 m
+    planner = make_planner("risk_rrt", m, rng=0)
+    start = np.array([0.5, 1.5, 0.0])
+    planner.reset(start, np.array([3.5, 1.5]))
+    rng = np.random.default_rng(0)
+    far = np.column_stack([np.arange(10000.0), rng.uniform(100.0, 200.0, 10000), rng.uniform(-50.0, 50.0, 10000)])
+    near_off_map = np.array([[20000.0, -1.0, 1.5]])  # off the map but within reach: kept
+    on_map = np.array([[20001.0, 2.0, 2.5]])
+    planner.step(0.0, start, np.vstack([far, near_off_map, on_map]))
+    assert isinstance(planner.crowd, CrowdTracker)
+    assert sorted(planner.crowd.ids.tolist()) == [20000, 20001]
