@@ -7,7 +7,7 @@ of Helbing, Farkas & Vicsek (2000). Each person ``i`` (unit mass) obeys
 ``dt = 0.1 s``:
 
 * **driving** ``f_i^0 = (v_i^0 e_i - v_i) / tau`` towards the next waypoint ``e_i`` of the
-  person's route at the desired speed ``v_i^0`` (Helbing & Molnár 1995; ``tau = 0.5 s``).
+  person's route at the desired speed ``v_i^0`` (Helbing & Molnár 1995: ``tau = 0.5 s``; default 0.35 s, calibrated).
 * **other people, anticipation** (Moussaïd et al. 2009): with ``e_ij`` the unit
   vector from ``i`` to ``j`` and ``d_ij`` their distance, ``D_ij = lambda (v_i - v_j) + e_ij``,
   ``t_ij = D_ij / |D_ij|``, ``B = gamma |D_ij|`` and ``theta`` the angle between ``t_ij`` and
@@ -21,8 +21,9 @@ of Helbing, Farkas & Vicsek (2000). Each person ``i`` (unit mass) obeys
   ``B' = 0.08 m``, ``r_ij`` the sum of the radii (0.3 m each). The contact terms of that paper
   (compression ``k`` and friction ``kappa``) are left out: they need a far smaller ``dt``.
 * **walls**: the potential ``U(r) = U^0 exp(-r / R)`` of Helbing & Molnár (1995),
-  ``U^0 = 10 m^2/s^2``, ``R = 0.2 m``, plus the body term ``g_iW`` of Helbing, Farkas & Vicsek
-  (2000, same ``A'``, ``B'``, ``r_i = 0.3 m``); ``r`` is the distance to the nearest obstacle
+  ``U^0 = 10 m^2/s^2``, ``R = 0.2 m`` in the paper (defaults 0.3 and 0.13, calibrated), plus the
+  body term ``g_iW`` of Helbing, Farkas & Vicsek (2000; ``A'`` =
+  ``wall_body_strength``, ``B'``, ``r_i = 0.3 m``); ``r`` is the distance to the nearest obstacle
   (the map's distance field, :attr:`plugin.world.occupancy.OccupancyMap.distance_field_m`) and its
   direction the field's numerical gradient.
 * **limits**: speed at most ``1.3 v_i^0`` (Helbing & Molnár 1995). Implementation bounds
@@ -30,9 +31,17 @@ of Helbing, Farkas & Vicsek (2000). Each person ``i`` (unit mass) obeys
   is an instant stop or turn, and every centre keeps ``min_wall_distance`` (0.35 m) from obstacles
   (a person's disc is 0.3 m): a step that would end closer has its velocity turned within the
   acceleration cap, or, where that is not enough (a few steps per crowd), is moved out.
+* **wall brake** (ours, ``wall_brake``): while a person approaches the nearest obstacle
+  (``v . n < 0``, ``n`` the field's gradient) within 1.5 m, ``wall_brake (v . n)^2 / (2 (d -
+  min_wall_distance))`` along ``n``: the deceleration that ends the approach at the margin (it
+  anticipates a wall as the interaction law anticipates a person; 0 turns it off).
 
-Desired speeds are normal with mean 1.34 m/s and standard deviation 0.26 m/s (Helbing & Molnár
-1995, after Henderson's measurements), clipped to ``[0.8, 1.8]`` m/s.
+Desired speeds are normal (Helbing & Molnár 1995, after Henderson's measurements: mean 1.34 m/s,
+sd 0.26 m/s). **Calibrated defaults** (``studies/crowd_calibration.py`` against recorded ETH/UCY
+walkers, ``docs/crowds.md`` "Crowds like people"): mean 1.5 m/s, sd 0.26 m/s clipped to
+``[0.85, 2.15]``, ``tau`` 0.35 s, pauses ``[0, 5.5]`` s, ``U^0 = 0.3``, ``R = 0.13 m``, walls'
+``A' = 0.5``, ``wall_brake = 1``, ``slow_radius = 1.2 m``; the papers' values are in the attribute
+notes below.
 
 Routes are the ones of the replay crowds (:class:`bench.scenarios.RouteNetwork`: anchors of free
 space, collision-free coarse-grid routes shortened by line of sight): a person walks the waypoints
@@ -90,10 +99,11 @@ class SocialForceSpec(RouteSpec):
     Attributes:
         num_people: number of pedestrians.
         duration: simulated seconds; nobody is present after it.
-        speed_mean: mean desired speed, m/s (Helbing & Molnár 1995: 1.34).
+        speed_mean: mean desired speed, m/s (Helbing & Molnár 1995: 1.34; calibrated 1.5).
         speed_sd: standard deviation of the desired speed, m/s (Helbing & Molnár 1995: 0.26).
         speed_range: desired speeds are clipped to this range, m/s.
-        pause_range: pause at each anchor, uniform in this range, s (as the replay crowds).
+        pause_range: pause at each anchor, uniform in this range, s (calibrated [0, 5.5]; the
+            replay crowds keep [0, 2]).
         tau: relaxation time of the driving force, s (Helbing & Molnár 1995: 0.5).
         strength: ``A`` of the pedestrian interaction, m/s^2 (Moussaïd et al. 2009: 4.5).
         gamma: ``B = gamma |D|`` (Moussaïd et al. 2009: 0.35).
@@ -105,6 +115,9 @@ class SocialForceSpec(RouteSpec):
         body_range: ``B'`` of the body repulsion, m (Helbing, Farkas & Vicsek 2000: 0.08).
         wall_strength: ``U^0`` of the wall potential, m^2/s^2 (Helbing & Molnár 1995: 10).
         wall_range: ``R`` of the wall potential, m (Helbing & Molnár 1995: 0.2).
+        wall_body_strength: ``A'`` of the body repulsion from walls, m/s^2 (Helbing, Farkas &
+            Vicsek 2000: the same 25 as between people; range ``body_range``).
+        wall_brake: weight of the braking of approaches to obstacles (ours; 0: off).
         max_speed_factor: top speed over desired speed (Helbing & Molnár 1995: 1.3).
         max_accel: cap on the acceleration, m/s^2 (an implementation bound).
         min_wall_distance: the safety projection keeps centres this far from obstacles, m.
@@ -121,10 +134,11 @@ class SocialForceSpec(RouteSpec):
             (:class:`bench.scenarios.CrowdSpec`).
     """
 
-    speed_mean: float = param(1.34, hi=10.0, above=0.0, doc="mean desired walking speed, m/s")
+    pause_range: tuple[float, float] = param((0.0, 5.5), 0.0, 1e4, "pause at each anchor, s")
+    speed_mean: float = param(1.5, hi=10.0, above=0.0, doc="mean desired walking speed, m/s")
     speed_sd: float = param(0.26, 0.0, 10.0, "spread of the desired speeds, m/s")
-    speed_range: tuple[float, float] = param((0.8, 1.8), hi=10.0, above=0.0, doc="desired speeds clipped to this, m/s")
-    tau: float = param(0.5, hi=100.0, above=0.0, doc="relaxation time of the driving force, s")
+    speed_range: tuple[float, float] = param((0.85, 2.15), hi=10.0, above=0.0, doc="desired speeds clipped to this, m/s")
+    tau: float = param(0.35, hi=100.0, above=0.0, doc="relaxation time of the driving force, s")
     strength: float = param(4.5, 0.0, 1e4, "A of the interaction between people, m/s^2")
     gamma: float = param(0.35, hi=100.0, above=0.0, doc="gamma of the interaction range")
     lam: float = param(2.0, 0.0, 100.0, "lambda: weight of the relative velocity")
@@ -132,8 +146,10 @@ class SocialForceSpec(RouteSpec):
     n_prime: float = param(3.0, 0.0, 100.0, "n': angular decay of the turning term")
     body_strength: float = param(25.0, 0.0, 1e4, "A' of the body repulsion, m/s^2")
     body_range: float = param(0.08, hi=10.0, above=0.0, doc="B' of the body repulsion, m")
-    wall_strength: float = param(10.0, 0.0, 1e4, "U0 of the wall potential, m^2/s^2")
-    wall_range: float = param(0.2, hi=10.0, above=0.0, doc="R of the wall potential, m")
+    wall_strength: float = param(0.3, 0.0, 1e4, "U0 of the wall potential, m^2/s^2")
+    wall_range: float = param(0.13, hi=10.0, above=0.0, doc="R of the wall potential, m")
+    wall_body_strength: float = param(0.5, 0.0, 1e4, "A' of the body repulsion from walls, m/s^2")
+    wall_brake: float = param(1.0, 0.0, 100.0, "weight of the braking of approaches to obstacles (0: off)")
     max_speed_factor: float = param(1.3, 1.0, 10.0, "top speed over desired speed")
     max_accel: float = param(5.0, hi=1e3, above=0.0, doc="cap on the acceleration, m/s^2")
     min_wall_distance: float = param(0.35, 0.0, 10.0, "the safety projection keeps centres this far from obstacles, m")
@@ -141,7 +157,7 @@ class SocialForceSpec(RouteSpec):
     dt: float = param(0.1, hi=0.2, above=0.0, doc="integration step (explicit: at most 0.2), s")
     waypoint_radius: float = param(0.3, hi=100.0, above=0.0, doc="a waypoint counts as passed this close, m")
     arrive_radius: float = param(0.5, hi=100.0, above=0.0, doc="an anchor counts as reached this close, m")
-    slow_radius: float = param(1.0, hi=100.0, above=0.0, doc="people slow down on this last distance to an anchor, m")
+    slow_radius: float = param(1.2, hi=100.0, above=0.0, doc="people slow down on this last distance to an anchor, m")
     sight_interval: float = param(1.0, hi=1e4, above=0.0, doc="how often people check their waypoint is in sight, s")
     stuck_time: float = param(10.0, hi=1e6, above=0.0, doc="blocked this long, a person is routed again, s")
     stuck_distance: float = param(0.5, 0.0, 100.0, "... when they moved less than this meanwhile, m")
@@ -432,9 +448,20 @@ class _Walkers:
         ay += fy
         # walls
         wall = (spec.wall_strength / spec.wall_range) * np.exp(-self._wall_d / spec.wall_range)
-        wall += spec.body_strength * np.exp((spec.person_radius - self._wall_d) / spec.body_range)
+        wall += spec.wall_body_strength * np.exp((spec.person_radius - self._wall_d) / spec.body_range)
         ax += wall * self._wall_g[:, 0]
         ay += wall * self._wall_g[:, 1]
+        if spec.wall_brake > 0:
+            # braking of the approach to the nearest obstacle: the deceleration that would end the
+            # approach (velocity along the field's gradient) at min_wall_distance, times wall_brake
+            g = self._wall_g
+            gn = np.maximum(np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2), 1e-9)
+            nx, ny = g[:, 0] / gn, g[:, 1] / gn
+            vn = np.minimum(v[:, 0] * nx + v[:, 1] * ny, 0.0)
+            room = np.maximum(self._wall_d - spec.min_wall_distance, 0.02)
+            brake = np.where(room < 1.5, spec.wall_brake * vn * vn / (2.0 * room), 0.0)
+            ax += brake * nx
+            ay += brake * ny
         # bounded acceleration and speed
         mag = np.sqrt(ax * ax + ay * ay)
         cap = np.minimum(1.0, spec.max_accel / np.maximum(mag, 1e-12)) * dt

@@ -118,8 +118,9 @@ def test_speed_and_acceleration_are_bounded(name: str) -> None:
 def test_desired_speeds_are_those_of_real_walkers() -> None:
     spec = SocialForceSpec(num_people=20)
     speeds = np.concatenate([desired_speeds(spec, seed) for seed in range(60)])
-    assert speeds.min() >= 0.8 and speeds.max() <= 1.8
-    assert speeds.mean() == pytest.approx(1.34, abs=0.03)
+    # the defaults calibrated against recorded walkers (docs/crowds.md): mean 1.5, sd 0.26, clip [0.85, 2.15]
+    assert speeds.min() >= 0.85 and speeds.max() <= 2.15
+    assert speeds.mean() == pytest.approx(1.5, abs=0.03)
     assert speeds.std() == pytest.approx(0.26, abs=0.04)  # the clip trims the tails a little
 
 
