@@ -36,6 +36,7 @@ from model.checkpoint import checkpoint_json, code_version, load_checkpoint, mod
 from model.data import open_checked, prepare_split
 from model.deploy import DeployGraph
 from model.pointnet2 import PointNet2Config, PointNet2Seg
+from plugin.filelock import FileLock, LockHeldError
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
 
 #: Largest |p_onnx - p_torch| the parity check accepts.
@@ -107,6 +108,30 @@ def check_parity(session: ort.InferenceSession, model: PointNet2Seg, features: n
 
 
 def export(cfg: DictConfig) -> dict[str, Any]:
+    """:func:`export_unlocked` while holding ``<out>.lock`` beside ``out`` (the file a link names):
+    a second export to the same file is refused in one line instead of racing the first.
+
+    Raises:
+        ValueError: another export holds the lock (its pid named), and as :func:`export_unlocked`.
+    """
+    out = Path(str(cfg.get("out") or ""))
+    if not str(out) or str(out) == ".":
+        return export_unlocked(cfg)  # the config check names the missing field
+    target = out.resolve() if out.is_symlink() else out
+    if target.parent.is_dir():
+        try:
+            lock = FileLock(target.with_name(target.name + ".lock")).acquire()
+        except LockHeldError as err:
+            raise ValueError(f"config field 'out' = {str(cfg.out)!r} is being written by another export ({err.holder}); "
+                             "wait for it or choose another out") from None
+        try:
+            return export_unlocked(cfg)
+        finally:
+            lock.release()
+    return export_unlocked(cfg)
+
+
+def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
     """Write ``cfg.out`` from ``cfg.checkpoint`` and check parity; returns a summary.
 
     Config fields: ``checkpoint`` (path), ``out`` (``.onnx`` path), ``dataset`` (for parity

@@ -133,3 +133,13 @@ def test_export_through_a_link_writes_the_linked_file(conf_dir: Path, tiny_check
     assert link.is_symlink() and link.resolve() == target.resolve()  # the link is kept ...
     assert OnnxRegionModel(target).num_points > 0  # ... and the file it names is the new network
     assert not list(tmp_path.glob("*.tmp")) and not list(target.parent.glob("*.tmp"))
+
+
+def test_a_second_export_to_the_same_file_is_refused(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path) -> None:
+    from plugin.filelock import FileLock
+
+    out = tmp_path / "m.onnx"
+    with FileLock(tmp_path / "m.onnx.lock"):  # as a first export holds it while it writes
+        with pytest.raises(ValueError, match=r"'out' = .*m.onnx' is being written by another export \(pid \d+\)"):
+            export(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out={out}", "parity_samples=2"))
+    assert not out.exists()
