@@ -94,13 +94,13 @@ def _check_level(given: dict[str, Any], reference: dict[str, Any], opaque: set[s
             _check_level(value, known, set(), f"{prefix}{key}.")
 
 
-def writable_dir(path: Path, field: str) -> Path:
+def writable_dir(path: Path, field: str, keep: bool = True) -> Path:
     """:func:`plugin.filelock.writable_dir` for the data and model stages.
 
     Raises:
         ConfigError: ``config field '<field>' = '<path>': <reason>``.
     """
     try:
-        return _writable_dir(path, field)
+        return _writable_dir(path, field, keep)
     except OutputLocationError as err:
         raise ConfigError(str(err)) from None

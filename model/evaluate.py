@@ -423,7 +423,7 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
             raise DataError(f"the checkpoint's dataset {dataset} does not exist: give one with config field 'dataset'")
     threshold = float(net.threshold if cfg.threshold is None else cfg.threshold)
     out_dir = Path(cfg.out_dir) if cfg.out_dir else Path("reports") / time.strftime("%Y-%m-%d_%H-%M-%S")
-    writable_dir(out_dir, "out_dir")  # before the work, not after it
+    writable_dir(out_dir, "out_dir", keep=False)  # before the work, not after it
     ds = open_checked(dataset, net.num_points)
     try:
         sizes = {split: int(ds.indices(split).size) for split in SPLITS}

@@ -356,12 +356,18 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     _check_cfg(cfg)
     config = PointNet2Config.from_dict(_plain_cfg(cfg.model))
     out_dir = Path(cfg.out_dir)
+    made = not out_dir.exists()
     lock = _run_lock(out_dir)
+    done = False
     try:
-        return _train_locked(cfg, config, out_dir)
+        result = _train_locked(cfg, config, out_dir)
+        done = True
+        return result
     finally:
         if lock is not None:
             lock.release()
+        if made and not done and out_dir.is_dir() and not any(out_dir.iterdir()):
+            out_dir.rmdir()  # refused before any work: leave nothing behind
 
 
 def _run_lock(out_dir: Path) -> FileLock | None:

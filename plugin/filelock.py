@@ -120,21 +120,27 @@ class OutputLocationError(OSError):
     """A stage's output folder cannot be made or written (the message names the config field)."""
 
 
-def writable_dir(path: str | os.PathLike[str], field: str) -> Path:
+def writable_dir(path: str | os.PathLike[str], field: str, keep: bool = True) -> Path:
     """Make ``path`` (a stage's output folder) and prove that a file can be written in it, before
     any long work, so a file in the way, a read-only disk or a missing permission is one line.
 
     Args:
         path: the folder (created with its parents).
         field: the config field that named it, for the message (``out_dir``, ``out``).
+        keep: False: remove the folders this call made once the check passed (a stage that may
+            still refuse its input leaves nothing behind; it makes the folder when it writes).
 
     Raises:
         OutputLocationError: ``config field '<field>' = '<path>': <reason> (<OS error>)``.
     """
     folder = Path(path)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
     try:
         folder.mkdir(parents=True, exist_ok=True)
         tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-", delete=True).close()
+        if not keep:
+            for p in made:  # deepest first
+                p.rmdir()
     except OSError as err:
         reason = err.strerror or str(err)
         raise OutputLocationError(f"config field {field!r} = {str(folder)!r}: {reason} ({type(err).__name__})") from None
