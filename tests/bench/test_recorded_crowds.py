@@ -20,18 +20,7 @@ from bench.recorded import (
 )
 from plugin.world.occupancy import OccupancyMap
 
-TINY = [
-    "planners=[risk_rrt]",
-    "runs=1",
-    "max_time=3.0",
-    "workers=1",
-    "progress=false",
-    "pictures.bars=false",
-    "pictures.trajectories=false",
-    "pictures.snapshots=false",
-    "planner_configs.risk_rrt.iterations_per_cycle=20",
-    "planner_configs.risk_rrt.initial_iterations=40",
-]
+from tests.bench.test_bench_file_maps import TINY  # one short Risk-RRT run, pictures off
 
 
 def write_scene(path: Path, walkers: int = 30, seconds: float = 200.0, seed: int = 0, sep: str = "\t") -> Path:
