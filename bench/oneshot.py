@@ -88,7 +88,6 @@ def plan_once(planner: TreePlanner, start_pose: np.ndarray, goal_xy: np.ndarray,
     status = planner.reset(start, goal)
     if status is not Status.RUNNING:
         return OneShotResult(False, 0, 0.0, 0, None, status.value)
-    tolerance = planner.config.goal_tolerance
     nobody = np.zeros((0, 3))
     iterations, elapsed, nodes = 0, 0.0, 0
     while iterations < max_iterations:
@@ -98,8 +97,10 @@ def plan_once(planner: TreePlanner, start_pose: np.ndarray, goal_xy: np.ndarray,
         grown = int(res.info.iterations or 0)
         iterations += grown
         nodes = res.info.tree_size
-        if res.trajectory.shape[0] and math.hypot(*(res.trajectory[-1, :2] - goal)) <= tolerance:
-            length = float(np.hypot(*np.diff(res.trajectory[:, :2], axis=0).T).sum())
+        reached = planner.growth.goal_node  # a root-tree node in the goal region (growth stops there)
+        if reached >= 0:
+            xy = planner.tree.states[planner.tree.path(reached), :2]
+            length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
             return OneShotResult(True, iterations, elapsed, nodes, length, status.value)
         if grown == 0:  # full, or nothing left to grow
             break
