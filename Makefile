@@ -1,13 +1,13 @@
 # Two entry points on a fresh machine:  `make demo` (main job)  and  `make test` (test suite).
 # Both create the virtual environment when it is missing, from the committed lock
-# (requirements.lock: every version pinned, resolved for Python 3.11 on Linux x86_64).
+# (requirements.txt: every version pinned, resolved for Python 3.11 on Linux x86_64).
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 # CPU machines: torch 2.13.0 (a local CPU wheel here), installed first with the lock as constraints.
 # With a (CUDA) torch already in the venv, nothing is reinstalled.
 TORCH_SPEC ?= torch==2.13.0
-LOCK        = requirements.lock
+LOCK        = requirements.txt
 # pip itself is pinned by the lock too, so that the resolver is the same everywhere.
 PIP_SPEC   ?= $(shell grep -E '^pip==' $(LOCK) 2>/dev/null || echo pip)
 
@@ -25,7 +25,7 @@ $(VENV)/.installed: pyproject.toml $(LOCK)
 
 venv: $(VENV)/.installed
 
-# One line and a failure when requirements.lock was resolved for other dependency tables.
+# One line and a failure when requirements.txt was resolved for other dependency tables.
 lockcheck:
 	@$(PYTHON) tools/lockcheck.py
 

@@ -28,7 +28,7 @@ def test_lock_is_current_with_pyproject() -> None:
 def test_stale_lock_fails_with_one_line(tmp_path: Path) -> None:
     (tmp_path / "tools").mkdir()
     shutil.copy(LOCKCHECK, tmp_path / "tools" / "lockcheck.py")
-    shutil.copy(ROOT / "requirements.lock", tmp_path / "requirements.lock")
+    shutil.copy(ROOT / "requirements.txt", tmp_path / "requirements.txt")
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     assert '"tqdm>=4.64",\n]' in text
     (tmp_path / "pyproject.toml").write_text(text.replace('"tqdm>=4.64",\n]', '"tqdm>=4.64",\n    "rich>=13",\n]', 1))
@@ -39,7 +39,7 @@ def test_stale_lock_fails_with_one_line(tmp_path: Path) -> None:
 
 
 def test_lock_pins_every_requirement() -> None:
-    lines = [ln.strip() for ln in (ROOT / "requirements.lock").read_text(encoding="utf-8").splitlines()]
+    lines = [ln.strip() for ln in (ROOT / "requirements.txt").read_text(encoding="utf-8").splitlines()]
     reqs = [ln for ln in lines if ln and not ln.startswith("#") and not ln.startswith("-")]
     assert len(reqs) > 30
     assert all("==" in ln and not any(op in ln for op in (">=", "<=", "~=", "!=")) for ln in reqs), reqs
@@ -99,7 +99,7 @@ def test_fresh_venv_from_the_lock_runs_the_demo(wheel: Path, tmp_path: Path) -> 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
-    lock = ROOT / "requirements.lock"
+    lock = ROOT / "requirements.txt"
     subprocess.run([str(py), "-m", "pip", "install", "-q", "-c", str(lock), "torch==2.13.0"], check=True)
     subprocess.run([str(py), "-m", "pip", "install", "-q", "-r", str(lock)], check=True)
     subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True)

@@ -1,4 +1,4 @@
-"""Is ``requirements.lock`` current with the dependency tables of ``pyproject.toml``?
+"""Is ``requirements.txt`` current with the dependency tables of ``pyproject.toml``?
 
 ``make lock`` writes the lock with a first line ``# pyproject-deps-sha256: <hex>``: the SHA-256 of
 ``[project].requires-python``, ``dependencies`` and ``optional-dependencies`` as canonical JSON.
@@ -31,7 +31,7 @@ def deps_hash(pyproject: Path = ROOT / "pyproject.toml") -> str:
     return hashlib.sha256(json.dumps(tables, sort_keys=True).encode()).hexdigest()
 
 
-def lock_hash(lock: Path = ROOT / "requirements.lock") -> str | None:
+def lock_hash(lock: Path = ROOT / "requirements.txt") -> str | None:
     """The hash written on the lock's first line, or None when the lock or the line is missing."""
     if not lock.is_file():
         return None
@@ -44,7 +44,7 @@ def main(argv: list[str]) -> int:
         print(deps_hash())
         return 0
     if lock_hash() != deps_hash():
-        print("lockcheck: error: requirements.lock is stale against pyproject.toml's dependencies: run `make lock`",
+        print("lockcheck: error: requirements.txt is stale against pyproject.toml's dependencies: run `make lock`",
               file=sys.stderr)
         return 1
     return 0
