@@ -60,7 +60,7 @@ from plugin.guidance.region import net_infer
 from plugin.world.occupancy import OccupancyMap
 
 STAGES = ("featurise", "indices", "ort", "net/pass", "indices_cpu", "ort_cpu", "net_cpu/pass", "bfs", "total", "total_cpu")
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def default_model(root: Path = REPO) -> Path:

@@ -141,7 +141,7 @@ def summarise(r: dict[str, Any]) -> dict[str, float]:
     }
 
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def compare(args: argparse.Namespace) -> dict[str, Any]:

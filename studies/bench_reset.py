@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, object]]:
     if args.repeat < 1:
         raise SystemExit("--repeat must be >= 1")
 
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[1]
     codes = {"this": root} if args.vs is None else {"this": root, "vs": args.vs.resolve()}
     rows: dict[str, list[dict[str, object]]] = {name: [] for name in codes}
     with tempfile.TemporaryDirectory() as tmp:

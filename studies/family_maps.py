@@ -29,7 +29,7 @@ from datagen.families import draw_map
 from plugin.world.occupancy import OccupancyMap
 
 RESOLUTION = 0.054
-MODEL = Path(__file__).resolve().parents[2] / "checkpoints" / "namr_pointnet2_geodesic.onnx"
+MODEL = Path(__file__).resolve().parents[1] / "checkpoints" / "namr_pointnet2_geodesic.onnx"
 
 
 def family_problem(family: str, k: int) -> tuple[OccupancyMap, np.ndarray, np.ndarray]:

@@ -62,3 +62,15 @@ def test_oracle_tracker_predicts_the_true_future_and_the_last_sighting_after_a_p
     np.testing.assert_allclose(means[0], [[2.5, 1.0], [4.0, 1.0]])  # the truth, not p + v t from one sighting
     np.testing.assert_allclose(means[1], [[3.0, 1.5], [3.0, 1.5]])  # gone at 3 s: where last seen
     np.testing.assert_allclose(sigmas, 0.1)
+
+
+def test_main_composes_the_shipped_config_and_reports_a_run(tmp_path, capsys) -> None:
+    """The command line as the docs give it (from any folder: the configs come from ``namr_conf``)."""
+    from studies.foresight import main
+
+    out = tmp_path / "runs.jsonl"
+    assert main(["--mode", "tree-truth", "--planner", "risk_rrt", "--maps", "map1", "--crowds", "static",
+                 "--runs", "1", "--out", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert len(lines) == 1 and '"success"' in lines[0]
+    assert "| map1 | static |" in capsys.readouterr().out
