@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from tqdm import tqdm
 
 from plugin import make_planner
@@ -199,7 +200,15 @@ def main() -> None:
     ap.add_argument("--json", default=None, help="write every raw result here")
     ap.add_argument("--compare-tree", default=None, help="another checkout (plugin/, bench/) to time alternately with this one")
     ap.add_argument("--rounds", type=int, default=3, help="alternated runs per version with --compare-tree")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="planner config values for every run (YAML values: lattice_width=8)")
     args = ap.parse_args()
+    base: dict[str, Any] = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+        base[key] = yaml.safe_load(value)
     if args.compare_tree is not None:
         result = compare(args)
         if args.json:
@@ -212,7 +221,7 @@ def main() -> None:
     print("| planner | mean ms | CPU ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in tqdm(args.planners, desc="planners", leave=False):
-        r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed)
+        r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, base or None)
         raw["main"].append(r)
         s = summarise(r)
         print(
@@ -224,7 +233,7 @@ def main() -> None:
         print("| planner | mean ms | CPU ms | p95 ms | max ms | iterations/cycle | tree nodes |")
         print("|---|---|---|---|---|---|---|")
         for name in tqdm(args.planners, desc="time budget", leave=False):
-            cfg = {"budget": "time", "time_per_cycle": args.time_budget}
+            cfg = {**base, "budget": "time", "time_per_cycle": args.time_budget}
             r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, cfg)
             raw["time"].append(r)
             s = summarise(r)
@@ -234,7 +243,7 @@ def main() -> None:
         print("| iterations/cycle | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
         print("|---|---|---|---|---|---|")
         for b in tqdm(args.budgets, desc=f"{name} budgets", leave=False):
-            r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, {"iterations_per_cycle": b})
+            r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, {**base, "iterations_per_cycle": b})
             raw["budget"].append({"budget": b, **r})
             s = summarise(r)
             print(f"| {b} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
@@ -242,7 +251,7 @@ def main() -> None:
         print("| crowd | people | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
         print("|---|---|---|---|---|---|---|")
         for crowd in tqdm(("static", "dynamic1", "dynamic2", "dynamic3"), desc=f"{name} crowds", leave=False):
-            r = run_cycles(name, args.map, args.size, crowd, args.cycles, args.seed)
+            r = run_cycles(name, args.map, args.size, crowd, args.cycles, args.seed, base or None)
             raw["people"].append({"crowd": crowd, **r})
             s = summarise(r)
             print(f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
@@ -252,7 +261,7 @@ def main() -> None:
         print("|---|---|---|---|---|---|---|")
         for name in tqdm(args.planners, desc="episodes", leave=False):
             for seed in args.episodes:
-                r = run_cycles(name, args.map, args.size, args.crowd, 1000, seed)
+                r = run_cycles(name, args.map, args.size, args.crowd, 1000, seed, base or None)
                 raw["episodes"].append({"seed": seed, **r})
                 s = summarise(r)
                 print(f"| {name} | {seed} | {r['statuses'][-1]} | {r['sim_time_s']:.1f} | {r['contacts']} | {r['contacts_moving']} | {s['cpu_ms']:.1f} |")
