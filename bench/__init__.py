@@ -1,9 +1,9 @@
 """The benchmark that reproduces the paper's experiments (Section V), outside the runtime.
 
 Imports :mod:`plugin`, never the other way. Rooms: ``sim`` (episodes: the robot executes the
-planner's commands among people), ``scenarios`` (Map-1/2/3 and the built-in crowds),
+planner's commands among people), ``scenarios`` (Map-1/2/3), ``crowds`` (the built-in crowds),
 ``recorded`` (ETH/UCY trajectory files), ``episodes`` / ``runner`` (the sweep), ``metrics`` /
-``report`` / ``plots`` / ``draw`` (figures), ``cli`` (Hydra), ``timing/`` (timing scripts).
+``report`` / ``plots`` / ``draw`` (figures), ``cli`` (Hydra); the timing scripts are in ``studies/``, outside the package.
 
 ``run_benchmark(cfg)`` runs a sweep of planners x maps x sizes x crowds x runs through the episode
 simulator (:mod:`bench.sim`) and writes ``results.jsonl``, ``summary.csv``, ``report.md`` and
@@ -22,7 +22,8 @@ from bench.config import (
 )
 from bench.recorded import TrajectoryCrowd, load_eth_ucy
 from bench.runner import BenchResult, run_benchmark
-from bench.scenarios import make_crowd, make_scenario, make_scenario_map
+from bench.crowds import make_crowd
+from bench.scenarios import make_scenario, make_scenario_map
 from bench.sim import EpisodeResult, Outcome, SimConfig, run_episode
 
 __all__ = [

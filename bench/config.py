@@ -20,7 +20,9 @@ from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, 
 from plugin.planners import PLANNER_NAMES
 from plugin.planners.config import config_from_mapping
 from bench.recorded import RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
-from bench.scenarios import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, SCENARIO_MAPS, crowd_spec_class, map_file_format
+from bench.crowds import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, crowd_spec_class
+from bench.filemaps import map_file_format
+from bench.scenarios import SCENARIO_MAPS
 
 __all__ = [
     "BenchConfig",
@@ -212,7 +214,7 @@ class BenchConfig:
             ``conf/map/file.yaml``, ``docs/benchmark.md``). A file map runs at the first of
             ``sizes`` only.
         crowd_configs: per crowd name, ``{kind: builtin, name: <built-in crowd>, spec: {overrides of
-            bench.pedestrians.SocialForceSpec (dynamic*) or bench.scenarios.CrowdSpec (replay*)},
+            bench.pedestrians.SocialForceSpec (dynamic*) or bench.replay.CrowdSpec (replay*)},
             react_to_robot: bool}`` or ``{kind: file, path, offset, scale, rotation_deg, axes,
             time_window, seconds_per_frame, run_offset_s, loop, duration}`` for an ETH/UCY file, or
             ``{kind: recorded, people, data_dir, time_scales, window_s, ...}`` for windows of the

@@ -27,7 +27,9 @@ from plugin.world.occupancy import OccupancyMap
 from plugin.planners import config_class, make_planner
 from plugin.planners.config import RiskRRTConfig, config_from_mapping
 from plugin.world.robot import RobotModel
-from bench.scenarios import Scenario, file_scenario, load_map_file, make_crowd, make_reactive_crowd, make_scenario
+from bench.crowds import make_crowd, make_reactive_crowd
+from bench.filemaps import file_scenario, load_map_file
+from bench.scenarios import Scenario, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
 from bench.recorded import RecordedCrowd, RecordingSet, place_recorded_crowd, recorded_crowd, recorded_data_dir

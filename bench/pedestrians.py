@@ -43,7 +43,7 @@ walkers, ``docs/crowds.md`` "Crowds like people"): mean 1.5 m/s, sd 0.26 m/s cli
 ``A' = 0.5``, ``wall_brake = 1``, ``slow_radius = 1.2 m``; the papers' values are in the attribute
 notes below.
 
-Routes are the ones of the replay crowds (:class:`bench.scenarios.RouteNetwork`: anchors of free
+Routes are the ones of the replay crowds (:class:`bench.routes.RouteNetwork`: anchors of free
 space, collision-free coarse-grid routes shortened by line of sight): a person walks the waypoints
 of a route to the next anchor (heading for the waypoint after the next as soon as it is in sight),
 slows down and pauses there (``pause_range``), then picks another anchor. Every second, someone who
@@ -73,17 +73,14 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bench.recorded import TrajectoryCrowd
+from bench.routes import RouteNetwork
 from bench.routespec import RouteSpec
 from plugin.params import param
 from plugin.world.occupancy import OccupancyMap
-
-if TYPE_CHECKING:
-    from bench.scenarios import RouteNetwork
 
 __all__ = ["ReactiveCrowd", "SocialForceSpec", "desired_speeds", "social_force_crowd"]
 
@@ -93,7 +90,7 @@ class SocialForceSpec(RouteSpec):
     """Parameters of the social force crowd (sources in the module docstring and ``docs/crowds.md``).
 
     Size, duration, pauses and route fields come from :class:`bench.routespec.RouteSpec`, shared
-    with the replay crowds' :class:`bench.scenarios.CrowdSpec`: the same values give the same route
+    with the replay crowds' :class:`bench.replay.CrowdSpec`: the same values give the same route
     network.
 
     Attributes:
@@ -131,7 +128,7 @@ class SocialForceSpec(RouteSpec):
         stuck_time: a person who moves less than ``stuck_distance`` in this long picks a new anchor, s.
         stuck_distance: see ``stuck_time``, m.
         num_anchors, anchor_seed, clearance, keep_out, spacing: the route network
-            (:class:`bench.scenarios.CrowdSpec`).
+            (:class:`bench.replay.CrowdSpec`).
     """
 
     pause_range: tuple[float, float] = param((0.0, 5.5), 0.0, 1e4, "pause at each anchor, s")
@@ -548,7 +545,7 @@ def social_force_crowd(occ: OccupancyMap, network: RouteNetwork, spec: SocialFor
 
     Args:
         occ: the map (its distance field gives the wall force).
-        network: the anchors and routes (:func:`bench.scenarios.route_network`).
+        network: the anchors and routes (:func:`bench.routes.route_network`).
         spec: see :class:`SocialForceSpec`.
         seed: the crowd is a pure function of ``(occ, network, spec, seed)``.
 

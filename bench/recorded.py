@@ -2,7 +2,7 @@
 
 :class:`TrajectoryCrowd` is the crowd the simulator replays (``positions(t) -> (M, 3)
 [id, x_m, y_m]``, see ``bench.sim.CrowdSource``); both the built-in synthetic crowds
-(:mod:`bench.scenarios`) and recorded data sets (:func:`load_eth_ucy`) produce one.
+(:mod:`bench.crowds`) and recorded data sets (:func:`load_eth_ucy`) produce one.
 
 ETH/UCY processed format: one observation per line, ``frame id x y`` separated by tabs or spaces,
 metres, sorted by frame; frame ids step 10 per 0.4 s (``SECONDS_PER_FRAME = 0.04``).

@@ -1,6 +1,6 @@
 """The route-network and episode fields every built-in crowd shares (:class:`RouteSpec`).
 
-:class:`bench.scenarios.CrowdSpec` (the replay crowds) and :class:`bench.pedestrians.SocialForceSpec`
+:class:`bench.replay.CrowdSpec` (the replay crowds) and :class:`bench.pedestrians.SocialForceSpec`
 (the social-force crowds) extend it, so the same values give the same anchors and routes to both.
 """
 

@@ -1,7 +1,7 @@
 """How people walk, in a few numbers: statistics of sampled crowd trajectories.
 
 The same statistics are computed for recorded walkers (ETH/UCY, :func:`bench.recorded.load_eth_ucy`)
-and for the benchmark's simulated crowds (:func:`bench.scenarios.make_crowd`), from positions
+and for the benchmark's simulated crowds (:func:`bench.crowds.make_crowd`), from positions
 sampled at one common period (``dt``, 0.4 s by default: the recordings' frame step), so that the
 two can be compared (``studies/crowd_calibration.py``, ``docs/crowds.md``).
 

@@ -42,7 +42,8 @@ from tqdm import tqdm
 from plugin import make_planner
 from plugin.planners import PLANNER_NAMES
 from plugin.world.robot import RobotModel, propagate
-from bench.scenarios import make_crowd, make_scenario
+from bench.crowds import make_crowd
+from bench.scenarios import make_scenario
 from plugin.guidance.standin import ShortestPathHeuristic
 
 

@@ -19,7 +19,9 @@ import numpy as np
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 from plugin.world.risk import RiskModel
 from plugin.world.robot import RobotModel
-from bench.scenarios import SCENARIO_MAPS, clear_route_cache, make_crowd, make_scenario
+from bench.crowds import make_crowd
+from bench.routes import clear_route_cache
+from bench.scenarios import SCENARIO_MAPS, make_scenario
 
 
 def _median(fn, repeats: int) -> float:

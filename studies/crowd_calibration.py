@@ -40,7 +40,8 @@ import numpy as np
 
 from bench.pedestrians import SocialForceSpec
 from bench.recorded import load_eth_ucy
-from bench.scenarios import make_crowd, make_scenario
+from bench.crowds import make_crowd
+from bench.scenarios import make_scenario
 from bench.walker_stats import COMPARED, SAMPLE_DT_S, WalkerSamples, WalkerStats, crowd_samples, pooled_stats
 
 #: scene -> (file, seconds per frame id). biwi_eth's time is scaled by 10/6 (its README).

@@ -28,7 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from bench.scenarios import SCENARIO_MAPS, CrowdSpec, make_crowd, make_reactive_crowd, make_scenario, route_network
+from bench.crowds import make_crowd, make_reactive_crowd
+from bench.replay import CrowdSpec
+from bench.routes import route_network
+from bench.scenarios import SCENARIO_MAPS, make_scenario
 
 STEP = 0.1  # s, sampling of the trajectories
 CLOSE, CLOSE_OFF = 0.6, 0.8  # m

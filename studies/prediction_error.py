@@ -33,7 +33,8 @@ from dataclasses import replace
 import numpy as np
 
 from bench.recorded import TrajectoryCrowd
-from bench.scenarios import make_crowd, make_scenario
+from bench.crowds import make_crowd
+from bench.scenarios import make_scenario
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 
 HORIZONS = (1.0, 2.0, 4.0)

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from bench.draw import draw_pedestrians, draw_polyline, draw_start_goal, label, render_map, tile, write_image
-from bench.scenarios import BASE_SIZE, SCENARIO_MAPS, make_crowd, make_scenario
+from bench.crowds import make_crowd
+from bench.scenarios import BASE_SIZE, SCENARIO_MAPS, make_scenario
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "docs" / "img" / "maps.png"
 TRACK_COLOR = (120, 180, 255)

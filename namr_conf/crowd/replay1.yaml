@@ -1,7 +1,7 @@
 # Replay-1: the 6 replayed pedestrians that were Dynamic-1 before the social force model
-# (bench.scenarios.synthetic_crowd; bit-identical for the same seed): constant speeds along polyline
+# (bench.replay.synthetic_crowd; bit-identical for the same seed): constant speeds along polyline
 # routes, through each other, instant starts, stops and turns; they never react to the robot.
 #   python -m bench 'crowds=[replay1]'   (built-in names need no entry; this file documents the settings)
 kind: builtin
 name: replay1
-spec: {}          # bench.scenarios.CrowdSpec overrides, e.g. {speed_range: [0.5, 1.0]}
+spec: {}          # bench.replay.CrowdSpec overrides, e.g. {speed_range: [0.5, 1.0]}

@@ -1,4 +1,4 @@
-# A map of your own (bench.scenarios.load_map_file; docs/benchmark.md, "Maps of your own").
+# A map of your own (bench.filemaps.load_map_file; docs/benchmark.md, "Maps of your own").
 # Not in the default sweep; copy this file to conf/map/<name>.yaml and fill it in, or add it with
 #   python -m bench +map@map_configs.office=file map_configs.office.path=maps/office.yaml \
 #       'map_configs.office.start=[1.0,1.0,0.0]' 'map_configs.office.goal=[8.0,6.0]' 'maps=[office]'

@@ -16,7 +16,8 @@ from omegaconf import OmegaConf
 from bench import run_benchmark
 from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
-from bench.scenarios import file_scenario, load_map_file, make_scenario
+from bench.filemaps import file_scenario, load_map_file
+from bench.scenarios import make_scenario
 from plugin.world.occupancy import OccupancyMap
 
 TINY = [

@@ -13,17 +13,10 @@ from bench.config import bench_config_from_mapping
 from bench.episodes import derive_seed
 from bench.pedestrians import ReactiveCrowd, SocialForceSpec, desired_speeds
 from bench.recorded import TrajectoryCrowd
-from bench.scenarios import (
-    CROWD_SIZES,
-    DEFAULT_CROWDS,
-    SCENARIO_MAPS,
-    CrowdSpec,
-    Scenario,
-    make_crowd,
-    make_reactive_crowd,
-    make_scenario,
-    route_network,
-)
+from bench.crowds import CROWD_SIZES, DEFAULT_CROWDS, make_crowd, make_reactive_crowd
+from bench.replay import CrowdSpec
+from bench.routes import route_network
+from bench.scenarios import SCENARIO_MAPS, Scenario, make_scenario
 from bench.sim import SimConfig, run_episode
 from plugin.interfaces import Status, StepResult
 from plugin.world.robot import RobotModel

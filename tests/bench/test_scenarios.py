@@ -11,19 +11,10 @@ import pytest
 
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.robot import RobotModel
-from bench.scenarios import (
-    CROWD_SIZES,
-    MAP_SIZES,
-    SCENARIO_MAPS,
-    CrowdSpec,
-    Scenario,
-    clear_route_cache,
-    make_crowd,
-    make_scenario,
-    make_scenario_map,
-    route_network,
-    synthetic_crowd,
-)
+from bench.crowds import CROWD_SIZES, make_crowd
+from bench.replay import CrowdSpec, synthetic_crowd
+from bench.routes import clear_route_cache, route_network
+from bench.scenarios import MAP_SIZES, SCENARIO_MAPS, Scenario, make_scenario, make_scenario_map
 from bench.recorded import TrajectoryCrowd
 
 ROBOT = RobotModel()
@@ -217,7 +208,9 @@ def test_scenario_is_frozen() -> None:
 
 
 def test_crowd_does_not_depend_on_what_was_built_before():
-    from bench.scenarios import clear_route_cache, make_crowd, make_scenario
+    from bench.crowds import make_crowd
+    from bench.routes import clear_route_cache
+    from bench.scenarios import make_scenario
 
     scenario = make_scenario("map1", 300)
     clear_route_cache()
