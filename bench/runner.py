@@ -12,26 +12,18 @@ end, ``bench/cli.py``). Output folder ``cfg.out_dir``:
 * ``summary.csv`` and ``report.md``: per-cell statistics (:mod:`bench.metrics`,
   :mod:`bench.report`); ``pictures/``: :mod:`bench.plots`.
 
-Work is split by run: the planners of one ``(map, size, crowd, run)`` go to the same worker so
-the crowd (several seconds to build) is built once for all of them; each finished run is sent
-back at once. ``executor: local`` runs them in worker processes of this machine, ``executor: ray``
-in Ray workers (:mod:`executors`, :class:`RayBenchWorker`): the same split, the same records, and
-a worker that dies loses only the run it was on (the rest of its bundle is submitted again).
+The runs execute in :mod:`bench.execution` (this process, local worker processes, or Ray workers);
+this module writes their records as they come.
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
-import multiprocessing as mp
 import os
-import queue
 import sys
-import threading
 import time
-import traceback
-from collections.abc import Generator, Iterable, Iterator, Mapping
+from collections.abc import Mapping
 from contextlib import ExitStack, closing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,9 +31,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from bench import draw
 from bench.config import BenchConfig, BenchSetupError, MissingInputError, bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
+from bench.execution import execute
 from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ray_session
 from plugin.filelock import FileLock, LockHeldError, OutputLocationError, writable_dir
 from plugin.models import SHIPPED_PREFIX, shipped_names
@@ -223,174 +215,6 @@ def _validate_inputs(factory: EpisodeFactory) -> None:
             factory.recordings(name)
 
 
-def _bundles(jobs: Iterable[Job]) -> list[list[Job]]:
-    out: dict[tuple[str, int, str, int], list[Job]] = {}
-    for j in jobs:
-        out.setdefault((j.map, j.size, j.crowd, j.run), []).append(j)
-    return list(out.values())
-
-
-def _error_record(factory: EpisodeFactory, job: Job, exc: Exception) -> dict[str, Any]:
-    return {
-        **job.fields(),
-        "budget": factory.cfg.budget,
-        "outcome": "setup_error",
-        "success": False,
-        "message": f"{type(exc).__name__}: {exc}",
-        "execution_time_s": 0.0,
-        "trajectory_length_m": 0.0,
-        "cycles": 0,
-        "compute_mean_s": 0.0,
-        "compute_p95_s": 0.0,
-        "compute_max_s": 0.0,
-        "trajectory": [],
-    }
-
-
-def _run_bundle(factory: EpisodeFactory, bundle: list[Job], snap_key: str | None) -> Iterator[tuple[str, Any]]:
-    """``("record", rec)`` per run, preceded by ``("snapshots", (key, [SearchSnapshot]))`` for
-    the run the search pictures show."""
-    for job in bundle:
-        recorder = draw.SnapshotRecorder(factory.scenario(job.map, job.size, job.run).goal_xy,
-                                         factory.cfg.pictures.snapshot_count) if job.key == snap_key else None
-        try:
-            if factory.cfg.mode == "oneshot":
-                rec = factory.oneshot_record(job)
-            else:
-                result, extra = factory.run(job, on_cycle=recorder)
-                rec = factory.record(job, result, extra)
-        except Exception as exc:  # world building failed (bad crowd spec, ...): record, go on
-            rec = _error_record(factory, job, exc)
-            recorder = None
-        if recorder is not None:
-            yield "snapshots", (job.key, recorder.select())
-        yield "record", rec
-
-
-def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
-    """Start a daemon thread that ends this process once ``parent_pid`` is no longer its parent.
-
-    A sweep's main process killed by a signal cannot stop its workers; without this they would
-    run their remaining episodes for nobody (and hold the cores).
-    """
-
-    def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(period_s)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
-
-
-def _worker_main(
-    cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], tasks: Any, results: Any, parent_pid: int
-) -> None:
-    _exit_with_parent(parent_pid)
-    try:
-        factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
-        factory.set_bounds(bounds)
-        while True:
-            task = tasks.get()
-            if task is None:
-                break
-            bundle, snap_key = task
-            for message in _run_bundle(factory, bundle, snap_key):
-                results.put(message)
-    except BaseException:  # report, then die: the main process stops the sweep
-        results.put(("error", traceback.format_exc()))
-        raise
-
-
-class RayBenchWorker:
-    """What a Ray worker of ``executor: ray`` holds: an :class:`EpisodeFactory` built once (as a
-    local worker process's), called with one ``(job, snap_key)`` at a time; the runs of one bundle
-    come in order to the same worker, so its crowd cache builds their crowd once.
-
-    Args:
-        cfg_dict: :meth:`BenchConfig.to_dict` of the sweep.
-        bounds: the shortest-path bounds computed by the main process.
-        cwd: the main process's working directory, entered when this node has it, so relative
-            paths (model, map and crowd files) mean what they mean there.
-    """
-
-    def __init__(self, cfg_dict: dict[str, Any], bounds: dict[tuple[str, int], float | None], cwd: str) -> None:
-        if os.path.isdir(cwd):
-            os.chdir(cwd)
-        self.factory = EpisodeFactory(bench_config_from_mapping(cfg_dict))
-        self.factory.set_bounds(bounds)
-
-    def __call__(self, item: tuple[Job, str | None]) -> list[tuple[str, Any]]:
-        """The messages of one run, as :func:`_run_bundle` gives them."""
-        job, snap_key = item
-        return list(_run_bundle(self.factory, [job], snap_key))
-
-
-def _execute_ray(
-    cluster: RaySession,
-    factory: EpisodeFactory,
-    bundles: list[list[Job]],
-    workers: int,
-    bounds: dict[tuple[str, int], float | None],
-    snap_key: str | None,
-) -> Iterator[tuple[str, Any]]:
-    make = functools.partial(RayBenchWorker, factory.cfg.to_dict(), bounds, os.getcwd())
-    groups = [[(job, snap_key) for job in b] for b in bundles]
-    for _item, messages in cluster.run_groups(make, groups, workers):
-        yield from messages
-
-
-def _execute(
-    factory: EpisodeFactory,
-    todo: list[Job],
-    workers: int,
-    bounds: dict[tuple[str, int], float | None],
-    snap_key: str | None,
-    cluster: RaySession | None = None,
-) -> Generator[tuple[str, Any], None, None]:
-    bundles = _bundles(todo)
-    if cluster is not None:
-        yield from _execute_ray(cluster, factory, bundles, workers, bounds, snap_key)
-        return
-    if workers <= 1 or len(bundles) <= 1:
-        for b in bundles:
-            yield from _run_bundle(factory, b, snap_key)
-        return
-    ctx = mp.get_context("spawn")  # no fork: onnxruntime / tqdm threads in the parent
-    tasks, results = ctx.Queue(), ctx.Queue()
-    n = min(workers, len(bundles))
-    procs = [
-        ctx.Process(target=_worker_main, args=(factory.cfg.to_dict(), bounds, tasks, results, os.getpid()), daemon=True)
-        for _ in range(n)
-    ]
-    for b in bundles:
-        tasks.put((b, snap_key))
-    for _ in procs:
-        tasks.put(None)
-    for p in procs:
-        p.start()
-    remaining = len(todo)
-    try:
-        while remaining:
-            try:
-                kind, payload = results.get(timeout=1.0)
-            except queue.Empty:
-                if not any(p.is_alive() for p in procs):
-                    codes = [p.exitcode for p in procs]
-                    raise RuntimeError(f"worker processes exited (codes {codes}) with {remaining} runs unfinished") from None
-                continue
-            if kind == "error":
-                raise RuntimeError(f"a benchmark worker failed:\n{payload}")
-            if kind == "record":
-                remaining -= 1
-            yield kind, payload
-    finally:
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(timeout=5)
-
-
 def run_benchmark(cfg: Mapping[str, Any] | BenchConfig, command: str | None = None) -> BenchResult:
     """Run (or resume) a benchmark sweep and write results, summary, report and pictures.
 
@@ -477,7 +301,7 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
                                        disable=not config.progress, file=sys.stderr, dynamic_ncols=True))
         fh = stack.enter_context(results_path.open("a"))
         # closed (workers stopped) before the cluster is, also when this loop fails
-        messages = stack.enter_context(closing(_execute(factory, todo, workers, bounds, snap_key, cluster)))
+        messages = stack.enter_context(closing(execute(factory, todo, workers, bounds, snap_key, cluster)))
         for kind, rec in messages:
             if kind == "snapshots":
                 snapshots[rec[0]] = rec[1]
