@@ -21,7 +21,7 @@ import numpy as np
 
 from bench.config import BenchConfig
 from bench.oneshot import oneshot_config, plan_once
-from plugin.interfaces import CrowdPredictor
+from plugin.interfaces import CrowdPredictor, HeuristicStats
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.planners import config_class, make_planner
@@ -397,7 +397,7 @@ class EpisodeFactory:
             extra["recorded_crowd"] = dict(info)
         if heuristic is not None:
             extra["heuristic"] = self.heuristic_label()
-            stats = heuristic.stats() if hasattr(heuristic, "stats") else {"network_passes": getattr(heuristic, "calls", 0)}
+            stats = heuristic.stats() if isinstance(heuristic, HeuristicStats) else {}
             extra["network_passes"] = int(stats.get("network_passes", 0))
         return result, extra
 

@@ -36,6 +36,8 @@ _EXPORTS: dict[str, str] = {
     "RegionResult": "plugin.interfaces",
     "RegionHeuristic": "plugin.interfaces",
     "PositionSampler": "plugin.interfaces",
+    "GuideIntrospection": "plugin.interfaces",
+    "HeuristicStats": "plugin.interfaces",
     # neural heuristic
     "NeuralHeuristic": "plugin.guidance.heuristic",
     "OnnxRegionModel": "plugin.guidance.onnx_model",
@@ -76,7 +78,16 @@ if TYPE_CHECKING:  # static checkers see the real names
     from plugin.guidance.features import FEATURE_SCHEMA_VERSION, featurise, sample_points
     from plugin.guidance.heuristic import NeuralHeuristic
     from plugin.guidance.onnx_model import OnnxRegionModel
-    from plugin.interfaces import CycleInfo, PositionSampler, RegionHeuristic, RegionResult, Status, StepResult
+    from plugin.interfaces import (
+        CycleInfo,
+        GuideIntrospection,
+        HeuristicStats,
+        PositionSampler,
+        RegionHeuristic,
+        RegionResult,
+        Status,
+        StepResult,
+    )
     from plugin.world.occupancy import OccupancyMap
     from plugin.planners import PLANNER_NAMES, make_planner
     from plugin.world.risk import RiskConfig, RiskModel

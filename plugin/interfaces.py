@@ -199,13 +199,9 @@ class PositionSampler(Protocol):
     """The planner's sampling slot (as OMPL's ``StateSampler``), with the hooks guided samplers need.
 
     The planner calls every hook on whatever fills the slot; a plain sampler implements them as
-    no-ops (subclass :class:`plugin.guidance.samplers.Sampler`). Introspection (``bias``,
-    ``region_points``, ``waypoints``, ``bias_history``, ``inference_count``) feeds
-    ``StepResult.info`` and pictures.
+    no-ops (subclass :class:`plugin.guidance.samplers.Sampler`). A sampler that also reports its
+    guidance implements :class:`GuideIntrospection` (optional).
     """
-
-    @property
-    def inference_count(self) -> int: ...
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """One ``(2,)`` float64 ``(x, y)`` sample in metres."""
@@ -224,20 +220,51 @@ class PositionSampler(Protocol):
         """After each growth iteration: the new root-tree node ``(2,)`` m, or None."""
         ...
 
-    @property
-    def bias(self) -> float | None: ...
+
+@runtime_checkable
+class GuideIntrospection(Protocol):
+    """Optional: what a guided sampler reports of its guidance (``StepResult.info``, pictures).
+
+    The planner reads these from a base sampler that implements them (the neural guides of
+    :mod:`plugin.guidance.neural`); without them it reports no region, no bias, no inferences.
+    """
 
     @property
-    def region_points(self) -> np.ndarray | None: ...
+    def inference_count(self) -> int:
+        """Heuristic inferences made since ``start`` (``infer`` + ``request`` calls)."""
+        ...
 
     @property
-    def waypoints(self) -> np.ndarray | None: ...
+    def bias(self) -> float | None:
+        """Probability of sampling the guidance region (None: no region guidance)."""
+        ...
 
     @property
-    def bias_history(self) -> Sequence[float]: ...
+    def region_points(self) -> np.ndarray | None:
+        """``(P, 2)`` metres of the current guidance region (None: none)."""
+        ...
+
+    @property
+    def waypoints(self) -> np.ndarray | None:
+        """``(W, 2)`` metres of the current waypoints (None: none)."""
+        ...
+
+    @property
+    def bias_history(self) -> Sequence[float]:
+        """The bias after each growth iteration (adaptive guidance; empty otherwise)."""
+        ...
 
     @property
     def guide_state(self) -> str | None:
         """What guides the samples: ``"network"``, ``"fallback:<reason>"`` (the heuristic did not
         connect; samples are uniform), or None (no heuristic guidance)."""
+        ...
+
+
+@runtime_checkable
+class HeuristicStats(Protocol):
+    """Optional: a region heuristic's counters (the benchmark records ``network_passes``)."""
+
+    def stats(self) -> dict[str, float]:
+        """Counters and timings; ``network_passes``: network evaluations (or region computations)."""
         ...

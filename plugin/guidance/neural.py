@@ -18,6 +18,7 @@ ONNX exists.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -134,6 +135,11 @@ class NeuralGuide(Sampler):
     def waypoints(self) -> np.ndarray:
         """``(W, 2)`` metres: the current waypoints (the goal alone until a region has some)."""
         return self._waypoints
+
+    @property
+    def bias_history(self) -> Sequence[float]:
+        """Empty: the bias is fixed (:class:`AdaptiveNeuralGuide` records its own)."""
+        return ()
 
     def start(self, from_xy: np.ndarray) -> None:
         """Synchronous ``netInfer`` from ``from_xy`` (reset time)."""

@@ -4,8 +4,9 @@ The neural guides (paper Algorithm 2) are in :mod:`plugin.guidance.neural`.
 
 Every sampler implements :class:`plugin.interfaces.PositionSampler`: ``sample(rng) -> (2,)``
 metres plus the hooks a guided sampler needs (``start`` at reset, ``begin_cycle`` once per
-planning cycle, ``record_growth`` after each growth iteration) and its introspection; the
-planner calls them on whatever fills its slot and never tests which sampler it holds.
+planning cycle, ``record_growth`` after each growth iteration); the neural guides also implement
+:class:`plugin.interfaces.GuideIntrospection`. The planner calls the hooks on whatever fills its
+slot and never tests which sampler it holds.
 :class:`Sampler` gives the no-op hooks. The neural part is injected as a
 :class:`plugin.interfaces.RegionHeuristic`; nothing here knows ONNX exists.
 
@@ -17,8 +18,6 @@ The neural guides of NMR-RRT and NAMR-RRT are in :mod:`plugin.guidance.neural`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 from plugin.interfaces import PositionSampler
@@ -29,9 +28,8 @@ __all__ = ["GoalBiasSampler", "RegionSampler", "Sampler", "UniformSampler"]
 
 class Sampler:
     """Base of the planners' samplers: the hooks of :class:`plugin.interfaces.PositionSampler` as
-    no-ops and empty introspection; subclasses implement :meth:`sample` and the hooks they need."""
-
-    inference_count: int = 0
+    no-ops; subclasses implement :meth:`sample` and the hooks they need (and, when they guide,
+    :class:`plugin.interfaces.GuideIntrospection`)."""
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
@@ -46,31 +44,6 @@ class Sampler:
 
     def record_growth(self, new_xy: np.ndarray | None) -> None:
         """After each growth iteration: the new root-tree node ``(2,)`` m, or None."""
-
-    @property
-    def bias(self) -> float | None:
-        """Probability of sampling a guidance region (None: no region guidance)."""
-        return None
-
-    @property
-    def region_points(self) -> np.ndarray | None:
-        """``(P, 2)`` metres of the current guidance region (None: none)."""
-        return None
-
-    @property
-    def waypoints(self) -> np.ndarray | None:
-        """``(W, 2)`` metres of the current waypoints (None: none)."""
-        return None
-
-    @property
-    def bias_history(self) -> Sequence[float]:
-        """The bias after each growth iteration (adaptive guidance; empty otherwise)."""
-        return ()
-
-    @property
-    def guide_state(self) -> str | None:
-        """``"network"``, ``"fallback:<reason>"`` or None (no heuristic guidance)."""
-        return None
 
 
 class UniformSampler(Sampler):
@@ -106,7 +79,7 @@ class UniformSampler(Sampler):
 
 class GoalBiasSampler(Sampler):
     """The goal with probability ``goal_bias`` (in [0, 1]), else a draw from ``base``; the hooks
-    and introspection are ``base``'s."""
+    are ``base``'s (the planner reads a guide's introspection from ``base`` itself)."""
 
     def __init__(self, base: PositionSampler, goal_xy: np.ndarray, goal_bias: float) -> None:
         if not 0.0 <= goal_bias <= 1.0:
@@ -128,30 +101,6 @@ class GoalBiasSampler(Sampler):
 
     def record_growth(self, new_xy: np.ndarray | None) -> None:
         self.base.record_growth(new_xy)
-
-    @property
-    def inference_count(self) -> int:  # type: ignore[override]
-        return self.base.inference_count
-
-    @property
-    def bias(self) -> float | None:
-        return self.base.bias
-
-    @property
-    def region_points(self) -> np.ndarray | None:
-        return self.base.region_points
-
-    @property
-    def waypoints(self) -> np.ndarray | None:
-        return self.base.waypoints
-
-    @property
-    def bias_history(self) -> Sequence[float]:
-        return self.base.bias_history
-
-    @property
-    def guide_state(self) -> str | None:
-        return self.base.guide_state
 
 
 class RegionSampler:

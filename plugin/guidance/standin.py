@@ -59,6 +59,11 @@ class ShortestPathHeuristic:
         self._closed = False
         self.calls = 0
 
+    def stats(self) -> dict[str, float]:
+        """``network_passes``: regions computed (``infer`` calls; the stand-in's counterpart of the
+        network's passes, :class:`plugin.interfaces.HeuristicStats`)."""
+        return {"network_passes": float(self.calls)}
+
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError("ShortestPathHeuristic is closed")

@@ -34,7 +34,16 @@ from typing import Any
 
 import numpy as np
 
-from plugin.interfaces import HOLD_RADIUS, HOLD_SPEED, CrowdPredictor, CycleInfo, PositionSampler, Status, StepResult
+from plugin.interfaces import (
+    HOLD_RADIUS,
+    HOLD_SPEED,
+    CrowdPredictor,
+    CycleInfo,
+    GuideIntrospection,
+    PositionSampler,
+    Status,
+    StepResult,
+)
 from plugin.planners.config import RiskRRTConfig
 from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
 from plugin.planners.growth import Growth
@@ -122,6 +131,8 @@ class TreePlanner:
         self.forest: SubTreeForest | None = None
         self.guide: SubTreeGuide | None = None
         self.sampler: PositionSampler | None = None
+        #: the base sampler when it reports its guidance (a neural guide), else None
+        self.guidance: GuideIntrospection | None = None
         self.goal = np.zeros(2)
         self.status: Status | None = None
         self._cycle = 0
@@ -181,6 +192,7 @@ class TreePlanner:
         self.crowd.reset()
         self.forest, self.guide = None, None
         self.sampler = None
+        self.guidance = None
         self.growth.start(self.goal, None)
         start[2] = float(wrap_angle(start[2]))
         self.tree.reset(start, np.zeros(2), 0.0)
@@ -249,6 +261,7 @@ class TreePlanner:
         base.start(start_xy)
         goal_bias = self.config.goal_bias
         self.sampler = GoalBiasSampler(base, self.goal, goal_bias) if goal_bias > 0 else base
+        self.guidance = base if isinstance(base, GuideIntrospection) else None
         self.growth.start(self.goal, self.sampler, self.forest, self.guide, self.grow_subtree)
 
     # ================================================================== step
@@ -433,13 +446,13 @@ class TreePlanner:
             self._held_since = None
         elif self._held_since is None:
             self._held_since = t_now
-        guide = self.sampler.guide_state if self.sampler is not None else None
+        guide = self.guidance.guide_state if self.guidance is not None else None
         falling_back = guide is not None and guide.startswith("fallback:")
         if guide is not None and falling_back and guide != self._guide_warned:
             _log.warning("%s: guidance falls back to sampling without the network's region (%s)",
                          type(self).__name__, guide.split(":", 1)[1])
         self._guide_warned = guide if falling_back else None
-        bias = self.sampler.bias if self.sampler is not None else None
+        bias = self.guidance.bias if self.guidance is not None else None
         return CycleInfo(
             **values,
             compute_s=time.perf_counter() - t_start,
@@ -522,22 +535,22 @@ class TreePlanner:
     @property
     def inference_count(self) -> int:
         """Heuristic inferences made since reset (``infer`` + ``request`` calls)."""
-        return self.sampler.inference_count if self.sampler is not None else 0
+        return self.guidance.inference_count if self.guidance is not None else 0
 
     @property
     def region(self) -> np.ndarray | None:
         """``(P, 2)`` metres of the current heuristic region (None without neural guidance)."""
-        return self.sampler.region_points if self.sampler is not None else None
+        return self.guidance.region_points if self.guidance is not None else None
 
     @property
     def waypoints(self) -> np.ndarray | None:
         """``(W, 2)`` metres of the current waypoints (None without neural guidance)."""
-        return self.sampler.waypoints if self.sampler is not None else None
+        return self.guidance.waypoints if self.guidance is not None else None
 
     @property
     def bias_history(self) -> list[float]:
         """Region-sampling bias after each growth iteration (NAMR-RRT; empty otherwise)."""
-        return [] if self.sampler is None else list(self.sampler.bias_history)
+        return [] if self.guidance is None else list(self.guidance.bias_history)
 
     def root_tree(self) -> tuple[np.ndarray, np.ndarray]:
         """``(positions (n, 2) m, parents (n,) int)`` of the root tree (copies)."""

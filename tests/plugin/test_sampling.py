@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from plugin.interfaces import RegionHeuristic, RegionResult
+from plugin.interfaces import GuideIntrospection, HeuristicStats, PositionSampler, RegionHeuristic, RegionResult
 from plugin.world.occupancy import OccupancyMap
 from plugin.world.geodesic import cost_to_go, descend
 from plugin.guidance.neural import AdaptiveBias, AdaptiveNeuralGuide, NeuralGuide, polyline_distance
@@ -244,3 +244,19 @@ def test_standin_region_waypoints_and_async_contract() -> None:
     h.close()
     with pytest.raises(RuntimeError):
         h.infer(start, goal)
+
+
+def test_sampler_protocol_is_narrow_and_introspection_optional() -> None:
+    """The slot needs ``sample`` and the three hooks; a guide's introspection is a protocol of its
+    own (the planner reads it only from a sampler that implements it)."""
+    m = _wall_map()
+    for s in (UniformSampler(m), GoalBiasSampler(UniformSampler(m), np.array([1.0, 1.0]), 0.5)):
+        assert isinstance(s, PositionSampler) and not isinstance(s, GuideIntrospection)
+    for adaptive in (False, True):
+        g, h = _guide(adaptive)
+        assert isinstance(g, PositionSampler) and isinstance(g, GuideIntrospection)
+        assert not isinstance(h, HeuristicStats)
+    heuristic = ShortestPathHeuristic(m, robot_radius=0.2)
+    assert isinstance(heuristic, HeuristicStats)
+    heuristic.infer(np.array([0.5, 0.5]), np.array([3.5, 0.5]))
+    assert heuristic.stats() == {"network_passes": 1.0}
