@@ -18,6 +18,7 @@ from executors import EXECUTORS
 from plugin.models import resolve_model_path
 from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, DEFAULT_RELAXED_THRESHOLD
 from plugin.planners import PLANNER_NAMES
+from plugin.params import param, validate
 from plugin.planners.config import config_from_mapping
 from bench.recorded import RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
 from bench.crowds import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, crowd_spec_class
@@ -59,13 +60,6 @@ class MissingInputError(BenchSetupError, FileNotFoundError):
     """A file the benchmark needs (model, crowd trajectories) does not exist."""
 
 
-def _check_number(owner: str, name: str, value: Any, lo: float, hi: float = math.inf, integer: bool = False) -> None:
-    kinds = (int,) if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(value) or not lo <= value <= hi:
-        what = "an integer" if integer else "a number"
-        raise ValueError(f"{owner}.{name} must be {what} in [{lo}, {hi}], got {value!r}")
-
-
 @dataclass(frozen=True)
 class HeuristicSettings:
     """Where NMR-RRT / NAMR-RRT get their region.
@@ -85,32 +79,25 @@ class HeuristicSettings:
         standin_band_m: half-width of the stand-in's region band, m.
     """
 
-    kind: str = "onnx"
+    kind: str = param("onnx", choices=("onnx", "standin", "auto"), doc="region source")
     model_path: str = "shipped:namr_pointnet2.onnx"
-    threshold: float | None = None
-    max_iter: int = DEFAULT_MAX_ITER
-    link_radius_px: float = DEFAULT_LINK_RADIUS_PX
-    relaxed_threshold: float | None = DEFAULT_RELAXED_THRESHOLD
-    threads: int = 1
-    standin_band_m: float = 0.54
+    threshold: float | None = param(None, 0.0, 1.0, "region-class probability threshold (None: the model's)")
+    max_iter: int = param(DEFAULT_MAX_ITER, 1, 1000, "most network passes per netInfer")
+    link_radius_px: float = param(DEFAULT_LINK_RADIUS_PX, 1e-6, None, "longest BFS link, px at the training size")
+    relaxed_threshold: float | None = param(
+        DEFAULT_RELAXED_THRESHOLD, 0.0, 1.0, "threshold of the relaxed retry (None: no retry)", optional=True
+    )
+    threads: int = param(1, 1, 256, "onnxruntime intra-op threads per worker process")
+    standin_band_m: float = param(0.54, 1e-6, None, "half-width of the stand-in's region band, m")
 
     def __post_init__(self) -> None:
-        if self.kind not in ("onnx", "standin", "auto"):
-            raise ValueError(f"heuristic.kind must be one of onnx, standin, auto; got {self.kind!r}")
+        validate(self, "heuristic")
         if not isinstance(self.model_path, str) or not self.model_path:
             raise ValueError(f"heuristic.model_path must be a non-empty path, got {self.model_path!r}")
         try:
             self.model_file()
         except FileNotFoundError as err:
             raise ValueError(f"heuristic.model_path: {err}") from None
-        if self.threshold is not None:
-            _check_number("heuristic", "threshold", self.threshold, 0.0, 1.0)
-        _check_number("heuristic", "max_iter", self.max_iter, 1, 1000, integer=True)
-        _check_number("heuristic", "link_radius_px", self.link_radius_px, 1e-6)
-        if self.relaxed_threshold is not None:
-            _check_number("heuristic", "relaxed_threshold", self.relaxed_threshold, 0.0, 1.0)
-        _check_number("heuristic", "threads", self.threads, 1, 256, integer=True)
-        _check_number("heuristic", "standin_band_m", self.standin_band_m, 1e-6)
 
     def resolved_kind(self) -> str:
         """``onnx`` or ``standin`` (``auto`` decided by whether ``model_path`` exists)."""
@@ -145,26 +132,17 @@ class PictureSettings:
         scale: image pixels per map cell.
     """
 
-    bars: bool = True
-    trajectories: bool = True
-    snapshots: bool = True
-    video: bool = False
-    run: int = 0
-    snapshot_planner: str = "namr_rrt"
-    snapshot_count: int = 6
-    scale: int = 2
+    bars: bool = param(True, doc="success / time / length bar charts")
+    trajectories: bool = param(True, doc="every planner's trajectory per map and crowd")
+    snapshots: bool = param(True, doc="search-process pictures")
+    video: bool = param(False, doc="the snapshot episode as an MP4")
+    run: int = param(0, 0, None, "run index the trajectory and snapshot pictures show")
+    snapshot_planner: str = param("namr_rrt", choices=PLANNER_NAMES, doc="planner of the snapshot pictures")
+    snapshot_count: int = param(6, 1, 100, "number of snapshot instants")
+    scale: int = param(2, 1, 8, "image pixels per map cell")
 
     def __post_init__(self) -> None:
-        for name in ("bars", "trajectories", "snapshots", "video"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"pictures.{name} must be true or false, got {getattr(self, name)!r}")
-        _check_number("pictures", "run", self.run, 0, math.inf, integer=True)
-        _check_number("pictures", "snapshot_count", self.snapshot_count, 1, 100, integer=True)
-        _check_number("pictures", "scale", self.scale, 1, 8, integer=True)
-        if self.snapshot_planner not in PLANNER_NAMES:
-            raise ValueError(
-                f"pictures.snapshot_planner {self.snapshot_planner!r} is unknown; valid: {', '.join(PLANNER_NAMES)}"
-            )
+        validate(self, "pictures")
 
 
 @dataclass(frozen=True)
@@ -228,19 +206,19 @@ class BenchConfig:
     maps: tuple[str, ...] = SCENARIO_MAPS
     sizes: tuple[int, ...] = (300,)
     crowds: tuple[str, ...] = DEFAULT_CROWDS
-    runs: int = 100
-    seed: int = 0
-    budget: str = "iterations"
-    max_time: float = 720.0
-    workers: int = 0
-    executor: str = "local"
+    runs: int = param(100, 1, 1_000_000, "runs per cell")
+    seed: int = param(0, 0, 2**63 - 1, "base seed of every run's crowd and planner generator")
+    budget: str = param("iterations", choices=("iterations", "time"), doc="growth budget per cycle")
+    max_time: float = param(720.0, 1e-6, None, "simulated seconds before a run is a timeout")
+    workers: int = param(0, 0, 4096, "worker processes (0: all CPU cores)")
+    executor: str = param("local", choices=EXECUTORS, doc="where the runs execute")
     ray_address: str | None = None
     out_dir: str = "outputs/bench"
-    resume: bool = True
-    progress: bool = True
+    resume: bool = param(True, doc="keep the finished runs of out_dir")
+    progress: bool = param(True, doc="a progress bar over runs")
     title: str = "NAMR-RRT benchmark"
-    mode: str = "closed_loop"
-    oneshot_iterations: int = 20_000
+    mode: str = param("closed_loop", choices=("closed_loop", "oneshot"), doc="episodes or one-shot planning")
+    oneshot_iterations: int = param(20_000, 1, 10**9, "mode oneshot: growth iterations before a run is unsolved")
     robot: dict[str, Any] = field(default_factory=dict)
     sim: dict[str, Any] = field(default_factory=dict)
     prediction: dict[str, Any] = field(default_factory=dict)
@@ -265,27 +243,15 @@ class BenchConfig:
             if len(set(values)) != len(values):
                 raise ValueError(f"{name} lists a name twice: {list(values)}")
         for size in self.sizes:
-            _check_number("BenchConfig", "sizes[]", size, 8, 10_000, integer=True)
+            if isinstance(size, bool) or not isinstance(size, int) or not 8 <= size <= 10_000:
+                raise ValueError(f"sizes[] must be integers in [8, 10000] (pixels per side), got {size!r}")
         if not self.sizes:
             raise ValueError("sizes must hold at least one map size in pixels")
-        _check_number("BenchConfig", "runs", self.runs, 1, 1_000_000, integer=True)
-        _check_number("BenchConfig", "seed", self.seed, 0, 2**63 - 1, integer=True)
-        _check_number("BenchConfig", "max_time", self.max_time, 1e-6)
-        _check_number("BenchConfig", "workers", self.workers, 0, 4096, integer=True)
-        if self.executor not in EXECUTORS:
-            raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}; got {self.executor!r}")
+        validate(self, "")
         if self.ray_address is not None and (not isinstance(self.ray_address, str) or not self.ray_address):
             raise ValueError(f"ray_address must be null or a Ray cluster address (host:6379), got {self.ray_address!r}")
         if self.pictures.run >= self.runs:
             raise ValueError(f"pictures.run must be < runs ({self.runs}), got {self.pictures.run}")
-        if self.mode not in ("closed_loop", "oneshot"):
-            raise ValueError(f"mode must be 'closed_loop' or 'oneshot', got {self.mode!r}")
-        _check_number("BenchConfig", "oneshot_iterations", self.oneshot_iterations, 1, 10**9, integer=True)
-        if self.budget not in ("iterations", "time"):
-            raise ValueError(f"budget must be 'iterations' or 'time', got {self.budget!r}")
-        for name in ("resume", "progress"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.out_dir, str) or not self.out_dir:
             raise ValueError(f"out_dir must be a non-empty path, got {self.out_dir!r}")
         unknown_planners = sorted(set(self.planner_configs) - set(PLANNER_NAMES))

@@ -27,6 +27,7 @@ def param(
     doc: str = "",
     choices: tuple[Any, ...] = (),
     above: float | None = None,
+    optional: bool = False,
 ) -> Any:
     """A dataclass field with its declared range.
 
@@ -36,8 +37,11 @@ def param(
         doc: one line: meaning and unit.
         choices: the allowed values of a string field.
         above: exclusive lower bound (``value > above``), instead of ``lo``.
+        optional: None is accepted too (a default of None makes a field optional by itself).
     """
     meta: dict[str, Any] = {"doc": doc}
+    if optional:
+        meta["optional"] = True
     if lo is not None or hi is not None:
         meta["range"] = (-INF if lo is None else lo, INF if hi is None else hi)
     if above is not None:
@@ -62,60 +66,68 @@ def _range_text(lo: float, hi: float) -> str:
     return f"in [{lo:g}, {hi:g}]"
 
 
-def validate(cfg: Any) -> None:
+def validate(cfg: Any, where: str | None = None) -> None:
     """Check every :func:`param` field of the dataclass instance ``cfg``.
+
+    Args:
+        cfg: the instance.
+        where: how errors name the config: ``<where>.<field>``; None: the class name; ``""``: the
+            bare field name (a top-level key of a config file).
 
     Raises:
         ValueError: ``<Class>.<field> must be ...`` for the first bad field.
     """
-    cls = type(cfg).__name__
+    owner = type(cfg).__name__ if where is None else where
     for f in dataclasses.fields(cfg):
         value = getattr(cfg, f.name)
         default = f.default
         if "doc" not in f.metadata:
             continue  # not a param() field (e.g. a required one the class checks itself)
+        name = f"{owner}.{f.name}" if owner else f.name
+        if value is None and f.metadata.get("optional"):
+            continue
         if default is None:
             if value is None:
                 continue  # an optional number left unset
             default = 0.0
         if isinstance(default, tuple):
-            _check_pair(cls, f, value)
+            _check_pair(name, f, value)
             continue
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                raise ValueError(f"{cls}.{f.name} must be true or false, got {value!r}")
+                raise ValueError(f"{name} must be true or false, got {value!r}")
             continue
         if isinstance(default, int):
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{cls}.{f.name} must be an integer, got {value!r}")
+                raise ValueError(f"{name} must be an integer, got {value!r}")
         elif isinstance(default, float):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"{cls}.{f.name} must be a finite number, got {value!r}")
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
         elif isinstance(default, str) and not isinstance(value, str):
-            raise ValueError(f"{cls}.{f.name} must be a string, got {value!r}")
+            raise ValueError(f"{name} must be a string, got {value!r}")
         if "above" in f.metadata and not value > f.metadata["above"]:
-            raise ValueError(f"{cls}.{f.name} must be > {f.metadata['above']:g}, got {value!r}")
+            raise ValueError(f"{name} must be > {f.metadata['above']:g}, got {value!r}")
         if "range" in f.metadata:
             lo, hi = f.metadata["range"]
             if not lo <= value <= hi:
-                raise ValueError(f"{cls}.{f.name} must be {_range_text(lo, hi)}, got {value!r}")
+                raise ValueError(f"{name} must be {_range_text(lo, hi)}, got {value!r}")
         if "choices" in f.metadata and value not in f.metadata["choices"]:
-            raise ValueError(f"{cls}.{f.name} must be one of {list(f.metadata['choices'])}, got {value!r}")
+            raise ValueError(f"{name} must be one of {list(f.metadata['choices'])}, got {value!r}")
 
 
-def _check_pair(cls: str, f: dataclasses.Field[Any], value: Any) -> None:
+def _check_pair(name: str, f: dataclasses.Field[Any], value: Any) -> None:
     """A ``(low, high)`` field: two finite numbers, ``low <= high``, both within the range."""
     ok = isinstance(value, tuple) and len(value) == 2 and all(
         isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
     )
     if not ok or value[0] > value[1]:
-        raise ValueError(f"{cls}.{f.name} must be a (low, high) pair of finite numbers with low <= high, got {value!r}")
+        raise ValueError(f"{name} must be a (low, high) pair of finite numbers with low <= high, got {value!r}")
     if "range" in f.metadata:
         lo, hi = f.metadata["range"]
         if not (lo <= value[0] and value[1] <= hi):
-            raise ValueError(f"{cls}.{f.name} must be {_range_text(lo, hi)} at both ends, got {value!r}")
+            raise ValueError(f"{name} must be {_range_text(lo, hi)} at both ends, got {value!r}")
     if "above" in f.metadata and not value[0] > f.metadata["above"]:
-        raise ValueError(f"{cls}.{f.name} must be > {f.metadata['above']:g} at both ends, got {value!r}")
+        raise ValueError(f"{name} must be > {f.metadata['above']:g} at both ends, got {value!r}")
 
 
 def as_pairs(cfg: Any) -> None:

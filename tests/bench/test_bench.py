@@ -142,7 +142,7 @@ def test_worker_processes_give_the_same_runs(conf_dir, tmp_path):
         ("maps=[map9]", "unknown map name(s) ['map9']; valid: map1, map2, map3"),
         ("crowds=[dynamic7]", "unknown crowd name(s) ['dynamic7']; valid: static, dynamic1, dynamic2, dynamic3"),
         ("planners=[rrt_star]", "unknown planner name(s) ['rrt_star']; valid: risk_rrt, bi_risk_rrt"),
-        ("budget=fast", "budget must be 'iterations' or 'time'"),
+        ("budget=fast", "budget must be one of ['iterations', 'time'], got 'fast'"),
         ("+planner_configs.risk_rrt.speed=3", "unknown RiskRRTConfig field(s) ['speed']"),
         ("+robot.wmax=2", "unknown robot field(s) ['wmax']"),
         ("+robot.v_max=-1", "RobotModel.v_max must be > 0"),

@@ -95,3 +95,38 @@ def test_an_empty_results_file_needs_no_settings(tmp_path):
     out.mkdir()
     (out / "results.jsonl").write_text("")
     assert run_benchmark({**QUICK, "out_dir": str(out)}).ran == 1
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ({"runs": 0}, "runs must be in [1, 1e+06], got 0"),
+        ({"workers": 1.5}, "workers must be an integer, got 1.5"),
+        ({"max_time": 0.0}, "max_time must be >= 1e-06, got 0.0"),
+        ({"mode": "batch"}, "mode must be one of ['closed_loop', 'oneshot'], got 'batch'"),
+        ({"resume": "yes"}, "resume must be true or false, got 'yes'"),
+        ({"sizes": [4]}, "sizes[] must be integers in [8, 10000]"),
+        ({"heuristic": {"kind": "standin", "max_iter": 0}}, "heuristic.max_iter must be in [1, 1000], got 0"),
+        ({"heuristic": {"kind": "standin", "threshold": 2.0}}, "heuristic.threshold must be in [0, 1], got 2.0"),
+        ({"heuristic": {"kind": "magic"}}, "heuristic.kind must be one of ['onnx', 'standin', 'auto'], got 'magic'"),
+        ({"pictures": {"scale": 9}}, "pictures.scale must be in [1, 8], got 9"),
+        ({"pictures": {"video": 1}}, "pictures.video must be true or false, got 1"),
+        ({"pictures": {"snapshot_planner": "rrt"}}, "pictures.snapshot_planner must be one of ["),
+    ],
+)
+def test_settings_are_checked_by_the_parameter_mechanism_naming_the_field(override, message):
+    """bench/config.py declares its numbers, switches and choices with plugin.params: one line that
+    names the field, raised when the config is built (before any work)."""
+    from bench.config import bench_config_from_mapping
+
+    with pytest.raises(ValueError) as info:
+        bench_config_from_mapping({**QUICK, **override})
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_optional_settings_accept_none():
+    from bench.config import bench_config_from_mapping
+
+    cfg = bench_config_from_mapping({**QUICK, "heuristic": {"kind": "standin", "threshold": None,
+                                                            "relaxed_threshold": None}})
+    assert cfg.heuristic.threshold is None and cfg.heuristic.relaxed_threshold is None

@@ -109,7 +109,7 @@ def test_killed_worker_loses_only_its_run(cluster, local_runs, conf_dir, tmp_pat
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("executor=cluster", "executor must be one of local, ray; got 'cluster'"),
+        ("executor=cluster", "executor must be one of ['local', 'ray'], got 'cluster'"),
         ("ray_address=''", "ray_address must be null or a Ray cluster address (host:6379), got ''"),
     ],
 )
@@ -127,7 +127,7 @@ def test_cli_refusals_name_the_field_and_the_plugin_never_imports_ray(repo_root,
         cwd=repo_root, capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 1
-    assert proc.stderr.strip() == "bench: error: executor must be one of local, ray; got 'slurm'"
+    assert proc.stderr.strip() == "bench: error: executor must be one of ['local', 'ray'], got 'slurm'"
     assert not (tmp_path / "never").exists()
     # no cluster at the address: one line at once (Ray itself would wait minutes), no run made
     proc = subprocess.run(
