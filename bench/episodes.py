@@ -21,13 +21,15 @@ import numpy as np
 
 from bench.config import BenchConfig
 from bench.oneshot import oneshot_config, plan_once
-from plugin.interfaces import CrowdPredictor
+from plugin.interfaces import CrowdPredictor, HeuristicStats
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.planners import config_class, make_planner
 from plugin.planners.config import RiskRRTConfig, config_from_mapping
 from plugin.world.robot import RobotModel
-from bench.scenarios import Scenario, file_scenario, load_map_file, make_crowd, make_reactive_crowd, make_scenario
+from bench.crowds import make_crowd, make_reactive_crowd
+from bench.filemaps import file_scenario, load_map_file
+from bench.scenarios import Scenario, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
 from bench.recorded import RecordedCrowd, RecordingSet, place_recorded_crowd, recorded_crowd, recorded_data_dir
@@ -395,7 +397,7 @@ class EpisodeFactory:
             extra["recorded_crowd"] = dict(info)
         if heuristic is not None:
             extra["heuristic"] = self.heuristic_label()
-            stats = heuristic.stats() if hasattr(heuristic, "stats") else {"network_passes": getattr(heuristic, "calls", 0)}
+            stats = heuristic.stats() if isinstance(heuristic, HeuristicStats) else {}
             extra["network_passes"] = int(stats.get("network_passes", 0))
         return result, extra
 
