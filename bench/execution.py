@@ -47,6 +47,7 @@ def _error_record(factory: EpisodeFactory, job: Job, exc: Exception) -> dict[str
         "trajectory_length_m": 0.0,
         "cycles": 0,
         "compute_mean_s": 0.0,
+        "compute_p50_s": 0.0,
         "compute_p95_s": 0.0,
         "compute_max_s": 0.0,
         "trajectory": [],

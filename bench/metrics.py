@@ -92,6 +92,7 @@ class CellStats:
     length_ratio: float
     time_ratio: float
     compute_mean_s: float
+    compute_p50_s: float
     compute_p95_s: float
     compute_max_s: float
     cpu_mean_s: float
@@ -204,6 +205,7 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
             length_ratio=_mean_std(length_ratios)[0],
             time_ratio=_mean_std(time_ratios)[0],
             compute_mean_s=_mean_std([float(r["compute_mean_s"]) for r in ran])[0],
+            compute_p50_s=_mean_std([float(r["compute_p50_s"]) for r in ran if "compute_p50_s" in r])[0],
             compute_p95_s=_mean_std([float(r["compute_p95_s"]) for r in ran])[0],
             compute_max_s=max((float(r["compute_max_s"]) for r in ran), default=math.nan),
             cpu_mean_s=_mean_std([float(r["cpu_mean_s"]) for r in ran if "cpu_mean_s" in r])[0],

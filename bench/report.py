@@ -59,6 +59,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "length_ratio",
     "time_ratio",
     "compute_mean_s",
+    "compute_p50_s",
     "compute_p95_s",
     "compute_max_s",
     "cpu_mean_s",
@@ -417,8 +418,8 @@ def _compute_section(stats: dict[CellKey, CellStats]) -> list[str]:
     """Compute per planning cycle, per planner, weighted by runs."""
     lines = ["## Compute per planning cycle (wall clock)", ""]
     lines += [
-        "| planner | mean (ms) | p95 (ms) | max (ms) | CPU mean (ms) | cycles/run | tree nodes | inferences/run |",
-        "|---|---|---|---|---|---|---|---|",
+        "| planner | mean (ms) | p50 (ms) | p95 (ms) | max (ms) | CPU mean (ms) | cycles/run | tree nodes | inferences/run |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     per_planner: dict[str, list[CellStats]] = defaultdict(list)
     for s in stats.values():
@@ -435,6 +436,7 @@ def _compute_section(stats: dict[CellKey, CellStats]) -> list[str]:
 
         lines.append(
             f"| {_label(planner)} | {_num(1e3 * wmean('compute_mean_s'), '.1f')} | "
+            f"{_num(1e3 * wmean('compute_p50_s'), '.1f')} | "
             f"{_num(1e3 * wmean('compute_p95_s'), '.1f')} | "
             f"{_num(1e3 * max(c.compute_max_s for c in cells), '.1f')} | "
             f"{_num(1e3 * wmean('cpu_mean_s'), '.1f')} | "

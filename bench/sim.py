@@ -253,6 +253,7 @@ class EpisodeResult:
             "cycles": self.cycles,
             "stopped_cycles": self.stopped_cycles,
             "compute_mean_s": float(comp.mean()) if comp.size else 0.0,
+            "compute_p50_s": float(np.percentile(comp, 50)) if comp.size else 0.0,
             "compute_p95_s": float(np.percentile(comp, 95)) if comp.size else 0.0,
             "compute_max_s": float(comp.max()) if comp.size else 0.0,
             "compute_total_s": float(comp.sum()),

@@ -36,7 +36,7 @@ TINY = [
     ],
 ]
 
-WALL_FIELDS = {"wall_s", "setup_s", "compute_mean_s", "compute_p95_s", "compute_max_s", "compute_total_s", "cpu_mean_s", "cpu_total_s"}
+WALL_FIELDS = {"wall_s", "setup_s", "compute_mean_s", "compute_p50_s", "compute_p95_s", "compute_max_s", "compute_total_s", "cpu_mean_s", "cpu_total_s"}
 
 
 def composed(conf_dir: Path, out_dir: Path, *overrides: str) -> dict:
@@ -60,7 +60,7 @@ def test_tiny_sweep_writes_results_summary_report_and_pictures(conf_dir, tmp_pat
     )
     for r in recs:
         assert r["outcome"] in {"reached", "timeout", "collision_obstacle", "collision_pedestrian", "planner_error"}
-        assert r["cycles"] >= 1 and r["compute_max_s"] >= r["compute_p95_s"] > 0
+        assert r["cycles"] >= 1 and r["compute_max_s"] >= r["compute_p95_s"] >= r["compute_p50_s"] > 0
         assert r["execution_time_s"] <= 3.0 + 1e-9
         traj = np.asarray(r["trajectory"])
         assert traj.shape[1] == 3 and traj[0, 0] == 0.0
