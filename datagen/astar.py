@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numba
 import numpy as np
 
@@ -31,9 +32,10 @@ _UNIT = 1 << 40
 _DIAG = round(SQRT2 * _UNIT)
 _INF = 1 << 62
 
-# The 8 moves (dx, dy); diagonal moves are the last four.
-_DX = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
-_DY = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+# The 8 moves (dx, dy), in the order _astar tries them; diagonal moves are the last four.
+MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+_MX = tuple(dx for dx, _ in MOVES)
+_MY = tuple(dy for _, dy in MOVES)
 
 
 def passable_mask(free: np.ndarray, clearance: float = 0.0) -> np.ndarray:
@@ -54,11 +56,39 @@ def passable_mask(free: np.ndarray, clearance: float = 0.0) -> np.ndarray:
     if clearance == 0.0:
         return free.copy()
     # Distances between cell centres are square roots of integers k, so "distance <= clearance"
-    # is "k <= floor(clearance^2)". The threshold sqrt(floor(clearance^2) + 1/2) lies strictly
-    # between the two neighbouring sqrt(k), far beyond the ~1e-6 float32 noise of the distance
-    # transform (which in OpenCV even depends on the input's memory alignment).
-    threshold = math.sqrt(math.floor(clearance * clearance) + 0.5)
+    # is "k <= floor(clearance^2)": a cell is blocked exactly when an obstacle cell lies in the
+    # disc of offsets dx^2 + dy^2 <= floor(clearance^2) around it.
+    radius_sq = math.floor(clearance * clearance)
+    if radius_sq <= _ERODE_MAX_RADIUS_SQ:
+        return _erode_disc(free, radius_sq)
+    # Large discs: from the distance transform. The threshold sqrt(floor(clearance^2) + 1/2) lies
+    # strictly between the two neighbouring sqrt(k), far beyond the ~1e-6 float32 noise of the
+    # distance transform (which in OpenCV even depends on the input's memory alignment).
+    threshold = math.sqrt(radius_sq + 0.5)
     return free & (clearance_map(free) > threshold)
+
+
+#: Largest ``floor(clearance^2)`` done by erosion: up to clearance ~12 px the disc erosion is
+#: faster than the distance transform (300 px map, clearance 3: 0.06 ms against 2.7 ms; clearance
+#: 20: 3.7 ms against 3.2 ms, measured in one run on this machine).
+_ERODE_MAX_RADIUS_SQ = 144
+
+
+def _erode_disc(free: np.ndarray, radius_sq: int) -> np.ndarray:
+    """``free`` eroded by the disc ``dx^2 + dy^2 <= radius_sq``: the cells with no obstacle cell in it.
+
+    Outside the map is free (not an obstacle), as in :func:`plugin.guidance.features.clearance_map`,
+    except on a map without any obstacle, where that transform measures the distance to the
+    border (the cells just outside count as obstacles): the same is done here.
+    """
+    r = math.isqrt(radius_sq)
+    d = np.arange(-r, r + 1)
+    kernel = (d[:, None] ** 2 + d[None, :] ** 2 <= radius_sq).astype(np.uint8)
+    grid = np.ascontiguousarray(free).view(np.uint8)
+    if grid.all():
+        padded = cv2.erode(np.pad(grid, 1), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=1)
+        return padded[1:-1, 1:-1].astype(bool)
+    return cv2.erode(grid, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=1).view(np.bool_)
 
 
 def shortest_path(
@@ -133,46 +163,6 @@ def _octile(dx: int, dy: int) -> int:
     return _UNIT * max(dx, dy) + (_DIAG - _UNIT) * min(dx, dy)
 
 
-@numba.njit(cache=True)
-def _sift_up(heap: np.ndarray, hf: np.ndarray, hg: np.ndarray, pos: np.ndarray, i: int) -> None:
-    """Move heap entry ``i`` up; order: smaller f first, then larger g (keys stored by slot)."""
-    node, fv, gv = heap[i], hf[i], hg[i]
-    while i > 0:
-        up = (i - 1) >> 1
-        uf = hf[up]
-        if not (fv < uf or (fv == uf and gv > hg[up])):
-            break
-        heap[i], hf[i], hg[i] = heap[up], uf, hg[up]
-        pos[heap[i]] = i
-        i = up
-    heap[i], hf[i], hg[i] = node, fv, gv
-    pos[node] = i
-
-
-@numba.njit(cache=True)
-def _sift_down(heap: np.ndarray, hf: np.ndarray, hg: np.ndarray, pos: np.ndarray, size: int) -> None:
-    """Move the root down to restore the heap order over ``size`` entries."""
-    node, fv, gv = heap[0], hf[0], hg[0]
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= size:
-            break
-        cf, cg = hf[child], hg[child]
-        if child + 1 < size:
-            rf, rg = hf[child + 1], hg[child + 1]
-            if rf < cf or (rf == cf and rg > cg):
-                child += 1
-                cf, cg = rf, rg
-        if not (cf < fv or (cf == fv and cg > gv)):
-            break
-        heap[i], hf[i], hg[i] = heap[child], cf, cg
-        pos[heap[i]] = i
-        i = child
-    heap[i], hf[i], hg[i] = node, fv, gv
-    pos[node] = i
-
-
 def _workspace(n: int) -> tuple[np.ndarray, ...]:
     """Per-process search arrays for ``n`` cells, kept clean between calls.
 
@@ -182,14 +172,12 @@ def _workspace(n: int) -> tuple[np.ndarray, ...]:
     ws = _WORKSPACES.get(n)
     if ws is None:
         ws = (
-            np.full(n, _INF, dtype=np.int64),  # g by cell
-            np.full(n, -1, dtype=np.int32),  # parent by cell
-            np.zeros(n, dtype=np.bool_),  # closed by cell
-            np.full(n, -1, dtype=np.int32),  # heap slot by cell, -1 = not in the heap
+            np.full(n, _UNSEEN, dtype=np.int32),  # by cell: heap slot, _UNSEEN or _CLOSED
+            np.zeros(n, dtype=np.uint8),  # by cell: the move (index in MOVES) that reached it
             np.empty(n, dtype=np.int32),  # heap: cell by slot
             np.empty(n, dtype=np.int64),  # heap: f by slot
             np.empty(n, dtype=np.int64),  # heap: g by slot
-            np.empty(n, dtype=np.int32),  # touched cells
+            np.empty(n, dtype=np.int32),  # cells whose state was changed
         )
         _WORKSPACES.clear()
         _WORKSPACES[n] = ws
@@ -197,6 +185,8 @@ def _workspace(n: int) -> tuple[np.ndarray, ...]:
 
 
 _WORKSPACES: dict[int, tuple[np.ndarray, ...]] = {}
+_UNSEEN = -1
+_CLOSED = -2
 
 
 @numba.njit(cache=True)
@@ -206,10 +196,8 @@ def _astar(
     sy: int,
     gx: int,
     gy: int,
-    g: np.ndarray,
-    parent: np.ndarray,
-    closed: np.ndarray,
-    pos: np.ndarray,
+    state: np.ndarray,
+    move: np.ndarray,
     heap: np.ndarray,
     hf: np.ndarray,
     hg: np.ndarray,
@@ -218,79 +206,128 @@ def _astar(
     """Returns ``(path (K, 2) int64, cost)``; K = 0 when unreachable. Start/goal must be passable.
 
     The workspace arrays (see :func:`_workspace`) must be clean on entry and are clean on return.
+
+    A cell is unseen, in the heap (``state`` = its slot; its ``g`` is the slot's) or closed. The
+    octile heuristic is consistent in these integer costs, so a closed cell has its optimal ``g``
+    and is never offered a smaller one (the search that also compared offers against closed
+    cells expanded the same cells in the same order). The moves are tried in the order of
+    :data:`MOVES`: the order of the pushes decides which of equal keys the heap gives first,
+    hence which of several optimal paths is returned. The heap's sift-up and sift-down are
+    written out in the loop (a call per push cost more than the move itself).
     """
     height, width = passable.shape
+    free = passable.ravel()
     start = sy * width + sx
     goal = gy * width + gx
-    g[start] = 0
     touched[0] = start
     num_touched = 1
     heap[0], hf[0], hg[0] = start, _octile(sx - gx, sy - gy), 0
-    pos[start] = 0
+    state[start] = 0
     size = 1
     found = False
     while size > 0:
         cur = heap[0]
+        gc = hg[0]
+        state[cur] = _CLOSED
         size -= 1
-        pos[cur] = -1
-        if size > 0:
-            heap[0], hf[0], hg[0] = heap[size], hf[size], hg[size]
-            _sift_down(heap, hf, hg, pos, size)
+        if size > 0:  # the last entry to the root, then down; smaller f first, then larger g
+            node, fv, gv = heap[size], hf[size], hg[size]
+            i = 0
+            while True:
+                child = 2 * i + 1
+                if child >= size:
+                    break
+                cf, cg = hf[child], hg[child]
+                if child + 1 < size:
+                    rf, rg = hf[child + 1], hg[child + 1]
+                    if rf < cf or (rf == cf and rg > cg):
+                        child += 1
+                        cf, cg = rf, rg
+                if not (cf < fv or (cf == fv and cg > gv)):
+                    break
+                heap[i], hf[i], hg[i] = heap[child], cf, cg
+                state[heap[i]] = i
+                i = child
+            heap[i], hf[i], hg[i] = node, fv, gv
+            state[node] = i
         if cur == goal:
             found = True
             break
-        closed[cur] = True
         cy = cur // width
         cx = cur - cy * width
+        # the four side cells, bounds included; a diagonal cell is inside when both its sides are
+        right = cx + 1 < width and free[cur + 1]
+        left = cx > 0 and free[cur - 1]
+        down = cy + 1 < height and free[cur + width]
+        up = cy > 0 and free[cur - width]
+        moves = 0  # bit k: move k of MOVES leads to a passable cell
+        if right:
+            moves |= 1
+        if left:
+            moves |= 2
+        if down:
+            moves |= 4
+        if up:
+            moves |= 8
+        if right and down and free[cur + width + 1]:
+            moves |= 16
+        if right and up and free[cur - width + 1]:
+            moves |= 32
+        if left and down and free[cur + width - 1]:
+            moves |= 64
+        if left and up and free[cur - width - 1]:
+            moves |= 128
         for k in range(8):
-            nx = cx + _DX[k]
-            ny = cy + _DY[k]
-            if nx < 0 or ny < 0 or nx >= width or ny >= height or not passable[ny, nx]:
+            if not (moves >> k) & 1:
                 continue
-            if k >= 4:
-                if not (passable[cy, nx] and passable[ny, cx]):
-                    continue
-                step = _DIAG
-            else:
-                step = _UNIT
+            nx = cx + _MX[k]
+            ny = cy + _MY[k]
             nb = ny * width + nx
-            if closed[nb]:
+            slot = state[nb]
+            if slot == _CLOSED:
                 continue
-            cand = g[cur] + step
-            if cand < g[nb]:
-                if g[nb] == _INF:
-                    touched[num_touched] = nb
-                    num_touched += 1
-                g[nb] = cand
-                parent[nb] = cur
-                slot = pos[nb]
-                if slot < 0:
-                    slot = size
-                    size += 1
-                heap[slot], hf[slot], hg[slot] = nb, cand + _octile(nx - gx, ny - gy), cand
-                _sift_up(heap, hf, hg, pos, slot)
+            cand = gc + (_UNIT if k < 4 else _DIAG)
+            if slot == _UNSEEN:
+                touched[num_touched] = nb
+                num_touched += 1
+                slot = size
+                size += 1
+            elif cand >= hg[slot]:
+                continue
+            move[nb] = k
+            fv = cand + _octile(nx - gx, ny - gy)
+            i = slot  # the entry at slot, up
+            while i > 0:
+                above = (i - 1) >> 1
+                uf = hf[above]
+                if not (fv < uf or (fv == uf and cand > hg[above])):
+                    break
+                heap[i], hf[i], hg[i] = heap[above], uf, hg[above]
+                state[heap[i]] = i
+                i = above
+            heap[i], hf[i], hg[i] = nb, fv, cand
+            state[nb] = i
     path = np.empty((0, 2), dtype=np.int64)
     cost = np.inf
     if found:
         length = 1
         node = goal
         while node != start:
-            node = parent[node]
+            k = move[node]
+            node -= _MY[k] * width + _MX[k]
             length += 1
         path = np.empty((length, 2), dtype=np.int64)
         node = goal
-        diagonal = 0
+        diagonals = 0
         for j in range(length - 1, -1, -1):
-            path[j, 0] = node % width
-            path[j, 1] = node // width
-            if j < length - 1 and path[j, 0] != path[j + 1, 0] and path[j, 1] != path[j + 1, 1]:
-                diagonal += 1
-            node = parent[node]
-        cost = (length - 1 - diagonal) + diagonal * SQRT2
+            y = node // width
+            path[j, 0] = node - y * width
+            path[j, 1] = y
+            if j > 0:
+                k = move[node]
+                diagonals += k >= 4
+                node -= _MY[k] * width + _MX[k]
+        cost = (length - 1 - diagonals) + diagonals * SQRT2
     for j in range(num_touched):
-        node = touched[j]
-        g[node] = _INF
-        parent[node] = -1
-        closed[node] = False
-        pos[node] = -1
+        state[touched[j]] = _UNSEEN
     return path, cost
