@@ -113,6 +113,8 @@ def shortest_path(
         ``cost`` its octile length in pixels (float); ``None`` when the goal is unreachable,
         including when start or goal is itself blocked.
     """
+    if clearance == 0.0:  # the mask would be a copy of free; the search only reads it
+        return shortest_path_masked(_check_free(free), start, goal)
     return shortest_path_masked(passable_mask(free, clearance), start, goal)
 
 
@@ -174,9 +176,7 @@ def _workspace(n: int) -> tuple[np.ndarray, ...]:
         ws = (
             np.full(n, _UNSEEN, dtype=np.int32),  # by cell: heap slot, _UNSEEN or _CLOSED
             np.zeros(n, dtype=np.uint8),  # by cell: the move (index in MOVES) that reached it
-            np.empty(n, dtype=np.int32),  # heap: cell by slot
-            np.empty(n, dtype=np.int64),  # heap: f by slot
-            np.empty(n, dtype=np.int64),  # heap: g by slot
+            np.empty(3 * n, dtype=np.int64),  # heap: f, g, cell by slot
             np.empty(n, dtype=np.int32),  # cells whose state was changed
         )
         _WORKSPACES.clear()
@@ -198,9 +198,7 @@ def _astar(
     gy: int,
     state: np.ndarray,
     move: np.ndarray,
-    heap: np.ndarray,
-    hf: np.ndarray,
-    hg: np.ndarray,
+    hk: np.ndarray,
     touched: np.ndarray,
 ) -> tuple[np.ndarray, float]:
     """Returns ``(path (K, 2) int64, cost)``; K = 0 when unreachable. Start/goal must be passable.
@@ -212,8 +210,13 @@ def _astar(
     and is never offered a smaller one (the search that also compared offers against closed
     cells expanded the same cells in the same order). The moves are tried in the order of
     :data:`MOVES`: the order of the pushes decides which of equal keys the heap gives first,
-    hence which of several optimal paths is returned. The heap's sift-up and sift-down are
-    written out in the loop (a call per push cost more than the move itself).
+    hence which of several optimal paths is returned, so the heap must make exactly the moves
+    of the indexed binary heap it replaced. It does: slot ``i`` holds ``f, g, cell`` at
+    ``hk[3 i : 3 i + 3]`` (one cache line for two siblings), and a pop takes the hole down the
+    better children to a leaf, then the last entry up while its parent is not strictly better
+    (Floyd's bottom-up sift-down: along that path the strictly better entries are a prefix, so
+    the entry lands where the top-down sift-down, which stops at the first child not strictly
+    better, puts it). Sifts are written out in the loop (a call per push cost more than the move).
     """
     height, width = passable.shape
     free = passable.ravel()
@@ -221,46 +224,63 @@ def _astar(
     goal = gy * width + gx
     touched[0] = start
     num_touched = 1
-    heap[0], hf[0], hg[0] = start, _octile(sx - gx, sy - gy), 0
+    hk[0] = _octile(sx - gx, sy - gy)
+    hk[1] = 0
+    hk[2] = start
     state[start] = 0
     size = 1
     found = False
     while size > 0:
-        cur = heap[0]
-        gc = hg[0]
+        cur = hk[2]
+        gc = hk[1]
         state[cur] = _CLOSED
         size -= 1
-        if size > 0:  # the last entry to the root, then down; smaller f first, then larger g
-            node, fv, gv = heap[size], hf[size], hg[size]
+        if size > 0:
+            last = 3 * size
+            fv, gv, node = hk[last], hk[last + 1], hk[last + 2]
             i = 0
-            while True:
-                child = 2 * i + 1
-                if child >= size:
-                    break
-                cf, cg = hf[child], hg[child]
+            child = 1
+            while child < size:
+                c = 3 * child
+                cf, cg = hk[c], hk[c + 1]
                 if child + 1 < size:
-                    rf, rg = hf[child + 1], hg[child + 1]
+                    rf, rg = hk[c + 3], hk[c + 4]
                     if rf < cf or (rf == cf and rg > cg):
                         child += 1
+                        c += 3
                         cf, cg = rf, rg
-                if not (cf < fv or (cf == fv and cg > gv)):
-                    break
-                heap[i], hf[i], hg[i] = heap[child], cf, cg
-                state[heap[i]] = i
+                j = 3 * i
+                hk[j], hk[j + 1] = cf, cg
+                moved = hk[c + 2]
+                hk[j + 2] = moved
+                state[moved] = i
                 i = child
-            heap[i], hf[i], hg[i] = node, fv, gv
+                child = 2 * i + 1
+            while i > 0:  # up past entries of equal key too (not like the push's sift-up)
+                above = (i - 1) >> 1
+                a3 = 3 * above
+                uf, ug = hk[a3], hk[a3 + 1]
+                if uf < fv or (uf == fv and ug > gv):
+                    break
+                j = 3 * i
+                hk[j], hk[j + 1] = uf, ug
+                moved = hk[a3 + 2]
+                hk[j + 2] = moved
+                state[moved] = i
+                i = above
+            j = 3 * i
+            hk[j], hk[j + 1], hk[j + 2] = fv, gv, node
             state[node] = i
         if cur == goal:
             found = True
             break
         cy = cur // width
         cx = cur - cy * width
-        # the four side cells, bounds included; a diagonal cell is inside when both its sides are
         right = cx + 1 < width and free[cur + 1]
         left = cx > 0 and free[cur - 1]
         down = cy + 1 < height and free[cur + width]
         up = cy > 0 and free[cur - width]
-        moves = 0  # bit k: move k of MOVES leads to a passable cell
+        moves = 0
         if right:
             moves |= 1
         if left:
@@ -292,20 +312,25 @@ def _astar(
                 num_touched += 1
                 slot = size
                 size += 1
-            elif cand >= hg[slot]:
+            elif cand >= hk[3 * slot + 1]:
                 continue
             move[nb] = k
             fv = cand + _octile(nx - gx, ny - gy)
-            i = slot  # the entry at slot, up
-            while i > 0:
+            i = slot
+            while i > 0:  # up while strictly better than the entry above
                 above = (i - 1) >> 1
-                uf = hf[above]
-                if not (fv < uf or (fv == uf and cand > hg[above])):
+                a3 = 3 * above
+                uf = hk[a3]
+                if not (fv < uf or (fv == uf and cand > hk[a3 + 1])):
                     break
-                heap[i], hf[i], hg[i] = heap[above], uf, hg[above]
-                state[heap[i]] = i
+                j = 3 * i
+                hk[j], hk[j + 1] = uf, hk[a3 + 1]
+                moved = hk[a3 + 2]
+                hk[j + 2] = moved
+                state[moved] = i
                 i = above
-            heap[i], hf[i], hg[i] = nb, fv, cand
+            j = 3 * i
+            hk[j], hk[j + 1], hk[j + 2] = fv, cand, nb
             state[nb] = i
     path = np.empty((0, 2), dtype=np.int64)
     cost = np.inf

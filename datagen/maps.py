@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -52,23 +53,48 @@ def random_map(spec: MapSpec, rng: np.random.Generator) -> np.ndarray:
     lo, hi = (max(1, round(v * spec.scale)) for v in spec.rect_side)
     sides = rng.integers(lo, hi + 1, size=(n_rects, 2))
     corners = rng.random((n_rects, 2))
-    for (w, h), (u, v) in zip(sides, corners):
-        x0 = int(u * (size - w + 1))
-        y0 = int(v * (size - h + 1))
-        free[y0 : y0 + h, x0 : x0 + w] = False
+    _paint_rects(free, sides, corners)
     lo, hi = (max(1, round(v * spec.scale)) for v in spec.circle_diameter)
     diameters = rng.integers(lo, hi + 1, size=n_circles)
     centres = rng.random((n_circles, 2))
-    for d, (u, v) in zip(diameters, centres):
+    _paint_discs(free, diameters, centres)
+    return free
+
+
+@numba.njit(cache=True)
+def _paint_rects(free: np.ndarray, sides: np.ndarray, corners: np.ndarray) -> None:
+    """Block the rectangle ``(w, h) = sides[k]`` at ``corners[k]`` (fractions of the free range)."""
+    size = free.shape[0]
+    for k in range(sides.shape[0]):
+        w, h = sides[k, 0], sides[k, 1]
+        x0 = int(corners[k, 0] * (size - w + 1))
+        y0 = int(corners[k, 1] * (size - h + 1))
+        for y in range(y0, min(y0 + h, size)):
+            for x in range(x0, min(x0 + w, size)):
+                free[y, x] = False
+
+
+@numba.njit(cache=True)
+def _paint_discs(free: np.ndarray, diameters: np.ndarray, centres: np.ndarray) -> None:
+    """Block the disc of diameter ``diameters[k]`` at ``centres[k]``: cells whose centre is
+    strictly inside the circle (the float operations of the NumPy expression they replace,
+    ``(x + 0.5 - cx) ** 2 + (y + 0.5 - cy) ** 2 > r * r`` keeps a cell, in the same order)."""
+    size = free.shape[0]
+    for k in range(diameters.shape[0]):
+        d = diameters[k]
         r = d / 2.0
-        cx = r + u * (size - d)
-        cy = r + v * (size - d)
+        cx = r + centres[k, 0] * (size - d)
+        cy = r + centres[k, 1] * (size - d)
         x0, x1 = max(0, int(cx - r)), min(size, int(cx + r) + 1)
         y0, y1 = max(0, int(cy - r)), min(size, int(cy + r) + 1)
-        xs = (np.arange(x0, x1) + 0.5 - cx) ** 2
-        ys = (np.arange(y0, y1) + 0.5 - cy) ** 2
-        free[y0:y1, x0:x1] &= xs[None, :] + ys[:, None] > r * r
-    return free
+        rr = r * r
+        for y in range(y0, y1):
+            dy = y + 0.5 - cy
+            dy2 = dy * dy
+            for x in range(x0, x1):
+                dx = x + 0.5 - cx
+                if not (dx * dx + dy2 > rr):
+                    free[y, x] = False
 
 
 def draw_start_goal(

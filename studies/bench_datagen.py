@@ -2,27 +2,43 @@
 
     .venv/bin/python -m studies.bench_datagen                 # stages + 300/500/700 px runs
     .venv/bin/python -m studies.bench_datagen --full          # + the full default run (10000 maps)
+    .venv/bin/python -m studies.bench_datagen --versus DIR    # the full default run, this checkout and DIR's
 
 ``--full`` writes the default dataset to ``--out`` (default ``data/dataset``, refused if a
 different dataset is there, resumed if the same). Prints a Markdown table; figures depend on the
 machine and its load, which is printed with them (the 1-minute load average before and after).
+
+``--versus DIR`` runs ``python -m datagen`` (the full default run, or ``--versus-overrides``) as a
+process in this checkout and in the checkout ``DIR`` (e.g. a ``git worktree`` of main), alternately
+``--repeat`` times, each into a fresh temporary folder, and prints wall and CPU seconds (the run
+and its workers) of each next to a reference op timed just before it: 300 OpenCV exact distance
+transforms of a default 300 px map, one thread. The ratios to that reference, and the ratio of
+the two checkouts' medians, are what survive the load of a shared machine; the shard files of
+the two checkouts are compared byte for byte.
 """
 
 from __future__ import annotations
 
 import argparse
+import filecmp
 import json
 import os
+import resource
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+import cv2
 from hydra import compose, initialize_config_dir
 
 from datagen.config import DatagenConfig
 from datagen.generate import generate, sample_spec
-from datagen.sampling import make_sample
+from datagen.sampling import make_sample, sample_rng
+from datagen.families import draw_map
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
@@ -72,6 +88,66 @@ def end_to_end(out_dir: Path, *overrides: str) -> dict[str, Any]:
     }
 
 
+def reference_op() -> float:
+    """Seconds of 300 OpenCV exact distance transforms of one default 300 px map (one thread)."""
+    spec = sample_spec(config())
+    grid = draw_map("random", spec.map, sample_rng(0, 0)).view("uint8")
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    t0 = time.perf_counter()
+    for _ in range(300):
+        cv2.distanceTransform(grid, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    seconds = time.perf_counter() - t0
+    cv2.setNumThreads(threads)
+    return seconds
+
+
+def run_process(root: Path, out_dir: Path, overrides: list[str]) -> dict[str, float]:
+    """``python -m datagen`` in checkout ``root`` as a process: wall and CPU seconds (with workers)."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "datagen", f"out_dir={out_dir}", "progress=false", *overrides],
+        cwd=root, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu}
+
+
+def versus(other: Path, repeat: int, overrides: list[str]) -> dict[str, Any]:
+    """The full run of this checkout and of ``other``, alternately; see the module docstring."""
+    roots = {"this": Path(__file__).resolve().parents[1], "versus": other.resolve()}
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in roots}
+    identical = True
+    print(f"python -m datagen {' '.join(overrides)} (this = {roots['this']}, versus = {roots['versus']})\n")
+    print("| run | checkout | wall s | CPU s | reference s | wall / reference | load |")
+    print("|---|---|---|---|---|---|---|")
+    for r in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, root in roots.items():
+                ref = reference_op()
+                run = run_process(root, Path(tmp) / name, overrides)
+                run.update(reference_s=ref, load=load())
+                runs[name].append(run)
+                print(f"| {r + 1} | {name} | {run['wall_s']:.1f} | {run['cpu_s']:.1f} | {ref:.2f} | "
+                      f"{run['wall_s'] / ref:.1f} | {run['load']:.1f} |")
+            shards = sorted(p.name for p in (Path(tmp) / "versus").glob("shard-*.h5"))
+            identical &= bool(shards) and all(
+                filecmp.cmp(Path(tmp) / "this" / n, Path(tmp) / "versus" / n, shallow=False) for n in shards
+            )
+    med = {name: {k: statistics.median(run[k] for run in runs[name]) for k in ("wall_s", "cpu_s")} for name in roots}
+    rel = {name: statistics.median(run["wall_s"] / run["reference_s"] for run in runs[name]) for name in roots}
+    print(f"\nmedian wall: this {med['this']['wall_s']:.1f} s, versus {med['versus']['wall_s']:.1f} s "
+          f"(ratio {med['this']['wall_s'] / med['versus']['wall_s']:.2f}); median CPU: this "
+          f"{med['this']['cpu_s']:.1f} s, versus {med['versus']['cpu_s']:.1f} s "
+          f"(ratio {med['this']['cpu_s'] / med['versus']['cpu_s']:.2f}); wall / reference: this "
+          f"{rel['this']:.1f}, versus {rel['versus']:.1f}; shard files byte-identical: {identical}")
+    return {"runs": runs, "median": med, "wall_per_reference": rel, "identical": identical}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sizes", type=int, nargs="+", default=[300, 500, 700])
@@ -80,7 +156,15 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="also the full default run into --out")
     parser.add_argument("--out", default="data/dataset")
     parser.add_argument("--json", type=Path, help="also write the figures here")
+    parser.add_argument("--versus", type=Path, help="another checkout: full runs of both (only that)")
+    parser.add_argument("--repeat", type=int, default=2, help="--versus: runs of each checkout")
+    parser.add_argument("--versus-overrides", nargs="*", default=[], help="--versus: datagen overrides")
     args = parser.parse_args()
+    if args.versus:
+        figures = versus(args.versus, args.repeat, args.versus_overrides)
+        if args.json:
+            args.json.write_text(json.dumps(figures, indent=2))
+        return
     cores = DatagenConfig().num_workers()
     figures: dict[str, Any] = {"cores": cores, "stages": {}, "runs": {}}
     print(f"cores: {cores}, load average now: {load():.2f}\n")
