@@ -117,19 +117,22 @@ def sample_points(
         if not (0 <= px < width and 0 <= py < height) or not free[py, px]:
             raise ValueError(f"{name} {(px, py)} is not a free cell of the {width}x{height} map")
     if cells is None:
-        flat = np.flatnonzero(free.ravel())
-        flat = flat[(flat != start[1] * width + start[0]) & (flat != goal[1] * width + goal[0])]
-    else:
-        if cells.ndim != 1 or cells.shape[0] != np.count_nonzero(free):
-            raise ValueError("cells must be free_cells(free) of this map")
-        # the same array as the filter above: start and goal are free, so each is in the sorted list once
-        at = np.searchsorted(cells, [start[1] * width + start[0], goal[1] * width + goal[0]])
-        flat = np.delete(cells, np.unique(at))
+        cells = np.flatnonzero(free.ravel())
+    elif cells.ndim != 1 or cells.shape[0] != np.count_nonzero(free):
+        raise ValueError("cells must be free_cells(free) of this map")
+    # The candidates are the free cells less start and goal (each in the sorted list once). They
+    # are not built: rng.choice(candidates, ...) is candidates[rng.choice(len(candidates), ...)]
+    # (the same draws), and the i-th candidate is cells[i] shifted past the removed positions.
+    removed = np.unique(np.searchsorted(cells, [start[1] * width + start[0], goal[1] * width + goal[0]]))
+    count = cells.size - removed.size
     want = num_points - 2
-    if flat.size == 0:
+    if count == 0:
         chosen = np.full(want, start[1] * width + start[0], dtype=np.int64)
     else:
-        chosen = rng.choice(flat, size=want, replace=flat.size < want)
+        at = rng.choice(count, size=want, replace=count < want)
+        for r in removed:  # ascending
+            at += at >= r
+        chosen = cells[at]
     points = np.empty((num_points, 2), dtype=np.int32)
     points[START_INDEX] = start
     points[GOAL_INDEX] = goal
