@@ -2,8 +2,13 @@
 
 Compiled with numba (``njit(cache=True)``): interpreted, this search loop takes ~0.3 s of CPU on
 a default 300x300 map, compiled ~1 ms, which is what makes a 10000-map dataset a one-minute job.
-The open list is an indexed binary heap in flat arrays (decrease-key, no duplicates, keys stored
-by heap slot for locality); ties on ``f`` go to the larger ``g`` (deeper node).
+The open list is an indexed binary heap in one flat array of ``(f, g, cell)`` triples by slot
+(decrease-key, no duplicates); ties on ``f`` go to the larger ``g`` (deeper node). Which of several
+optimal paths is returned depends on how the heap orders entries of equal ``(f, g)``, so the heap
+makes exactly the moves of the first implementation (``tests/datagen/test_astar_same_paths.py``
+checks the cells against a plain-Python port of it): datagen labels are computed from them.
+Cells within ``clearance`` of an obstacle are found by eroding with a disc (exact, and ~40x faster
+than the distance transform at the default 3 px).
 
 Costs are exact integers inside the search: a straight step costs ``_UNIT = 2**40`` and a
 diagonal ``_DIAG = round(sqrt(2) * 2**40)``. Floating-point sums would make equal-cost paths

@@ -25,6 +25,7 @@ import argparse
 import importlib.util
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 from types import ModuleType
@@ -116,11 +117,10 @@ def made_problems(queries: int, seed: int) -> list[tuple[str, np.ndarray, list[t
     rng = np.random.default_rng(seed)
     out = []
     for name, make in (("random512-20", random_map), ("maze512-4", maze_map), ("room512-32", room_map)):
-        text = to_movingai(make(rng), name)
-        path = Path(f"/tmp/bench_astar_{name}.map")
-        path.write_text(text)
-        free = parse_movingai_grid(path) == ord(".")
-        path.unlink()
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"{name}.map"
+            path.write_text(to_movingai(make(rng), name))
+            free = parse_movingai_grid(path) == ord(".")
         cells = largest_region_cells(free)
         pairs = cells[rng.integers(len(cells), size=(queries, 2))]
         out.append((name, free, [(tuple(map(int, a)), tuple(map(int, b))) for a, b in pairs]))
