@@ -69,9 +69,18 @@ def _paint_rects(free: np.ndarray, sides: np.ndarray, corners: np.ndarray) -> No
         w, h = sides[k, 0], sides[k, 1]
         x0 = int(corners[k, 0] * (size - w + 1))
         y0 = int(corners[k, 1] * (size - h + 1))
-        for y in range(y0, min(y0 + h, size)):
-            for x in range(x0, min(x0 + w, size)):
+        for y in range(_bound(y0, size), _bound(y0 + h, size)):
+            for x in range(_bound(x0, size), _bound(x0 + w, size)):
                 free[y, x] = False
+
+
+@numba.njit(cache=True, inline="always")
+def _bound(index: int, size: int) -> int:
+    """A slice bound as Python reads it (negative from the end, clipped to ``[0, size]``): a side
+    longer than the map gives a negative corner, which the NumPy slicing this replaces read so."""
+    if index < 0:
+        index += size
+    return min(max(index, 0), size)
 
 
 @numba.njit(cache=True)
