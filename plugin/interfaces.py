@@ -52,7 +52,6 @@ class CycleInfo:
             the last), ``child`` (the executed child became the root) or ``measured`` (restart at
             the measured pose).
         pruned: planned: nodes dropped because the new prediction made them risky.
-        seeded: planned: nodes the control lattice added (``lattice_width``; 0 when off).
         iterations: planned: growth iterations run.
         requested: planned: True when a heuristic (netInfer) request started this cycle.
         best_node: RUNNING: the tree node whose branch is followed.
@@ -79,7 +78,6 @@ class CycleInfo:
     inference_count: int = 0
     rerooted: str | None = None
     pruned: int | None = None
-    seeded: int | None = None
     iterations: int | None = None
     requested: bool | None = None
     best_node: int | None = None

@@ -367,7 +367,10 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
     extra: dict[str, Any] = {}
     if args.mode == "tree-truth":
         def oracle(truth: CrowdSource) -> OracleTracker:
-            return OracleTracker(factory.crowd_config, sc.map, truth, args.sigma)
+            config = factory.crowd_config
+            if args.oracle_radius is not None:  # the planners' contact radius, robot disc + this
+                config = replace(config, pedestrian_radius=args.oracle_radius)
+            return OracleTracker(config, sc.map, truth, args.sigma)
 
         result, _ = factory.run(job, predictor=oracle)
         extra = {"planner": args.planner, "found": result.success}
@@ -405,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth", "tree-truth"), default="foresight")
     parser.add_argument("--planner", default="namr_rrt", help="tree-truth: the plugin planner given the true future")
     parser.add_argument("--sigma", type=float, default=0.1, help="tree-truth: the oracle prediction's sigma, m")
+    parser.add_argument("--oracle-radius", type=float, default=None,
+                        help="tree-truth: the person radius the planner is told, m (default: the simulator's)")
     parser.add_argument("--beam", type=int, default=None, help="states per cycle (foresight 1500, predicting 200)")
     parser.add_argument("--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)")
     parser.add_argument("--margin", type=float, default=None, help="extra clearance to people, m (0.03)")

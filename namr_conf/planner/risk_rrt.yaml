@@ -36,4 +36,3 @@ turn_in_place: true  # a branch leaving more than turn_angle off the heading: tu
 turn_angle: 1.5707963267948966  # ... the angle, rad [0, 3.14159]
 slow_gap: 1.0  # near people the speed limit falls linearly below this predicted surface gap, m (0: off) [0, 100]
 slow_speed: 0.3  # ... to this speed at zero gap, m/s (faster nodes must brake at a_max) [0, 100]
-lattice_width: 0  # after the sampled growth, a beam of this many control sequences deepens the tree level by level (0: off) [0, 1000]

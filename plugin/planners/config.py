@@ -76,7 +76,6 @@ class RiskRRTConfig:
     turn_angle: float = _f(math.pi / 2, 0.0, math.pi, "... the angle, rad")
     slow_gap: float = _f(1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)")
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
-    lattice_width: int = _f(0, 0, 1000, "after the sampled growth, a beam of this many control sequences deepens the tree level by level (0: off)")
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -315,7 +315,6 @@ class TreePlanner:
         if self.guide is not None and not self.guide.active:
             self.growth.check_meet(self.tree.states[:, :2])
         info["iterations"] = self.growth.grow(self._cycle == 0, t_start)
-        info["seeded"] = self.growth.seed_lattice(self.config.lattice_width, self._goal_distance)
         self._cycle += 1
         best = select_branch(self.tree, self.goal, self._goal_distance, self.config)
         if best < 0:

@@ -24,9 +24,6 @@ from plugin.world.robot import RobotModel
 
 __all__ = ["CandidateStore", "Growth"]
 
-#: lattice: predicted centre gaps to people beyond this (m) count as equally wide
-SAFE_GAP = 3.0
-
 
 class CandidateStore:
     """Extend's checked candidates of root-tree nodes, kept while the node and the prediction are.
@@ -123,85 +120,6 @@ class Growth:
         self.goal, self.sampler, self.forest, self.guide = goal, sampler, forest, guide
         self._grow_subtree = grow_subtree
         self.goal_node = -1
-
-    def seed_lattice(self, width: int, goal_distance: Callable[[np.ndarray], np.ndarray] | None = None) -> int:
-        """Deepen the tree with a beam of control sequences, level by level; returns the nodes added.
-
-        Random growth extends the node nearest to each sample (Extend): when that node's
-        candidates are all blocked (a person ahead, the time horizon), the sample is lost, and a tree
-        can stay a few levels deep while a way round exists. The lattice is systematic: at each
-        level ``d = 1 .. horizon_steps`` the ``width`` beam nodes are chosen among the tree's nodes
-        of depth ``d`` and every valid candidate of the previous level's beam (Extend's own
-        candidates and checks: the robot's control set, arc clearance, braking, risk thresholds,
-        passive safety, the speed rule), one per cell of 0.3 m x 0.3 m x 45 deg: half of them by the
-        widest predicted gap to people along the way (``SAFE_GAP`` and beyond count alike), the rest
-        by goal distance (``goal_distance(xy (n, 2)) -> (n,)`` m, e.g. geodesic; None: straight
-        line) plus ``w_risk (1 - survival)``. Chosen candidates are added. 0 = off.
-        """
-        tree, cfg = self.tree, self.config
-        if width <= 0 or tree.size == 0 or self.goal_node >= 0:
-            return 0
-        means = self.means
-        frontier = np.zeros(1, dtype=np.int64)
-        margin = np.full(1, np.inf)  # least predicted centre gap to a person along each beam branch, m
-        added = 0
-
-        def gaps(xy: np.ndarray, k: int) -> np.ndarray:
-            if means.shape[0] == 0:
-                return np.full(xy.shape[0], np.inf)
-            mu = means[:, min(k, means.shape[1] - 1)]
-            return np.hypot(xy[:, 0, None] - mu[None, :, 0], xy[:, 1, None] - mu[None, :, 1]).min(axis=1)
-
-        for depth in range(1, cfg.horizon_steps + 1):
-            if tree.full or self.goal_node >= 0:
-                break
-            # candidates of the beam's nodes (new children) and the tree's own nodes at this depth
-            controls, ends, ok, risk, static = self._checked(frontier) if frontier.size else [np.zeros((0, 0, 3))] * 5
-            ok = ok & ~self._used_controls(frontier, controls) if frontier.size else np.zeros((0, 0), dtype=bool)
-            rows, ks = np.nonzero(ok)
-            have = np.flatnonzero(tree.depths == depth)
-            if rows.size == 0 and have.size == 0:
-                break
-            xy = np.concatenate([ends[rows, ks, :2], tree.states[have, :2]]) if rows.size else tree.states[have, :2]
-            heading = np.concatenate([ends[rows, ks, 2], tree.states[have, 2]]) if rows.size else tree.states[have, 2]
-            survival = np.concatenate([tree.survival[frontier[rows]] * (1.0 - risk[rows, ks]), tree.survival[have]]) if rows.size else tree.survival[have]
-            dist = goal_distance(xy) if goal_distance is not None else np.hypot(*(xy - self.goal).T)
-            score = np.where(np.isfinite(dist), dist, 1e9) + cfg.w_risk * (1.0 - survival)
-            parent_of = tree.parents[have]
-            inherited = np.full(have.size, np.inf)
-            pos = {int(n): i for i, n in enumerate(frontier.tolist())}
-            for i, par in enumerate(parent_of.tolist()):
-                if par in pos:
-                    inherited[i] = margin[pos[par]]
-            gap = np.minimum(np.concatenate([margin[rows], inherited]) if rows.size else inherited, gaps(xy, depth))
-            cell = np.floor(xy / 0.3).astype(np.int64)
-            octant = np.floor((heading + np.pi) / (np.pi / 4)).astype(np.int64)
-            order = np.lexsort((score, octant, cell[:, 1], cell[:, 0]))
-            key = np.stack([cell[order, 0], cell[order, 1], octant[order]], axis=1)
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = np.any(key[1:] != key[:-1], axis=1)
-            cells = order[first]  # the best of each cell
-            safe = width // 2 if means.shape[0] else 0
-            wide = cells[np.lexsort((score[cells], -np.minimum(gap[cells], SAFE_GAP)))][:safe]
-            near = cells[np.argsort(score[cells], kind="stable")]
-            best = np.concatenate([wide, near[~np.isin(near, wide)][: width - wide.size]])
-            nxt, nxt_margin = [], []
-            for j in best.tolist():
-                if j >= rows.size:
-                    node = int(have[j - rows.size])
-                else:
-                    r, k = int(rows[j]), int(ks[j])
-                    node = tree.add(int(frontier[r]), ends[r, k], controls[r, k], float(risk[r, k]), float(static[r, k]))
-                    if node < 0:
-                        break
-                    added += 1
-                if np.hypot(*(tree.states[node, :2] - self.goal)) <= cfg.goal_tolerance:
-                    self.goal_node = node
-                nxt.append(node)
-                nxt_margin.append(gap[j])
-            frontier, margin = np.array(nxt, dtype=np.int64), np.array(nxt_margin)
-            frontier, margin = frontier[tree.depths[frontier] < cfg.horizon_steps], margin[tree.depths[frontier] < cfg.horizon_steps]
-        return added
 
     def set_prediction(self, means: np.ndarray, sigmas: np.ndarray) -> None:
         """This cycle's crowd prediction: ``means (M, T, 2)`` m and ``sigmas (M, T)`` m."""

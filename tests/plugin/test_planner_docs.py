@@ -64,3 +64,15 @@ def _table(text: str, heading: str) -> dict[str, tuple[str, str]]:
 def test_every_field_is_documented_with_its_default_and_range(heading: str) -> None:
     cls, parent = TABLES[heading]
     assert _table(DOC.read_text(), heading) == _own(cls, parent)
+
+
+@pytest.mark.parametrize("heading", list(TABLES))
+def test_every_field_says_why_it_stays(heading: str) -> None:
+    """Issue 22: an option stays for a measured benefit, a safety guarantee or the paper's algorithm,
+    said in one line beside it."""
+    block = DOC.read_text().split(heading + "\n\n", 1)[1].split("\n\n", 1)[0]
+    lines = block.splitlines()
+    assert lines[0].rstrip().endswith("| why it stays |")
+    for line in lines[2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        assert len(cells) == 5 and len(cells[4]) > 10, line
