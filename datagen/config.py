@@ -1,7 +1,9 @@
 """The datagen config (``conf/datagen.yaml``) as one validated, frozen dataclass.
 
 :func:`DatagenConfig.from_dict` checks every field before any work: unknown keys and
-out-of-range values raise :class:`ConfigError` naming the field.
+out-of-range values raise :class:`ConfigError` naming the field. The fields declare their ranges
+with :func:`plugin.params.param` (the mechanism of every stage's config); the rules between fields
+are checked after them in :meth:`DatagenConfig.validate`.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 from datagen.families import FAMILY_NAMES
 from datagen.maps import MapSpec
 from executors import EXECUTORS
+from plugin.params import param, validate
 
 #: Fields that change how a run executes, not what it writes: ignored when an existing output is
 #: compared with the requested config (a resume may use other workers or another out_dir path).
@@ -26,26 +29,40 @@ class ConfigError(ValueError):
     """A datagen config value is missing, unknown or out of range (the message names the field)."""
 
 
+def _validate(cfg: Any, where: str) -> None:
+    """:func:`plugin.params.validate`, its error raised as :class:`ConfigError` (same one line)."""
+    try:
+        validate(cfg, where)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+
+
 @dataclass(frozen=True)
 class MapsConfig:
     """``maps:`` group; sizes in pixels at ``reference_size`` (scaled by map_size / reference_size)."""
 
-    reference_size: int = 224
-    num_rects: tuple[int, int] = (8, 12)
-    num_circles: tuple[int, int] = (8, 12)
-    rect_side: tuple[float, float] = (16.0, 24.0)
-    circle_diameter: tuple[float, float] = (16.0, 24.0)
-    min_start_goal_dist: float = 90.0
-    max_draws: int = 100
+    reference_size: int = param(224, 1, None, "map size at which the sizes below are given, px")
+    num_rects: tuple[int, int] = param((8, 12), 0, None, "inclusive range of the rectangle count (not scaled)")
+    num_circles: tuple[int, int] = param((8, 12), 0, None, "inclusive range of the disc count (not scaled)")
+    rect_side: tuple[float, float] = param((16.0, 24.0), 1, None, "rectangle width and height, px at reference_size")
+    circle_diameter: tuple[float, float] = param((16.0, 24.0), 1, None, "disc diameter, px at reference_size")
+    min_start_goal_dist: float = param(90.0, 0.0, None, "Euclidean start-goal distance, px at reference_size")
+    max_draws: int = param(100, 1, None, "maps drawn per sample before giving up")
+
+    def __post_init__(self) -> None:
+        _validate(self, "maps")
 
 
 @dataclass(frozen=True)
 class SplitsConfig:
     """``splits:`` fractions (sum 1) of contiguous index blocks train / val / test."""
 
-    train: float = 0.8
-    val: float = 0.1
-    test: float = 0.1
+    train: float = param(0.8, 0.0, 1.0, "fraction of the samples in the train block")
+    val: float = param(0.1, 0.0, 1.0, "fraction of the samples in the val block")
+    test: float = param(0.1, 0.0, 1.0, "fraction of the samples in the test block")
+
+    def __post_init__(self) -> None:
+        _validate(self, "splits")
 
     def as_tuple(self) -> tuple[float, float, float]:
         """(train, val, test)."""
@@ -54,27 +71,34 @@ class SplitsConfig:
 
 @dataclass(frozen=True)
 class DatagenConfig:
-    """Everything ``python -m datagen`` needs (field docs in ``conf/datagen.yaml``)."""
+    """Everything ``python -m datagen`` needs (field docs in ``conf/datagen.yaml``).
 
-    seed: int = 0
-    num_maps: int = 10000
-    map_size: int = 300
-    num_points: int = 2048
-    clearance: float = 3.0
-    label_radius: float = 10.0
+    Fields declare their type and range with :func:`plugin.params.param`; :meth:`validate` (run at
+    construction) checks them and then the rules between fields, raising :class:`ConfigError`.
+    """
+
+    seed: int = param(0, 0, None, "sample i is a pure function of (seed, i)")
+    num_maps: int = param(10000, 1, None, "samples in the dataset")
+    map_size: int = param(300, 4, 32767, "map side H = W, px (int16 pixel coordinates)")
+    num_points: int = param(2048, 2, None, "points per cloud (point 0 = start, point 1 = goal)")
+    clearance: float = param(3.0, 0.0, None, "A* blocks cells this close to an obstacle, px (< map_size / 2)")
+    label_radius: float = param(10.0, 0.0, None, "label 1 within this distance of an A* path cell, px")
     maps: MapsConfig = MapsConfig()
     families: dict[str, float] = field(default_factory=lambda: {"random": 1.0})
     splits: SplitsConfig = SplitsConfig()
-    out_dir: str = "data/dataset"
-    num_shards: int = 10
+    out_dir: str = param("data/dataset", doc="output folder (non-empty)")
+    num_shards: int = param(10, 1, None, "shard files (<= num_maps)")
     shard: tuple[int, ...] | None = None
-    merge: bool = False
-    compression: str = "gzip"
-    compression_level: int = 1
-    workers: int | None = None
-    executor: str = "local"
-    chunksize: int = 8
-    progress: bool = True
+    merge: bool = param(False, doc="only build dataset.h5 from the shards present")
+    compression: str = param("gzip", choices=COMPRESSIONS, doc="compression of maps, points, labels, path")
+    compression_level: int = param(1, 0, 9, "gzip level")
+    workers: int | None = param(None, 1, None, "worker processes (None: every core)", kind=int)
+    executor: str = param("local", choices=EXECUTORS, doc="local (a process pool) or ray")
+    chunksize: int = param(8, 1, None, "samples per task sent to a worker")
+    progress: bool = param(True, doc="tqdm progress bar")
+
+    def __post_init__(self) -> None:
+        self.validate()
 
     @classmethod
     def from_dict(cls, cfg: Mapping[str, Any]) -> DatagenConfig:
@@ -88,9 +112,9 @@ class DatagenConfig:
         maps_raw = raw.pop("maps", {}) or {}
         splits_raw = raw.pop("splits", {}) or {}
         if not isinstance(maps_raw, Mapping):
-            raise ConfigError(f"config field 'maps' must be a mapping, got {maps_raw!r}")
+            raise ConfigError(f"maps must be a mapping, got {maps_raw!r}")
         if not isinstance(splits_raw, Mapping):
-            raise ConfigError(f"config field 'splits' must be a mapping, got {splits_raw!r}")
+            raise ConfigError(f"splits must be a mapping, got {splits_raw!r}")
         _no_unknown(dict(maps_raw), MapsConfig, "maps.")
         _no_unknown(dict(splits_raw), SplitsConfig, "splits.")
         maps = MapsConfig(**{k: _tuple(v) for k, v in maps_raw.items()})
@@ -99,88 +123,51 @@ class DatagenConfig:
             raw["shard"] = _shard_tuple(raw["shard"])
         if "families" in raw:
             if not isinstance(raw["families"], Mapping):
-                raise ConfigError(
-                    f"config field 'families' must be a mapping of family name to weight, got {raw['families']!r}"
-                )
+                raise ConfigError(f"families must be a mapping of family name to weight, got {raw['families']!r}")
             raw["families"] = dict(raw["families"])
-        out = cls(maps=maps, splits=splits, **raw)
-        out.validate()
-        return out
+        return cls(maps=maps, splits=splits, **raw)
 
     def validate(self) -> None:
-        """Check every field; raise :class:`ConfigError` naming the first bad one."""
-        _int("seed", self.seed, 0)
-        _int("num_maps", self.num_maps, 1)
-        _int("map_size", self.map_size, 4)
-        if self.map_size > 32767:
-            raise ConfigError(f"config field 'map_size' must be <= 32767 (int16 pixel coordinates), got {self.map_size}")
-        _int("num_points", self.num_points, 2, why="start and goal are points 0 and 1")
-        _num("clearance", self.clearance, 0.0)
+        """Check every field (:func:`plugin.params.validate`), then the rules between fields;
+        raise :class:`ConfigError` naming the first bad one."""
+        _validate(self, "")
         if self.clearance >= self.map_size / 2:
             raise ConfigError(
-                f"config field 'clearance' = {self.clearance} px leaves no passable cell in a "
+                f"clearance = {self.clearance} px leaves no passable cell in a "
                 f"{self.map_size} px map (must be < map_size / 2)"
             )
-        _num("label_radius", self.label_radius, 0.0)
         m = self.maps
-        _int("maps.reference_size", m.reference_size, 1)
-        for name in ("num_rects", "num_circles"):
-            _range(f"maps.{name}", getattr(m, name), 0, integer=True)
         for name in ("rect_side", "circle_diameter"):
-            lo, hi = _range(f"maps.{name}", getattr(m, name), 1)
-            if hi * self.map_size / m.reference_size >= self.map_size:
+            if getattr(m, name)[1] * self.map_size / m.reference_size >= self.map_size:
                 raise ConfigError(
-                    f"config field 'maps.{name}' = {list(getattr(m, name))} at reference_size "
+                    f"maps.{name} = {list(getattr(m, name))} at reference_size "
                     f"{m.reference_size} scales to >= map_size {self.map_size} px"
                 )
-        _num("maps.min_start_goal_dist", m.min_start_goal_dist, 0.0)
         if self.map_spec().min_start_goal_dist * self.map_spec().scale >= self.map_size * math.sqrt(2):
             raise ConfigError(
-                f"config field 'maps.min_start_goal_dist' = {m.min_start_goal_dist} (at reference_size) "
+                f"maps.min_start_goal_dist = {m.min_start_goal_dist} (at reference_size) "
                 f"exceeds the diagonal of a {self.map_size} px map"
             )
-        _int("maps.max_draws", m.max_draws, 1)
         for name, weight in self.families.items():
             if name not in FAMILY_NAMES:
-                raise ConfigError(
-                    f"config field 'families.{name}' is not a map family; known: {', '.join(FAMILY_NAMES)}"
-                )
-            _num(f"families.{name}", weight, 0.0)
+                raise ConfigError(f"families.{name} is not a map family; known: {', '.join(FAMILY_NAMES)}")
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight) or weight < 0:
+                raise ConfigError(f"families.{name} must be a finite number >= 0, got {weight!r}")
         if not any(w > 0 for w in self.families.values()):
-            raise ConfigError(f"config field 'families' needs a family of weight > 0, got {self.families!r}")
-        for name, value in zip(("train", "val", "test"), self.splits.as_tuple()):
-            _num(f"splits.{name}", value, 0.0)
-            if value > 1:
-                raise ConfigError(f"config field 'splits.{name}' must be in [0, 1], got {value}")
+            raise ConfigError(f"families needs a family of weight > 0, got {self.families!r}")
         if abs(sum(self.splits.as_tuple()) - 1.0) > 1e-9:
-            raise ConfigError(f"config fields 'splits.*' must sum to 1, got {self.splits.as_tuple()}")
-        if not isinstance(self.out_dir, str) or not self.out_dir:
-            raise ConfigError(f"config field 'out_dir' must be a non-empty path, got {self.out_dir!r}")
-        _int("num_shards", self.num_shards, 1)
+            raise ConfigError(f"splits.train + splits.val + splits.test must sum to 1, got {self.splits.as_tuple()}")
+        if not self.out_dir:
+            raise ConfigError(f"out_dir must be a non-empty path, got {self.out_dir!r}")
         if self.num_shards > self.num_maps:
-            raise ConfigError(
-                f"config field 'num_shards' = {self.num_shards} exceeds num_maps = {self.num_maps}"
-            )
+            raise ConfigError(f"num_shards = {self.num_shards} exceeds num_maps = {self.num_maps}")
         if self.shard is not None:
             for k in self.shard:
                 if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < self.num_shards:
                     raise ConfigError(
-                        f"config field 'shard' must be null, an int or a list of ints in "
+                        f"shard must be null, an int or a list of ints in "
                         f"[0, num_shards={self.num_shards}), got {list(self.shard)}"
                     )
-        for name in ("merge", "progress"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"config field '{name}' must be true or false, got {getattr(self, name)!r}")
-        if self.compression not in COMPRESSIONS:
-            raise ConfigError(f"config field 'compression' must be one of {COMPRESSIONS}, got {self.compression!r}")
-        _int("compression_level", self.compression_level, 0)
-        if self.compression_level > 9:
-            raise ConfigError(f"config field 'compression_level' must be in [0, 9], got {self.compression_level}")
-        if self.workers is not None:
-            _int("workers", self.workers, 1)
-        if self.executor not in EXECUTORS:
-            raise ConfigError(f"config field 'executor' must be one of {EXECUTORS}, got {self.executor!r}")
-        _int("chunksize", self.chunksize, 1)
 
     def map_spec(self) -> MapSpec:
         """The :class:`datagen.maps.MapSpec` of this config."""
@@ -295,25 +282,3 @@ def _lists(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [_lists(v) for v in value]
     return value
-
-
-def _int(name: str, value: Any, low: int, why: str = "") -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        extra = f" ({why})" if why else ""
-        raise ConfigError(f"config field '{name}' must be an integer >= {low}{extra}, got {value!r}")
-
-
-def _num(name: str, value: Any, low: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < low:
-        raise ConfigError(f"config field '{name}' must be a finite number >= {low}, got {value!r}")
-
-
-def _range(name: str, value: Any, low: float, integer: bool = False) -> tuple[float, float]:
-    ok = isinstance(value, tuple) and len(value) == 2
-    ok = ok and all(not isinstance(v, bool) and isinstance(v, int if integer else (int, float)) for v in value)
-    if not ok or not low <= value[0] <= value[1]:
-        kind = "integers" if integer else "numbers"
-        raise ConfigError(
-            f"config field '{name}' must be [low, high] {kind} with {low} <= low <= high, got {value!r}"
-        )
-    return float(value[0]), float(value[1])

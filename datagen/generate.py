@@ -83,8 +83,7 @@ def generate(cfg: Mapping[str, Any] | DatagenConfig) -> GenerateResult:
         FileNotFoundError: ``merge=true`` with shards missing.
         datagen.writer.NoSpaceError: the disk filled up (the shards finished before stay).
     """
-    config = cfg if isinstance(cfg, DatagenConfig) else DatagenConfig.from_dict(cfg)
-    config.validate()
+    config = cfg if isinstance(cfg, DatagenConfig) else DatagenConfig.from_dict(cfg)  # validated when built
     if config.executor == "ray" and not config.merge and not ray_available():
         raise ConfigError(f"config field 'executor' = 'ray' needs the ray package: {INSTALL_HINT}")
     out_dir = Path(config.out_dir).resolve()

@@ -4,7 +4,8 @@ A field is declared with :func:`param` (default, bounds, choices, a one-line doc
 dataclass calls :func:`validate` in ``__post_init__``, so a value of the wrong type or outside its
 range fails at construction with ``ClassName.field`` in a one-line message. :func:`config_from_mapping`
 builds a dataclass from a mapping (a loaded YAML file), naming unknown keys. Used by the planner
-configs, the robot, the crowd predictor and the risk model (and by the benchmark's settings).
+configs, the robot, the crowd predictor and the risk model, the benchmark's settings, the datagen
+config and the network's architecture (``model.pointnet2.PointNet2Config``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ def param(
     choices: tuple[Any, ...] = (),
     above: float | None = None,
     optional: bool = False,
+    below: float | None = None,
+    kind: type | None = None,
 ) -> Any:
     """A dataclass field with its declared range.
 
@@ -38,6 +41,9 @@ def param(
         choices: the allowed values of a string field.
         above: exclusive lower bound (``value > above``), instead of ``lo``.
         optional: None is accepted too (a default of None makes a field optional by itself).
+        below: exclusive upper bound (``value < below``), instead of ``hi``.
+        kind: the field's type when the default does not show it (a default of None): ``int``
+            or ``float`` (the default).
     """
     meta: dict[str, Any] = {"doc": doc}
     if optional:
@@ -46,6 +52,10 @@ def param(
         meta["range"] = (-INF if lo is None else lo, INF if hi is None else hi)
     if above is not None:
         meta["above"] = above
+    if below is not None:
+        meta["below"] = below
+    if kind is not None:
+        meta["kind"] = kind
     if choices:
         meta["choices"] = choices
     return field(default=default, metadata=meta)
@@ -89,7 +99,7 @@ def validate(cfg: Any, where: str | None = None) -> None:
         if default is None:
             if value is None:
                 continue  # an optional number left unset
-            default = 0.0
+            default = f.metadata.get("kind", float)()
         if isinstance(default, tuple):
             _check_pair(name, f, value)
             continue
@@ -107,6 +117,8 @@ def validate(cfg: Any, where: str | None = None) -> None:
             raise ValueError(f"{name} must be a string, got {value!r}")
         if "above" in f.metadata and not value > f.metadata["above"]:
             raise ValueError(f"{name} must be > {f.metadata['above']:g}, got {value!r}")
+        if "below" in f.metadata and not value < f.metadata["below"]:
+            raise ValueError(f"{name} must be < {f.metadata['below']:g}, got {value!r}")
         if "range" in f.metadata:
             lo, hi = f.metadata["range"]
             if not lo <= value <= hi:
@@ -116,12 +128,16 @@ def validate(cfg: Any, where: str | None = None) -> None:
 
 
 def _check_pair(name: str, f: dataclasses.Field[Any], value: Any) -> None:
-    """A ``(low, high)`` field: two finite numbers, ``low <= high``, both within the range."""
+    """A ``(low, high)`` field: two finite numbers (integers when the default holds integers),
+    ``low <= high``, both within the range."""
+    integer = isinstance(f.default, tuple) and all(isinstance(v, int) and not isinstance(v, bool) for v in f.default)
+    kinds = int if integer else (int, float)
     ok = isinstance(value, tuple) and len(value) == 2 and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
+        isinstance(v, kinds) and not isinstance(v, bool) and math.isfinite(v) for v in value
     )
     if not ok or value[0] > value[1]:
-        raise ValueError(f"{name} must be a (low, high) pair of finite numbers with low <= high, got {value!r}")
+        what = "integers" if integer else "finite numbers"
+        raise ValueError(f"{name} must be a (low, high) pair of {what} with low <= high, got {value!r}")
     if "range" in f.metadata:
         lo, hi = f.metadata["range"]
         if not (lo <= value[0] and value[1] <= hi):

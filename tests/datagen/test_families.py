@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import re
 from pathlib import Path
 
 import h5py
@@ -96,5 +97,5 @@ def test_files_without_family_read_as_random(tmp_path: Path) -> None:
     [({"mazes": 1.0}, "families.mazes"), ({"random": -1.0}, "families.random"), ({"random": 0.0}, "families")],
 )
 def test_bad_family_config_names_the_field(families: dict[str, float], field: str) -> None:
-    with pytest.raises(ConfigError, match=f"'{field}'"):
+    with pytest.raises(ConfigError, match=rf"^{re.escape(field)} "):  # the message starts with the field
         _spec(families=families)

@@ -90,6 +90,6 @@ def test_killed_shard_task_is_run_again(cluster, conf_dir: Path, tmp_path: Path)
 
 
 def test_bad_executor_fails_before_any_work_naming_the_field(conf_dir: Path, tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="config field 'executor' must be one of \\('local', 'ray'\\), got 'spark'"):
+    with pytest.raises(ConfigError, match=r"^executor must be one of \['local', 'ray'\], got 'spark'$"):
         generate(tiny_cfg(conf_dir, tmp_path / "never", "executor=spark"))
     assert not (tmp_path / "never").exists()
