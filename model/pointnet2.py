@@ -21,6 +21,7 @@ from torch import Tensor, nn
 
 from plugin.guidance.features import FEATURE_SETS, num_features
 from plugin.guidance.pointnet_indices import NUM_INTERP, index_names, validate_levels
+from plugin.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,10 @@ def _default_levels() -> tuple[LevelConfig, ...]:
 class PointNet2Config:
     """Architecture of :class:`PointNet2Seg`; stored (as :meth:`to_dict`) in every checkpoint.
 
+    The scalar fields declare their type and range with :func:`plugin.params.param`; a bad value
+    fails at construction in one line naming the field (``model.dropout must be < 1, got 1.5``),
+    the level list and the rules between fields are checked after them.
+
     Attributes:
         levels: set abstraction levels, finest first.
         fp_mlps: feature propagation widths, one tuple per level, **coarsest first** (the first
@@ -69,37 +74,33 @@ class PointNet2Config:
 
     levels: tuple[LevelConfig, ...] = field(default_factory=_default_levels)
     fp_mlps: tuple[tuple[int, ...], ...] = ((128,), (64,), (32,))
-    head_width: int = 32
-    dropout: float = 0.0
-    features: str = "paper"
-    in_features: int | None = None
-    point_dim: int = 2
-    num_classes: int = 2
+    head_width: int = param(32, 1, None, "hidden width of the per-point classifier")
+    dropout: float = param(0.0, 0.0, None, "dropout before the last classifier layer (training only)", below=1.0)
+    features: str = param("paper", choices=tuple(sorted(FEATURE_SETS)), doc="the input feature set")
+    in_features: int | None = param(None, 1, None, "input feature columns (None: the feature set's count)", kind=int)
+    point_dim: int = param(2, 1, None, "leading feature columns used for grouping (<= in_features)")
+    num_classes: int = param(2, 2, None, "output classes")
 
     def __post_init__(self) -> None:
-        if self.features not in FEATURE_SETS:
-            raise ValueError(f"features must be one of {sorted(FEATURE_SETS)}, got {self.features!r}")
+        validate(self, "model")  # every param() field: type and range, "model.<field> must be ..."
         width = num_features(self.features)
         if self.in_features is None:
             object.__setattr__(self, "in_features", width)
         elif self.in_features != width:
-            raise ValueError(f"in_features={self.in_features} does not match the {self.features!r} feature set's {width} columns")
-        validate_levels(self.index_levels())
+            raise ValueError(f"model.in_features={self.in_features} does not match the {self.features!r} feature set's {width} columns")
+        try:
+            validate_levels(self.index_levels())
+        except ValueError as err:
+            raise ValueError(f"model.{err}") from None
         if len(self.fp_mlps) != len(self.levels):
-            raise ValueError(f"fp_mlps needs one entry per level ({len(self.levels)}), got {len(self.fp_mlps)}")
+            raise ValueError(f"model.fp_mlps needs one entry per level ({len(self.levels)}), got {len(self.fp_mlps)}")
         for name, widths in [(f"levels[{i}].mlp", lv.mlp) for i, lv in enumerate(self.levels)] + [
             (f"fp_mlps[{i}]", w) for i, w in enumerate(self.fp_mlps)
         ]:
             if len(widths) == 0 or any(int(w) < 1 for w in widths):
-                raise ValueError(f"{name} must be a non-empty list of positive widths, got {widths}")
-        if self.head_width < 1:
-            raise ValueError(f"head_width must be >= 1, got {self.head_width}")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
-        if not 1 <= self.point_dim <= width:
-            raise ValueError(f"point_dim must be in [1, in_features={self.in_features}], got {self.point_dim}")
-        if self.num_classes < 2:
-            raise ValueError(f"num_classes must be >= 2, got {self.num_classes}")
+                raise ValueError(f"model.{name} must be a non-empty list of positive widths, got {widths}")
+        if self.point_dim > width:
+            raise ValueError(f"model.point_dim must be <= in_features={self.in_features}, got {self.point_dim}")
 
     def index_levels(self) -> list[dict[str, Any]]:
         """The ``levels`` argument of :func:`plugin.guidance.pointnet_indices.compute_indices`."""

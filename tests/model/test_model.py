@@ -133,6 +133,31 @@ def test_config_round_trip_and_validation() -> None:
         PointNet2Config(dropout=1.5)
 
 
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"head_width": 0}, "model.head_width must be >= 1, got 0"),
+        ({"head_width": 8.0}, "model.head_width must be an integer, got 8.0"),
+        ({"dropout": 1.0}, "model.dropout must be < 1, got 1.0"),
+        ({"dropout": -0.5}, "model.dropout must be >= 0, got -0.5"),
+        ({"features": "topology"}, "model.features must be one of ['geodesic', 'paper'], got 'topology'"),
+        ({"in_features": 9.5}, "model.in_features must be an integer, got 9.5"),
+        ({"point_dim": 0}, "model.point_dim must be >= 1, got 0"),
+        ({"point_dim": 10}, "model.point_dim must be <= in_features=9, got 10"),
+        ({"num_classes": 1}, "model.num_classes must be >= 2, got 1"),
+        ({"fp_mlps": ((8,), (), (8,))}, "model.fp_mlps[1] must be a non-empty list of positive widths, got ()"),
+        ({"levels": ()}, "model.levels must hold at least one level"),
+    ],
+)
+def test_a_wrong_model_value_is_one_line_naming_the_field(values: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError) as info:
+        PointNet2Config(**values)  # type: ignore[arg-type]
+    assert str(info.value) == message
+    with pytest.raises(ValueError) as info:  # the same from a checkpoint's or the YAML's mapping
+        PointNet2Config.from_dict({k: list(v) if isinstance(v, tuple) else v for k, v in values.items()})
+    assert str(info.value) == message
+
+
 def test_feature_set_sets_the_input_width() -> None:
     assert PointNet2Config().in_features == 9
     geo = PointNet2Config(features="geodesic")

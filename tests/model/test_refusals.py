@@ -120,6 +120,13 @@ def test_unknown_key_on_the_command_line_is_one_line_naming_it(repo_root: Path, 
     assert not (tmp_path / "run").exists()
 
 
+def test_a_bad_model_field_on_the_command_line_is_one_line_naming_it(repo_root: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+    done = _cli(repo_root, tmp_path, "model.train", "experiment=tiny", f"dataset={tiny_dataset}",
+                f"out_dir={tmp_path / 'run'}", "model.dropout=1.5")
+    assert _one_error_line(done, "model.train") == "model.dropout must be < 1, got 1.5"
+    assert not (tmp_path / "run").exists()
+
+
 @pytest.mark.parametrize(("name", "overrides", "unknown"), [
     ("train", ["experiment=tiny", "dataset=d", "+optimizer.colour=red"], "'optimizer.colour'"),
     ("evaluate", ["checkpoint=x.pt", "+colour=red"], "'colour'"),
