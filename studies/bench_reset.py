@@ -15,7 +15,10 @@ as a PNG, then the subprocess times
   goal near opposite corners, more than 0.9 map widths apart in a straight line;
 * ``reset again``: the same reset once more (the goal-distance field memoised per map and goal);
 
-and the peak resident memory (``ru_maxrss``) after each stage. ``reset CPU s`` is the first reset's
+and the peak resident memory (``ru_maxrss``) after each stage. ``reset / distance field`` is the
+first reset's wall time over the same process's first ``distance_field_m`` (one OpenCV distance
+transform of the map plus its exact rounding): the reference operation the ratio is quoted against
+(issue 26), which moves with the machine's load as the reset does. ``reset CPU s`` is the first reset's
 CPU time (``time.process_time``: user + system of this process, every thread): on a shared machine
 it moves far less with the load than the wall time, so compare it (and the wall times in the same
 run) before and after a change. A second table times the parts of a reset one by one (connectivity
@@ -290,14 +293,15 @@ def _child(flags: list[str], code: Path) -> dict[str, object]:
 def _print_row(row: dict[str, object], header: bool) -> None:
     names = STAGES + EXTRA
     if header:
-        print("| size (cells) | obstacles | " + " | ".join(f"{s} s" for s in names) + " | status | peak RSS after each stage (MB) |")
-        print("|---|---|" + "---|" * (len(names) + 2))
+        print("| size (cells) | obstacles | " + " | ".join(f"{s} s" for s in names) + " | reset / distance field | status | peak RSS after each stage (MB) |")
+        print("|---|---|" + "---|" * (len(names) + 3))
     secs: dict[str, float] = row["s"]  # type: ignore[assignment]
     peak: dict[str, float] = row["peak_mb"]  # type: ignore[assignment]
     size = row["size"]
     cells = " | ".join(f"{secs[s]:.3f}" for s in names)
     mem = " / ".join(f"{peak[s]:.0f}" for s in STAGES)
-    print(f"| {size} x {size} | {row['obstacles']:.0%} | {cells} | {row['status']} | {mem} |", flush=True)
+    ratio = secs["reset"] / max(secs["distance field"], 1e-9)  # the reference op of the same process
+    print(f"| {size} x {size} | {row['obstacles']:.0%} | {cells} | {ratio:.1f} | {row['status']} | {mem} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -297,12 +297,20 @@ def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int])
         open_cells = open_cells.compress(~band)
         # all 8 moves of every band cell, move-major; a move the cell may not make costs inf
         nbr = (offsets + cells).ravel()
-        cand = (_STEP_OR_INF.take(bits.take(cells), axis=1) + cost).ravel()
-        fresh = dist.take(nbr) == np.inf  # reached for the first time (duplicates removed below) ...
-        fresh &= cand != np.inf  # ... by an allowed move
-        np.minimum.at(dist, nbr, cand)  # settled cells cost < m + 1 <= cand: left alone; inf: no move
-        if fresh.any():
-            open_cells = np.concatenate([open_cells, _unique_sorted(nbr.compress(fresh))])
+        cand = _STEP_OR_INF.take(bits.take(cells), axis=1)
+        cand += cost
+        cand = cand.ravel()
+        cur = dist.take(nbr)
+        # only the moves that lower their target (never a settled one: it costs < m + 1 <= cand;
+        # never a move the cell may not make: inf)
+        lower = cand < cur
+        nbr = nbr.compress(lower)
+        np.minimum.at(dist, nbr, cand.compress(lower))
+        new = nbr.compress(cur.compress(lower) == np.inf)  # reached for the first time, duplicates too
+        if new.size:
+            # the open list stays sorted and duplicate-free: one merge sort of its few sorted runs
+            # (the gathers then walk the grid in order: 8 % less time at 2000 x 2000)
+            open_cells = _unique_sorted(np.concatenate([open_cells, new]), kind="stable")
         open_cost = dist.take(open_cells)
     return dist.reshape(h + 2, w + 2), bits
 
@@ -339,9 +347,10 @@ def descend(cost: np.ndarray, start: tuple[int, int]) -> np.ndarray:
 _SWEEPS = 3
 
 
-def _unique_sorted(a: np.ndarray) -> np.ndarray:
-    """Sorted distinct values of ``a`` (``np.unique`` without its hashing, several times faster)."""
-    a = np.sort(a)
+def _unique_sorted(a: np.ndarray, kind: str | None = None) -> np.ndarray:
+    """Sorted distinct values of ``a`` (``np.unique`` without its hashing, several times faster);
+    ``kind="stable"``: a merge sort, for an ``a`` made of a few sorted runs."""
+    a = np.sort(a, kind=kind)
     if a.size > 1:
         first = np.empty(a.size, bool)
         first[0] = True
