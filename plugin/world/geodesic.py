@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import weakref
 from collections import OrderedDict
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -347,7 +348,7 @@ def descend(cost: np.ndarray, start: tuple[int, int]) -> np.ndarray:
 _SWEEPS = 3
 
 
-def _unique_sorted(a: np.ndarray, kind: str | None = None) -> np.ndarray:
+def _unique_sorted(a: np.ndarray, kind: Literal["stable"] | None = None) -> np.ndarray:
     """Sorted distinct values of ``a`` (``np.unique`` without its hashing, several times faster);
     ``kind="stable"``: a merge sort, for an ``a`` made of a few sorted runs."""
     a = np.sort(a, kind=kind)
