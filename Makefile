@@ -47,12 +47,14 @@ lock:
 
 lint: $(VENV)/.installed
 	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 
 demo: $(VENV)/.installed
 	$(PY) -m bench experiment=demo
 
 test: lockcheck $(VENV)/.installed
 	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 	$(PY) -m mypy plugin bench
 	$(PY) -m pytest -q -m "not slow"
 

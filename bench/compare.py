@@ -33,7 +33,7 @@ def load_results(path: str | Path) -> dict[str, dict[str, Any]]:
     if p.is_dir():
         p = p / "results.jsonl"
     rows: dict[str, dict[str, Any]] = {}
-    with (gzip.open(p, "rt") if p.suffix == ".gz" else p.open()) as fh:
+    with gzip.open(p, "rt") if p.suffix == ".gz" else p.open() as fh:
         for line in fh:
             if line.strip():
                 row = json.loads(line)
@@ -46,7 +46,11 @@ def compare(before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]])
     problems = [f"{k}: only in before" for k in sorted(before.keys() - after.keys())]
     problems += [f"{k}: only in after" for k in sorted(after.keys() - before.keys())]
     for key in sorted(before.keys() & after.keys()):
-        diff = [f"{f} {before[key].get(f)!r} -> {after[key].get(f)!r}" for f in FIELDS if before[key].get(f) != after[key].get(f)]
+        diff = [
+            f"{f} {before[key].get(f)!r} -> {after[key].get(f)!r}"
+            for f in FIELDS
+            if before[key].get(f) != after[key].get(f)
+        ]
         if diff:
             problems.append(f"{key}: " + ", ".join(diff))
     return problems
@@ -69,7 +73,9 @@ def paired_lines(before: dict[str, dict[str, Any]], after: dict[str, dict[str, A
             ks = [k for k in keys if planner == "all" or before[k]["planner"] == planner]
             a, b = [value(after[k]) for k in ks], [value(before[k]) for k in ks]
             d = paired_difference(a, b)
-            lines.append(f"{name}, {planner}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})")
+            lines.append(
+                f"{name}, {planner}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})"
+            )
     return lines
 
 
@@ -77,7 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("before")
     parser.add_argument("after")
-    parser.add_argument("--paired", action="store_true", help="paired differences of success and moving contacts (two settings)")
+    parser.add_argument(
+        "--paired", action="store_true", help="paired differences of success and moving contacts (two settings)"
+    )
     args = parser.parse_args(argv)
     before, after = load_results(args.before), load_results(args.after)
     if args.paired:

@@ -256,7 +256,9 @@ class BenchConfig:
             raise ValueError(f"out_dir must be a non-empty path, got {self.out_dir!r}")
         unknown_planners = sorted(set(self.planner_configs) - set(PLANNER_NAMES))
         if unknown_planners:
-            raise ValueError(f"planner_configs has unknown planner(s) {unknown_planners}; valid: {', '.join(PLANNER_NAMES)}")
+            raise ValueError(
+                f"planner_configs has unknown planner(s) {unknown_planners}; valid: {', '.join(PLANNER_NAMES)}"
+            )
         for name in self.maps:
             _check_map(name, self.map_spec(name), _given(self.map_configs.get(name, {})))
         for name in self.crowds:
@@ -267,7 +269,9 @@ class BenchConfig:
                     f"crowd_configs.{name}.name {spec.get('name')!r} is unknown; valid: {', '.join(CROWD_SIZES)}"
                 )
             if kind == "file" and not isinstance(spec.get("path"), str):
-                raise ValueError(f"crowd_configs.{name}.path must be the trajectory file's path, got {spec.get('path')!r}")
+                raise ValueError(
+                    f"crowd_configs.{name}.path must be the trajectory file's path, got {spec.get('path')!r}"
+                )
             if kind not in ("builtin", "file", "recorded"):
                 raise ValueError(f"crowd_configs.{name}.kind must be 'builtin', 'file' or 'recorded', got {kind!r}")
             _check_crowd(name, kind, spec, self.crowd_configs.get(name, {}))
@@ -322,8 +326,20 @@ class BenchConfig:
         return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
 
-_FILE_MAP_KEYS = ("kind", "path", "resolution", "origin", "negate", "occupied_thresh", "free_thresh",
-                  "start", "goal", "scen", "scen_index", "scen_per_run")
+_FILE_MAP_KEYS = (
+    "kind",
+    "path",
+    "resolution",
+    "origin",
+    "negate",
+    "occupied_thresh",
+    "free_thresh",
+    "start",
+    "goal",
+    "scen",
+    "scen_index",
+    "scen_per_run",
+)
 _IMAGE_ONLY_KEYS = ("negate", "occupied_thresh", "free_thresh")
 
 
@@ -363,16 +379,22 @@ def _check_map_format(field_of: str, fmt: str, entry: Mapping[str, Any]) -> None
     placing = [k for k in ("resolution", "origin", *_IMAGE_ONLY_KEYS) if k in entry]
     if fmt == "ros":
         if placing:
-            raise ValueError(f"{field_of}.{placing[0]}: a ROS map YAML carries its own resolution, origin and thresholds; remove the key")
+            raise ValueError(
+                f"{field_of}.{placing[0]}: a ROS map YAML carries its own resolution, origin and thresholds; remove the key"
+            )
         return
     if fmt == "movingai" and any(k in entry for k in _IMAGE_ONLY_KEYS):
-        raise ValueError(f"{field_of}: negate, occupied_thresh and free_thresh apply to images, not to Moving AI .map files")
+        raise ValueError(
+            f"{field_of}: negate, occupied_thresh and free_thresh apply to images, not to Moving AI .map files"
+        )
     resolution: Any = entry.get("resolution")
     if not (_is_number(resolution) and resolution > 0):
         what = "an image" if fmt == "image" else "a Moving AI .map"
         raise ValueError(f"{field_of}.resolution must be given for {what} map: metres per cell > 0, got {resolution!r}")
     origin = entry.get("origin", [0.0, 0.0])
-    if origin != "center" and not (isinstance(origin, (list, tuple)) and len(origin) == 2 and all(map(_is_number, origin))):
+    if origin != "center" and not (
+        isinstance(origin, (list, tuple)) and len(origin) == 2 and all(map(_is_number, origin))
+    ):
         raise ValueError(f"{field_of}.origin must be [x, y] metres or 'center', got {origin!r}")
     if not isinstance(entry.get("negate", False), bool):
         raise ValueError(f"{field_of}.negate must be true or false, got {entry.get('negate')!r}")
@@ -402,14 +424,27 @@ def _check_map_poses(field_of: str, entry: Mapping[str, Any]) -> None:
     for key, sizes, form in (("start", (2, 3), "[x, y, theta] (or [x, y])"), ("goal", (2,), "[x, y]")):
         value = entry.get(key)
         if value is None:
-            raise ValueError(f"{field_of}.{key} must be given ({form}, metres / radians), or a scen file instead of start and goal")
+            raise ValueError(
+                f"{field_of}.{key} must be given ({form}, metres / radians), or a scen file instead of start and goal"
+            )
         if not (isinstance(value, (list, tuple)) and len(value) in sizes and all(map(_is_number, value))):
             raise ValueError(f"{field_of}.{key} must be {form} numbers (metres / radians), got {value!r}")
 
 
 _BUILTIN_CROWD_KEYS = ("kind", "name", "spec", "react_to_robot")
-_FILE_CROWD_KEYS = ("kind", "path", "offset", "scale", "rotation_deg", "axes", "time_window", "seconds_per_frame",
-                    "run_offset_s", "loop", "duration")
+_FILE_CROWD_KEYS = (
+    "kind",
+    "path",
+    "offset",
+    "scale",
+    "rotation_deg",
+    "axes",
+    "time_window",
+    "seconds_per_frame",
+    "run_offset_s",
+    "loop",
+    "duration",
+)
 
 
 _RECORDED_CROWD_KEYS = ("kind", "name", *RECORDED_DEFAULTS)
@@ -419,10 +454,19 @@ def _check_recorded_crowd(field_of: str, spec: Mapping[str, Any]) -> None:
     """The settings of a ``kind: recorded`` crowd (the folder itself is read by the runner's input check)."""
     people = spec.get("people")
     if people is None:
-        raise ValueError(f"{field_of}.people must be given (mean people in view) for a crowd not named {', '.join(RECORDED_CROWDS)}")
-    for key, low, high in (("people", 1e-9, 1e4), ("seconds_per_frame", 1e-9, 1e4), ("window_s", 1e-9, 1e6),
-                           ("window_step_s", 1e-9, 1e6), ("duration", 1e-9, 1e7), ("extent_quantile", 0.0, 0.49),
-                           ("max_scale", 1e-9, 1e3), ("keep_clear_m", 0.0, 1e3)):
+        raise ValueError(
+            f"{field_of}.people must be given (mean people in view) for a crowd not named {', '.join(RECORDED_CROWDS)}"
+        )
+    for key, low, high in (
+        ("people", 1e-9, 1e4),
+        ("seconds_per_frame", 1e-9, 1e4),
+        ("window_s", 1e-9, 1e6),
+        ("window_step_s", 1e-9, 1e6),
+        ("duration", 1e-9, 1e7),
+        ("extent_quantile", 0.0, 0.49),
+        ("max_scale", 1e-9, 1e3),
+        ("keep_clear_m", 0.0, 1e3),
+    ):
         value: Any = spec.get(key)
         if not (_is_number(value) and low <= value <= high):
             raise ValueError(f"{field_of}.{key} must be a number in [{low:g}, {high:g}], got {value!r}")
@@ -454,14 +498,20 @@ def _check_crowd(name: str, kind: str, spec: Mapping[str, Any], entry: Mapping[s
             raise ValueError(f"{field_of}.react_to_robot must be true or false, got {react!r}")
         crowd = str(spec.get("name", name))
         if react and CROWD_MODELS[crowd] != "social_force":
-            raise ValueError(f"{field_of}.react_to_robot needs a social-force crowd (dynamic1/2/3), not {crowd!r}: replayed routes cannot react")
+            raise ValueError(
+                f"{field_of}.react_to_robot needs a social-force crowd (dynamic1/2/3), not {crowd!r}: replayed routes cannot react"
+            )
         overrides = spec.get("spec") or {}
         if not isinstance(overrides, Mapping):
-            raise ValueError(f"{field_of}.spec must be a mapping of {crowd_spec_class(crowd).__name__} fields, got {overrides!r}")
+            raise ValueError(
+                f"{field_of}.spec must be a mapping of {crowd_spec_class(crowd).__name__} fields, got {overrides!r}"
+            )
         known = [f.name for f in dataclasses.fields(crowd_spec_class(crowd)) if f.name != "num_people"]
         bad = sorted(set(overrides) - set(known))
         if bad:
-            raise ValueError(f"{field_of}.spec has unknown {crowd_spec_class(crowd).__name__} field(s) {bad}; valid: {', '.join(known)}")
+            raise ValueError(
+                f"{field_of}.spec has unknown {crowd_spec_class(crowd).__name__} field(s) {bad}; valid: {', '.join(known)}"
+            )
         return
     if kind == "recorded":
         _check_recorded_crowd(field_of, spec)
@@ -472,8 +522,12 @@ def _check_crowd(name: str, kind: str, spec: Mapping[str, Any], entry: Mapping[s
         raise ValueError(f"{field_of}.axes: {exc}") from None
     for key, low in (("rotation_deg", None), ("run_offset_s", 0.0), ("duration", 1e-9), ("scale", 1e-12)):
         value = spec.get(key, 0.0 if key != "duration" and key != "scale" else 1.0)
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-                and (low is None or value >= low)):
+        if not (
+            isinstance(value, (int, float))
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and (low is None or value >= low)
+        ):
             what = "a finite number" + ("" if low is None else (" >= 0" if low == 0.0 else " > 0"))
             raise ValueError(f"{field_of}.{key} must be {what}, got {value!r}")
     if not isinstance(spec.get("loop", False), bool):

@@ -33,8 +33,13 @@ DEFAULT_CROWDS = ("static", "dynamic1", "dynamic2", "dynamic3")
 #: The pedestrian model of each built-in crowd: ``social_force`` (:mod:`bench.pedestrians`) or
 #: ``replay`` (:func:`synthetic_crowd`); ``static`` has nobody.
 CROWD_MODELS = {
-    "static": "social_force", "dynamic1": "social_force", "dynamic2": "social_force", "dynamic3": "social_force",
-    "replay1": "replay", "replay2": "replay", "replay3": "replay",
+    "static": "social_force",
+    "dynamic1": "social_force",
+    "dynamic2": "social_force",
+    "dynamic3": "social_force",
+    "replay1": "replay",
+    "replay2": "replay",
+    "replay3": "replay",
 }
 #: Recorded crowds (``kind: recorded``, :func:`bench.recorded.place_recorded_crowd`) and their target
 #: mean number of people in view: windows of the ETH/UCY files in ``$NAMR_ETHUCY_DIR`` (not shipped,
@@ -68,8 +73,12 @@ def _builtin_spec(kind: str, spec_overrides: dict[str, object]) -> tuple[str, Cr
 
 def _network_of(scenario: Scenario, spec: CrowdSpec | SocialForceSpec) -> RouteNetwork:
     route_spec = CrowdSpec(
-        num_people=spec.num_people, num_anchors=spec.num_anchors, anchor_seed=spec.anchor_seed,
-        clearance=spec.clearance, keep_out=spec.keep_out, spacing=spec.spacing,
+        num_people=spec.num_people,
+        num_anchors=spec.num_anchors,
+        anchor_seed=spec.anchor_seed,
+        clearance=spec.clearance,
+        keep_out=spec.keep_out,
+        spacing=spec.spacing,
     )
     return route_network(scenario.map, route_spec, np.stack([scenario.start_pose[:2], scenario.goal_xy]))
 
@@ -122,6 +131,8 @@ def make_reactive_crowd(
     """
     key, spec = _builtin_spec(kind, dict(spec_overrides))
     if not isinstance(spec, SocialForceSpec):
-        raise ValueError(f"react_to_robot needs a social-force crowd (dynamic1/2/3 or static), not {key!r}: replayed routes cannot react")
+        raise ValueError(
+            f"react_to_robot needs a social-force crowd (dynamic1/2/3 or static), not {key!r}: replayed routes cannot react"
+        )
     network = _network_of(scenario, spec) if spec.num_people else None
     return ReactiveCrowd(scenario.map, network, spec, seed)

@@ -157,7 +157,9 @@ def draw_robot(
     """The robot's rectangular footprint ``length x width`` metres at ``pose (x, y, theta)``."""
     x, y, th = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
     c, s = math.cos(th), math.sin(th)
-    corners = np.array([[length / 2, width / 2], [length / 2, -width / 2], [-length / 2, -width / 2], [-length / 2, width / 2]])
+    corners = np.array(
+        [[length / 2, width / 2], [length / 2, -width / 2], [-length / 2, -width / 2], [-length / 2, width / 2]]
+    )
     world = np.column_stack([x + c * corners[:, 0] - s * corners[:, 1], y + s * corners[:, 0] + c * corners[:, 1]])
     px = _pixels(occupancy_map, world, scale)
     cv2.polylines(img, [px], True, color, 2, cv2.LINE_AA)
@@ -196,7 +198,9 @@ SCENE_LEGEND: tuple[LegendEntry, ...] = (
 )
 
 
-def with_legend(img: np.ndarray, entries: Sequence[LegendEntry], title: str = "", width: int | None = None) -> np.ndarray:
+def with_legend(
+    img: np.ndarray, entries: Sequence[LegendEntry], title: str = "", width: int | None = None
+) -> np.ndarray:
     """``img`` with a white band below it holding ``title`` and one key per entry (wrapped to the width)."""
     w = img.shape[1] if width is None else width
     rows: list[list[LegendEntry]] = [[]]

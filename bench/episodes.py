@@ -47,7 +47,9 @@ def derive_seed(seed: int, *parts: str | int) -> int:
     return int(np.random.SeedSequence(words).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def shortest_path_length(occupancy_map: OccupancyMap, start_xy: np.ndarray, goal_xy: np.ndarray, clearance: float) -> float | None:
+def shortest_path_length(
+    occupancy_map: OccupancyMap, start_xy: np.ndarray, goal_xy: np.ndarray, clearance: float
+) -> float | None:
     """Length in metres of the shortest 8-connected grid path whose cells keep ``clearance``
     metres from obstacles (octile Dijkstra of :func:`plugin.guidance.standin.cost_to_go`, no corner
     cutting), from the start cell to the goal cell; None when there is none.
@@ -82,8 +84,14 @@ class Job:
 
     def fields(self) -> dict[str, Any]:
         """The identifying fields every ``results.jsonl`` line starts with."""
-        return {"key": self.key, "map": self.map, "size": self.size, "crowd": self.crowd,
-                "planner": self.planner, "run": self.run}
+        return {
+            "key": self.key,
+            "map": self.map,
+            "size": self.size,
+            "crowd": self.crowd,
+            "planner": self.planner,
+            "run": self.run,
+        }
 
 
 class EpisodeFactory:
@@ -95,7 +103,9 @@ class EpisodeFactory:
         sim_extra = dict(cfg.sim)
         for key in ("dt", "goal_tolerance", "max_time"):
             if key in sim_extra:
-                raise ValueError(f"sim.{key} is not a benchmark setting (dt and goal_tolerance come from each planner's config, max_time is top-level)")
+                raise ValueError(
+                    f"sim.{key} is not a benchmark setting (dt and goal_tolerance come from each planner's config, max_time is top-level)"
+                )
         valid = [f.name for f in dataclasses.fields(SimConfig) if f.name not in ("dt", "goal_tolerance", "max_time")]
         unknown = sorted(set(sim_extra) - set(valid))
         if unknown:
@@ -103,7 +113,9 @@ class EpisodeFactory:
         self._sim_extra = sim_extra
         self.pedestrian_radius = float(SimConfig(**sim_extra).pedestrian_radius)
         if "pedestrian_radius" in cfg.prediction:
-            raise ValueError("prediction.pedestrian_radius is not a benchmark setting (the planners use sim.pedestrian_radius)")
+            raise ValueError(
+                "prediction.pedestrian_radius is not a benchmark setting (the planners use sim.pedestrian_radius)"
+            )
         self.crowd_config = config_from_mapping(
             CrowdConfig, {**cfg.prediction, "pedestrian_radius": self.pedestrian_radius}, "prediction"
         )
@@ -117,9 +129,7 @@ class EpisodeFactory:
         self._crowd_cache = int(crowd_cache)
         self._bounds: dict[tuple[str, int, int | None], float | None] = {}
         self._model: Any = None
-        self._planner_cfgs: dict[str, RiskRRTConfig] = {
-            name: self.planner_config(name) for name in cfg.planners
-        }
+        self._planner_cfgs: dict[str, RiskRRTConfig] = {name: self.planner_config(name) for name in cfg.planners}
 
     # ------------------------------------------------------------------ parts
     def planner_config(self, name: str) -> RiskRRTConfig:
@@ -239,7 +249,12 @@ class EpisodeFactory:
         for every episode)."""
         spec = self.cfg.crowd_spec(job.crowd)
         if spec.get("react_to_robot"):  # stateful (it sees this episode's robot): never shared
-            return make_reactive_crowd(spec["name"], self.scenario(job.map, job.size, job.run), self.crowd_seed(job), **dict(spec.get("spec") or {}))
+            return make_reactive_crowd(
+                spec["name"],
+                self.scenario(job.map, job.size, job.run),
+                self.crowd_seed(job),
+                **dict(spec.get("spec") or {}),
+            )
         key = (job.map, job.size, job.crowd, job.run)
         if key in self._crowds:
             self._crowds.move_to_end(key)
@@ -249,7 +264,12 @@ class EpisodeFactory:
         elif spec["kind"] == "recorded":
             crowd = self.recorded_crowd(job)
         else:
-            crowd = make_crowd(spec["name"], self.scenario(job.map, job.size, job.run), self.crowd_seed(job), **dict(spec.get("spec") or {}))
+            crowd = make_crowd(
+                spec["name"],
+                self.scenario(job.map, job.size, job.run),
+                self.crowd_seed(job),
+                **dict(spec.get("spec") or {}),
+            )
         self._crowds[key] = crowd
         while len(self._crowds) > self._crowd_cache:
             self._crowds.popitem(last=False)
@@ -284,8 +304,11 @@ class EpisodeFactory:
             what = f"crowd {name}"
             folder = recorded_data_dir(spec.get("data_dir"), what, f"crowd_configs.{name}.data_dir")
             self._recordings[name] = RecordingSet(
-                folder, {str(k): float(v) for k, v in dict(spec["time_scales"]).items()},
-                float(spec["seconds_per_frame"]), float(spec["extent_quantile"]), what,
+                folder,
+                {str(k): float(v) for k, v in dict(spec["time_scales"]).items()},
+                float(spec["seconds_per_frame"]),
+                float(spec["extent_quantile"]),
+                what,
             )
         return self._recordings[name]
 
@@ -296,11 +319,19 @@ class EpisodeFactory:
         spec = self.cfg.crowd_spec(job.crowd)
         sc = self.scenario(job.map, job.size, job.run)
         return place_recorded_crowd(
-            self.recordings(job.crowd), sc.map, float(spec["people"]), self.crowd_seed(job),
-            keep_clear=np.stack([sc.start_pose[:2], sc.goal_xy]), radius=self.pedestrian_radius,
-            window_s=float(spec["window_s"]), window_step_s=float(spec["window_step_s"]),
-            duration=float(spec["duration"]), max_scale=float(spec["max_scale"]),
-            keep_clear_m=float(spec["keep_clear_m"]), rotate=bool(spec["rotate"]), mirror=bool(spec["mirror"]),
+            self.recordings(job.crowd),
+            sc.map,
+            float(spec["people"]),
+            self.crowd_seed(job),
+            keep_clear=np.stack([sc.start_pose[:2], sc.goal_xy]),
+            radius=self.pedestrian_radius,
+            window_s=float(spec["window_s"]),
+            window_step_s=float(spec["window_step_s"]),
+            duration=float(spec["duration"]),
+            max_scale=float(spec["max_scale"]),
+            keep_clear_m=float(spec["keep_clear_m"]),
+            rotate=bool(spec["rotate"]),
+            mirror=bool(spec["mirror"]),
             attempts=int(spec["attempts"]),
         )
 
@@ -434,7 +465,10 @@ class EpisodeFactory:
         overrides = dict(self.cfg.planner_configs.get(job.planner, {}))
         try:
             planner = make_planner(
-                job.planner, sc.map, robot=self.robot, heuristic=heuristic,
+                job.planner,
+                sc.map,
+                robot=self.robot,
+                heuristic=heuristic,
                 config=oneshot_config(job.planner, overrides),
                 rng=np.random.default_rng(self.planner_seed(job)),
             )

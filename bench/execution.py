@@ -58,8 +58,13 @@ def _run_bundle(factory: EpisodeFactory, bundle: list[Job], snap_key: str | None
     """``("record", rec)`` per run, preceded by ``("snapshots", (key, [SearchSnapshot]))`` for
     the run the search pictures show."""
     for job in bundle:
-        recorder = draw.SnapshotRecorder(factory.scenario(job.map, job.size, job.run).goal_xy,
-                                         factory.cfg.pictures.snapshot_count) if job.key == snap_key else None
+        recorder = (
+            draw.SnapshotRecorder(
+                factory.scenario(job.map, job.size, job.run).goal_xy, factory.cfg.pictures.snapshot_count
+            )
+            if job.key == snap_key
+            else None
+        )
         try:
             if factory.cfg.mode == "oneshot":
                 rec = factory.oneshot_record(job)
@@ -185,7 +190,9 @@ def execute(
             except queue.Empty:
                 if not any(p.is_alive() for p in procs):
                     codes = [p.exitcode for p in procs]
-                    raise RuntimeError(f"worker processes exited (codes {codes}) with {remaining} runs unfinished") from None
+                    raise RuntimeError(
+                        f"worker processes exited (codes {codes}) with {remaining} runs unfinished"
+                    ) from None
                 continue
             if kind == "error":
                 raise RuntimeError(f"a benchmark worker failed:\n{payload}")

@@ -58,7 +58,9 @@ def load_map_file(
             raise ValueError(f"{path}: a ROS map YAML carries its own resolution, origin and thresholds; give none")
         return OccupancyMap.from_ros_yaml(path)
     if resolution is None:
-        raise ValueError(f"{path}: a {'Moving AI' if kind == 'movingai' else 'image'} map needs a resolution (metres per cell)")
+        raise ValueError(
+            f"{path}: a {'Moving AI' if kind == 'movingai' else 'image'} map needs a resolution (metres per cell)"
+        )
     if kind == "movingai":
         if image_args:
             raise ValueError(f"{path}: negate and the thresholds apply to images, not to Moving AI maps")
@@ -87,10 +89,16 @@ def file_scenario(
     goal_xy = _point(goal, (2,), "goal", occupancy_map)
     start_arr = _point(start, (2, 3), "start", occupancy_map)
     heading = (
-        float(start_arr[2]) if start_arr.size == 3
-        else math.atan2(goal_xy[1] - start_arr[1], goal_xy[0] - start_arr[0])
+        float(start_arr[2]) if start_arr.size == 3 else math.atan2(goal_xy[1] - start_arr[1], goal_xy[0] - start_arr[0])
     )
-    return Scenario(str(name), int(occupancy_map.shape[1]), occupancy_map, np.array([start_arr[0], start_arr[1], heading]), goal_xy, ())
+    return Scenario(
+        str(name),
+        int(occupancy_map.shape[1]),
+        occupancy_map,
+        np.array([start_arr[0], start_arr[1], heading]),
+        goal_xy,
+        (),
+    )
 
 
 def _point(value: Sequence[float] | np.ndarray, sizes: tuple[int, ...], what: str, occ: OccupancyMap) -> np.ndarray:

@@ -210,13 +210,16 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[CellKey, CellStats]:
             compute_max_s=max((float(r["compute_max_s"]) for r in ran), default=math.nan),
             cpu_mean_s=_mean_std([float(r["cpu_mean_s"]) for r in ran if "cpu_mean_s" in r])[0],
             cycles_mean=_mean_std([float(r["cycles"]) for r in recs])[0],
-            tree_size_mean=_mean_std([_number(r.get("tree_size_mean")) for r in ran if r.get("tree_size_mean") is not None])[0],
+            tree_size_mean=_mean_std(
+                [_number(r.get("tree_size_mean")) for r in ran if r.get("tree_size_mean") is not None]
+            )[0],
             inference_mean=_mean_std([float(r.get("inference_count", 0)) for r in recs])[0],
             outcomes=dict(sorted(outcomes.items())),
             stopped_contacts=sum(
                 1
                 for r in recs
-                if r["outcome"] == "collision_pedestrian" and r.get("contact_speed_mps") is not None
+                if r["outcome"] == "collision_pedestrian"
+                and r.get("contact_speed_mps") is not None
                 and float(r["contact_speed_mps"]) < STOPPED_SPEED
             ),
             **_safety(recs),
@@ -309,9 +312,7 @@ def ordering_inversions(
                     if not wrong:
                         continue
                     noise = math.sqrt(np.nansum([sa**2, sb**2]))
-                    out.append(
-                        Inversion(group, metric, better, worse, va, vb, clear=bool(gap > noise and gap > 0))
-                    )
+                    out.append(Inversion(group, metric, better, worse, va, vb, clear=bool(gap > noise and gap > 0)))
     return out
 
 
@@ -380,7 +381,9 @@ def paired(runs_a: dict[int, dict[str, Any]], runs_b: dict[int, dict[str, Any]],
         raise ValueError(f"metric must be one of {', '.join(PAIRED_FIELDS)}; got {metric!r}")
     common = sorted(set(runs_a) & set(runs_b))
     if metric == "success":
-        return paired_difference([float(_reached(runs_a[i])) for i in common], [float(_reached(runs_b[i])) for i in common])
+        return paired_difference(
+            [float(_reached(runs_a[i])) for i in common], [float(_reached(runs_b[i])) for i in common]
+        )
     both = [i for i in common if _reached(runs_a[i]) and _reached(runs_b[i])]
     name = PAIRED_FIELDS[metric]
     return paired_difference([float(runs_a[i][name]) for i in both], [float(runs_b[i][name]) for i in both])
@@ -415,11 +418,14 @@ def has_people(records: Sequence[dict[str, Any]]) -> bool:
 def dynamic_groups(records: Iterable[dict[str, Any]]) -> list[GroupKey]:
     """The ``(map, size, crowd)`` groups whose runs met people (:func:`has_people`), first-seen order."""
     groups = _by_group(records)
-    return [g for g, by_planner in groups.items()
-            if has_people([r for runs in by_planner.values() for r in runs.values()])]
+    return [
+        g for g, by_planner in groups.items() if has_people([r for runs in by_planner.values() for r in runs.values()])
+    ]
 
 
-def paired_comparisons(records: Iterable[dict[str, Any]], groups: Iterable[GroupKey] | None = None) -> list[PairedComparison]:
+def paired_comparisons(
+    records: Iterable[dict[str, Any]], groups: Iterable[GroupKey] | None = None
+) -> list[PairedComparison]:
     """Every planner pair ``(a, b)``, ``a`` before ``b`` in the paper's order (NAMR-RRT first), of
     every group (or of ``groups``), compared run by run (:func:`paired`)."""
     by_group = _by_group(records)
@@ -430,7 +436,11 @@ def paired_comparisons(records: Iterable[dict[str, Any]], groups: Iterable[Group
         for i, a in enumerate(planners):
             for b in planners[i + 1 :]:
                 ra, rb = by_group[g][a], by_group[g][b]
-                out.append(PairedComparison(g, a, b, paired(ra, rb, "success"), paired(ra, rb, "time"), paired(ra, rb, "length")))
+                out.append(
+                    PairedComparison(
+                        g, a, b, paired(ra, rb, "success"), paired(ra, rb, "time"), paired(ra, rb, "length")
+                    )
+                )
     return out
 
 

@@ -119,8 +119,13 @@ def _fmt(value: float, digits: int = 0) -> str:
     return "-" if math.isnan(value) else f"{value:.{digits}f}"
 
 
-def render_oneshot_report(records: Sequence[Mapping[str, Any]], title: str, command: str | None = None,
-                          budget: int | None = None, map_labels: Mapping[tuple[str, int], str] | None = None) -> str:
+def render_oneshot_report(
+    records: Sequence[Mapping[str, Any]],
+    title: str,
+    command: str | None = None,
+    budget: int | None = None,
+    map_labels: Mapping[tuple[str, int], str] | None = None,
+) -> str:
     """The Markdown report of a ``mode: oneshot`` sweep: per map and size, each planner's solved
     runs and medians (iterations, planning time, nodes, length over the shortest path), then
     NAMR-RRT paired with each other planner run by run (the median ratio of iterations, and of
@@ -139,8 +144,12 @@ def render_oneshot_report(records: Sequence[Mapping[str, Any]], title: str, comm
         groups[(str(r["map"]), int(r["size"]))][str(r["planner"])][int(r["run"])] = r
     for (map_name, size), by_planner in groups.items():
         name = (map_labels or {}).get((map_name, size), f"{map_name}, {size} px")
-        lines += [f"## {name}", "",
-                  "| planner | solved | iterations | planning time (s) | nodes | len/opt |", "|---|---|---|---|---|---|"]
+        lines += [
+            f"## {name}",
+            "",
+            "| planner | solved | iterations | planning time (s) | nodes | len/opt |",
+            "|---|---|---|---|---|---|",
+        ]
         for planner, runs in by_planner.items():
             ok = [r for r in runs.values() if r["success"]]
             ratio = [r["trajectory_length_m"] / r["shortest_path_m"] for r in ok if r.get("shortest_path_m")]
@@ -153,8 +162,12 @@ def render_oneshot_report(records: Sequence[Mapping[str, Any]], title: str, comm
         ref = by_planner.get(_REFERENCE)
         others = [p for p in by_planner if p != _REFERENCE]
         if ref is not None and others:
-            lines += [f"Paired with {_REFERENCE}, run by run (its value over the other's; < 1: {_REFERENCE} needs less):", "",
-                      "| other planner | runs | median iterations ratio | median time ratio |", "|---|---|---|---|"]
+            lines += [
+                f"Paired with {_REFERENCE}, run by run (its value over the other's; < 1: {_REFERENCE} needs less):",
+                "",
+                "| other planner | runs | median iterations ratio | median time ratio |",
+                "|---|---|---|---|",
+            ]
             for planner in others:
                 both = sorted(set(ref) & set(by_planner[planner]))
                 it = [ref[k]["iterations"] / max(by_planner[planner][k]["iterations"], 1) for k in both]

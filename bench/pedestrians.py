@@ -134,7 +134,9 @@ class SocialForceSpec(RouteSpec):
     pause_range: tuple[float, float] = param((0.0, 5.5), 0.0, 1e4, "pause at each anchor, s")
     speed_mean: float = param(1.5, hi=10.0, above=0.0, doc="mean desired walking speed, m/s")
     speed_sd: float = param(0.26, 0.0, 10.0, "spread of the desired speeds, m/s")
-    speed_range: tuple[float, float] = param((0.85, 2.15), hi=10.0, above=0.0, doc="desired speeds clipped to this, m/s")
+    speed_range: tuple[float, float] = param(
+        (0.85, 2.15), hi=10.0, above=0.0, doc="desired speeds clipped to this, m/s"
+    )
     tau: float = param(0.35, hi=100.0, above=0.0, doc="relaxation time of the driving force, s")
     strength: float = param(4.5, 0.0, 1e4, "A of the interaction between people, m/s^2")
     gamma: float = param(0.35, hi=100.0, above=0.0, doc="gamma of the interaction range")
@@ -158,7 +160,6 @@ class SocialForceSpec(RouteSpec):
     sight_interval: float = param(1.0, hi=1e4, above=0.0, doc="how often people check their waypoint is in sight, s")
     stuck_time: float = param(10.0, hi=1e6, above=0.0, doc="blocked this long, a person is routed again, s")
     stuck_distance: float = param(0.5, 0.0, 100.0, "... when they moved less than this meanwhile, m")
-
 
 
 # ---------------------------------------------------------------------- the map's wall field
@@ -381,8 +382,14 @@ class _Walkers:
 
     # -------------------------------------------------------------- forces
     def _interaction(
-        self, ox: np.ndarray, oy: np.ndarray, ovx: np.ndarray, ovy: np.ndarray, reach: np.ndarray,
-        shrink: np.ndarray | float, apart: np.ndarray,
+        self,
+        ox: np.ndarray,
+        oy: np.ndarray,
+        ovx: np.ndarray,
+        ovy: np.ndarray,
+        reach: np.ndarray,
+        shrink: np.ndarray | float,
+        apart: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Sum over ``j`` of the forces of the others (positions ``ox, oy``, velocities ``ovx, ovy``,
         ``(M,)`` each) on every person ``i``: Moussaïd et al.'s ``f_ij`` and the body repulsion of
@@ -436,9 +443,12 @@ class _Walkers:
         else:
             grow = max(float(robot[2]) - spec.person_radius, 0.0)
             fx, fy = self._interaction(
-                np.append(x[:, 0], robot[0][0]), np.append(x[:, 1], robot[0][1]),
-                np.append(v[:, 0], robot[1][0]), np.append(v[:, 1], robot[1][1]),
-                np.append(self._reach, self._reach[0] + grow), np.append(np.zeros(x.shape[0]), grow),
+                np.append(x[:, 0], robot[0][0]),
+                np.append(x[:, 1], robot[0][1]),
+                np.append(v[:, 0], robot[1][0]),
+                np.append(v[:, 1], robot[1][1]),
+                np.append(self._reach, self._reach[0] + grow),
+                np.append(np.zeros(x.shape[0]), grow),
                 self._apart_robot,
             )
         ax += fx

@@ -65,8 +65,15 @@ def bar_charts(
                 vals = [value(cells[(c, p)]) if (c, p) in cells else math.nan for c in crowds]
                 errs = [err(cells[(c, p)]) if (c, p) in cells else 0.0 for c in crowds]
                 yerr = np.nan_to_num(errs) if any(e > 0 for e in np.nan_to_num(errs)) else None
-                ax.bar(x + (i - (len(planners) - 1) / 2) * width, np.nan_to_num(vals), width,
-                       yerr=yerr, capsize=2, color=_rgb(p), label=PLANNER_LABELS.get(p, p))
+                ax.bar(
+                    x + (i - (len(planners) - 1) / 2) * width,
+                    np.nan_to_num(vals),
+                    width,
+                    yerr=yerr,
+                    capsize=2,
+                    color=_rgb(p),
+                    label=PLANNER_LABELS.get(p, p),
+                )
             ax.set_xticks(x, crowds)
             ax.set_title(title)
             ax.grid(axis="y", alpha=0.3)
@@ -97,7 +104,10 @@ def trajectory_overlays(factory: EpisodeFactory, records: list[dict[str, Any]], 
             recs = {
                 r["planner"]: r
                 for r in records
-                if r["map"] == map_name and r["size"] == size and r["crowd"] == crowd_name and r["run"] == run
+                if r["map"] == map_name
+                and r["size"] == size
+                and r["crowd"] == crowd_name
+                and r["run"] == run
                 and r.get("trajectory")
             }
             if not recs:
@@ -114,10 +124,16 @@ def trajectory_overlays(factory: EpisodeFactory, records: list[dict[str, Any]], 
             trajs = {p: np.asarray(recs[p]["trajectory"])[:, 1:3] for p in order}
             labels = {p: f"{PLANNER_LABELS.get(p, p)}: {recs[p]['outcome']}" for p in order}
             img = draw.trajectory_overlay(
-                sc.map, sc.start_pose[:2], sc.goal_xy, trajs,
-                pedestrians=crowd.positions(0.0), pedestrian_radius=factory.pedestrian_radius,
-                crowd_tracks=tracks, title=f"{factory.map_label(map_name, size)}, crowd {crowd_name}, run {run}",
-                labels=labels, failed=[p for p in order if recs[p]["outcome"] != "reached"],
+                sc.map,
+                sc.start_pose[:2],
+                sc.goal_xy,
+                trajs,
+                pedestrians=crowd.positions(0.0),
+                pedestrian_radius=factory.pedestrian_radius,
+                crowd_tracks=tracks,
+                title=f"{factory.map_label(map_name, size)}, crowd {crowd_name}, run {run}",
+                labels=labels,
+                failed=[p for p in order if recs[p]["outcome"] != "reached"],
                 scale=cfg.pictures.scale,
             )
             files.append(draw.write_image(out_dir / f"trajectories_{map_name}_{size}_{crowd_name}.png", img))

@@ -106,9 +106,7 @@ class TrajectoryCrowd:
 
     def tracks(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The knots ``(times (K_i,), xy (K_i, 2))`` of every pedestrian, in ``ids`` order (copies)."""
-        return [
-            (self._t[s : e + 1].copy(), self._xy[s : e + 1].copy()) for s, e in zip(self._start, self._end)
-        ]
+        return [(self._t[s : e + 1].copy(), self._xy[s : e + 1].copy()) for s, e in zip(self._start, self._end)]
 
     def positions_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Everyone's position at many times.
@@ -241,7 +239,9 @@ def load_eth_ucy(
         raise ValueError(f"offset must be finite (x, y) metres, got {offset}")
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be > 0, got {scale}")
-    if not (isinstance(rotation_deg, (int, float)) and not isinstance(rotation_deg, bool) and math.isfinite(rotation_deg)):
+    if not (
+        isinstance(rotation_deg, (int, float)) and not isinstance(rotation_deg, bool) and math.isfinite(rotation_deg)
+    ):
         raise ValueError(f"rotation_deg must be a finite number of degrees, got {rotation_deg!r}")
     turn = math.radians(rotation_deg)
     place = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]) @ axis_matrix(axes)
@@ -275,9 +275,7 @@ def load_eth_ucy(
             if frame != round(frame) or pid != round(pid):
                 raise ValueError(f"{file}:{lineno}: frame and id must be integers, got {cols[0]}, {cols[1]}")
             if frame < prev_frame:
-                raise ValueError(
-                    f"{file}:{lineno}: frame {int(frame)} after frame {int(prev_frame)} (unsorted frames)"
-                )
+                raise ValueError(f"{file}:{lineno}: frame {int(frame)} after frame {int(prev_frame)} (unsorted frames)")
             if (int(frame), int(pid)) in seen:
                 raise ValueError(f"{file}:{lineno}: id {int(pid)} appears twice in frame {int(frame)}")
             seen.add((int(frame), int(pid)))
@@ -291,9 +289,7 @@ def load_eth_ucy(
         tol = 1e-9  # frame times are products of decimals: do not lose a boundary frame to rounding
         keep = (t >= time_window[0] - tol) & (t <= time_window[1] + tol)
         if not keep.any():
-            raise ValueError(
-                f"{file}: no observation inside time_window {time_window} (data spans 0..{t.max():.2f} s)"
-            )
+            raise ValueError(f"{file}: no observation inside time_window {time_window} (data spans 0..{t.max():.2f} s)")
         data, t = data[keep], np.maximum(t[keep] - time_window[0], 0.0)
     xy = (scale * data[:, 2:4]) @ place.T + off
     if not np.isfinite(xy).all() or np.abs(xy).max() > MAX_COORDINATE_M:
@@ -335,13 +331,24 @@ class RecordedCrowd:
         duration: seconds of replay when looping, > 0.
     """
 
-    def __init__(self, base: TrajectoryCrowd, run_offset_s: float = 0.0, loop: bool = False, duration: float = 730.0) -> None:
-        if not (isinstance(run_offset_s, (int, float)) and not isinstance(run_offset_s, bool)
-                and math.isfinite(run_offset_s) and run_offset_s >= 0):
+    def __init__(
+        self, base: TrajectoryCrowd, run_offset_s: float = 0.0, loop: bool = False, duration: float = 730.0
+    ) -> None:
+        if not (
+            isinstance(run_offset_s, (int, float))
+            and not isinstance(run_offset_s, bool)
+            and math.isfinite(run_offset_s)
+            and run_offset_s >= 0
+        ):
             raise ValueError(f"run_offset_s must be a finite number of seconds >= 0, got {run_offset_s!r}")
         if not isinstance(loop, bool):
             raise ValueError(f"loop must be true or false, got {loop!r}")
-        if not (isinstance(duration, (int, float)) and not isinstance(duration, bool) and math.isfinite(duration) and duration > 0):
+        if not (
+            isinstance(duration, (int, float))
+            and not isinstance(duration, bool)
+            and math.isfinite(duration)
+            and duration > 0
+        ):
             raise ValueError(f"duration must be > 0 seconds, got {duration!r}")
         self.base = base
         self.run_offset_s = float(run_offset_s)
@@ -432,8 +439,8 @@ DATA_DIR_ENV = "NAMR_ETHUCY_DIR"
 DEFAULT_TIME_SCALES = {"biwi_eth": 10.0 / 6.0}
 #: Settings of a recorded crowd (``conf/crowd/recorded1.yaml`` documents each) and their defaults.
 RECORDED_DEFAULTS: dict[str, object] = {
-    "people": None,            # target mean people in view (default: RECORDED_CROWDS[name])
-    "data_dir": None,          # folder of ETH/UCY *.txt files; None = $NAMR_ETHUCY_DIR
+    "people": None,  # target mean people in view (default: RECORDED_CROWDS[name])
+    "data_dir": None,  # folder of ETH/UCY *.txt files; None = $NAMR_ETHUCY_DIR
     "time_scales": dict(DEFAULT_TIME_SCALES),
     "seconds_per_frame": SECONDS_PER_FRAME,
     "window_s": 120.0,
@@ -579,7 +586,9 @@ class PlacedRecording(TrajectoryCrowd):
             The counts before ``thinned`` are over every walker of the window.
     """
 
-    def __init__(self, ids: Sequence[int] | np.ndarray, tracks: Sequence[tuple[np.ndarray, np.ndarray]], info: dict[str, Any]) -> None:
+    def __init__(
+        self, ids: Sequence[int] | np.ndarray, tracks: Sequence[tuple[np.ndarray, np.ndarray]], info: dict[str, Any]
+    ) -> None:
         super().__init__(ids, tracks)
         self.info = info
 
@@ -603,7 +612,9 @@ def _transform(k: int, mirror: bool) -> np.ndarray:
     return np.array([[c, -s], [s, c]], dtype=np.float64) @ flip
 
 
-def _valid_pieces(t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float) -> tuple[list[tuple[np.ndarray, np.ndarray]], int]:
+def _valid_pieces(
+    t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], int]:
     """The stretches of a track whose knots and segments keep ``radius`` from obstacles and the
     map's edge, and the number of stretches left out (maximal runs of invalid knots or segments)."""
     knot_ok = np.asarray(occ.is_free_m(xy, radius), dtype=np.bool_).reshape(-1)
@@ -639,8 +650,17 @@ def _valid_pieces(t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: floa
 
 
 def _place_window(
-    rec: Recording, start: float, window: float, k: int, mirror: bool, u: np.ndarray,
-    occ: OccupancyMap, keep_clear: np.ndarray, keep_clear_m: float, radius: float, max_scale: float,
+    rec: Recording,
+    start: float,
+    window: float,
+    k: int,
+    mirror: bool,
+    u: np.ndarray,
+    occ: OccupancyMap,
+    keep_clear: np.ndarray,
+    keep_clear_m: float,
+    radius: float,
+    max_scale: float,
 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], dict, set[int]]:
     """One window of ``rec`` placed on the map and cut where invalid: ``[(walker, t, xy)]``, info and
     the walkers with a stretch left out."""
@@ -678,10 +698,18 @@ def _place_window(
         pieces.extend((int(pid), pt, pxy) for pt, pxy in kept)
     mean = sum(float(pt[-1] - pt[0]) for _, pt, _ in pieces) / window
     info = {
-        "file": rec.name, "window_start_s": round(float(start), 3), "window_s": round(float(window), 3),
-        "rotation_deg": 90 * (k % 4), "mirror": bool(mirror), "scale": round(scale, 4),
-        "offset": [round(float(v), 3) for v in offset], "walkers": walkers, "walkers_cut": int(cut),
-        "walkers_left_out": int(gone), "stretches_left_out": int(stretches), "dropped_start_goal": int(at_ends),
+        "file": rec.name,
+        "window_start_s": round(float(start), 3),
+        "window_s": round(float(window), 3),
+        "rotation_deg": 90 * (k % 4),
+        "mirror": bool(mirror),
+        "scale": round(scale, 4),
+        "offset": [round(float(v), 3) for v in offset],
+        "walkers": walkers,
+        "walkers_cut": int(cut),
+        "walkers_left_out": int(gone),
+        "stretches_left_out": int(stretches),
+        "dropped_start_goal": int(at_ends),
         "mean_in_view": mean,
     }
     return pieces, info, cut_ids
@@ -746,8 +774,9 @@ def place_recorded_crowd(
         k = int(rng.integers(4)) if rotate else 0
         flip = bool(rng.random() < 0.5) if mirror else False
         u = rng.random(2)
-        placed = _place_window(recordings.recordings[i], start, window, k, flip, u, occ, clear,
-                               keep_clear_m, radius, max_scale)
+        placed = _place_window(
+            recordings.recordings[i], start, window, k, flip, u, occ, clear, keep_clear_m, radius, max_scale
+        )
         if best is None or placed[1]["mean_in_view"] > best[1]["mean_in_view"] or placed[1]["mean_in_view"] >= people:
             best = placed
         if placed[1]["mean_in_view"] >= people:
@@ -788,10 +817,16 @@ def place_recorded_crowd(
             if piece is not None and piece[0][-1] - piece[0][0] > 1e-9:
                 ids.append(j + rep * stride)
                 tracks.append(piece)
-    info.update({
-        "target": float(people), "mean_in_view": round(float(info["mean_in_view"]), 3),
-        "walkers_kept": len({w for w, _, _ in pieces}), "walkers_kept_cut": len({w for w, _, _ in pieces} & cut_ids),
-        "stretches_kept": n, "thinned": int(thinned),
-        "attempts": tries, "short": bool(short),
-    })
+    info.update(
+        {
+            "target": float(people),
+            "mean_in_view": round(float(info["mean_in_view"]), 3),
+            "walkers_kept": len({w for w, _, _ in pieces}),
+            "walkers_kept_cut": len({w for w, _, _ in pieces} & cut_ids),
+            "stretches_kept": n,
+            "thinned": int(thinned),
+            "attempts": tries,
+            "short": bool(short),
+        }
+    )
     return PlacedRecording(ids, tracks, info)

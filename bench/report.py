@@ -131,7 +131,9 @@ def _describe_metric(invs: list[Inversion], n_planners: int) -> str:
     parts = [_describe_inversion(i) for i in strict]
     if ties and len(ties) == n_planners * (n_planners - 1) // 2:
         v = ties[0].better_value
-        parts.append(f"all planners tie at {100 * v:.0f}%" if ties[0].metric == "success" else f"all planners tie at {v:.2f}")
+        parts.append(
+            f"all planners tie at {100 * v:.0f}%" if ties[0].metric == "success" else f"all planners tie at {v:.2f}"
+        )
     elif ties:
         parts.append("ties: " + ", ".join(f"{_label(i.claimed_better)} = {_label(i.claimed_worse)}" for i in ties))
     return "; ".join(parts)
@@ -249,10 +251,15 @@ def _targets_section(stats: dict[CellKey, CellStats], records: Sequence[dict[str
     ]
     few = sorted({c.runs for c in checks if c.runs < RUNS_PER_CELL})
     if few:
-        lines += [f"The targets are stated for {RUNS_PER_CELL} runs per cell; these cells have {', '.join(map(str, few))}.", ""]
+        lines += [
+            f"The targets are stated for {RUNS_PER_CELL} runs per cell; these cells have {', '.join(map(str, few))}.",
+            "",
+        ]
     lines += ["| group | target | wanted | measured | met | short by |", "|---|---|---|---|---|---|"]
     for c in checks:
-        lines.append(f"| {_group_title(c.group)} | {c.target} | {c.wanted} | {c.measured} | {'yes' if c.met else '**no**'} | {c.shortfall} |")
+        lines.append(
+            f"| {_group_title(c.group)} | {c.target} | {c.wanted} | {c.measured} | {'yes' if c.met else '**no**'} | {c.shortfall} |"
+        )
     lines.append("")
     return lines
 
@@ -385,7 +392,9 @@ def render_report(
     return "\n".join(lines)
 
 
-def _agreement_section(inversions: list[Inversion], groups: Mapping[tuple[str, int, str], list[CellStats]]) -> list[str]:
+def _agreement_section(
+    inversions: list[Inversion], groups: Mapping[tuple[str, int, str], list[CellStats]]
+) -> list[str]:
     """The paper's ordering NAMR > NMR > Multi > Bi > Risk against every group."""
     lines = ["## Agreement with the paper's claims", ""]
     if not inversions:

@@ -201,15 +201,23 @@ def route_network(occ: OccupancyMap, spec: RouteSpec, keep_clear: np.ndarray | N
     """
     clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
     digest = hashlib.blake2b(np.packbits(occ.free).tobytes(), digest_size=16).hexdigest()
-    key = (digest, occ.shape, occ.resolution, occ.origin, spec.clearance, spec.spacing, spec.num_anchors,
-           spec.anchor_seed, spec.keep_out, clear.tobytes())
+    key = (
+        digest,
+        occ.shape,
+        occ.resolution,
+        occ.origin,
+        spec.clearance,
+        spec.spacing,
+        spec.num_anchors,
+        spec.anchor_seed,
+        spec.keep_out,
+        clear.tobytes(),
+    )
     with _NETWORKS_LOCK:
         if key in _NETWORKS:
             _NETWORKS.move_to_end(key)
             return _NETWORKS[key]
-    network = RouteNetwork(
-        occ, spec.clearance, spec.spacing, spec.num_anchors, spec.anchor_seed, clear, spec.keep_out
-    )
+    network = RouteNetwork(occ, spec.clearance, spec.spacing, spec.num_anchors, spec.anchor_seed, clear, spec.keep_out)
     with _NETWORKS_LOCK:
         _NETWORKS[key] = network
         while len(_NETWORKS) > _NETWORKS_KEPT:

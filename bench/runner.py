@@ -120,7 +120,9 @@ def load_results(path: Path) -> list[dict[str, Any]]:
         try:
             rec = json.loads(line)
         except json.JSONDecodeError as exc:
-            raise BenchSetupError(f"{path}:{lineno}: not a JSON record ({exc.msg}); delete the line or the file") from None
+            raise BenchSetupError(
+                f"{path}:{lineno}: not a JSON record ({exc.msg}); delete the line or the file"
+            ) from None
         if not isinstance(rec, dict) or "key" not in rec:
             raise BenchSetupError(f"{path}:{lineno}: a record must be a JSON object with a 'key'")
         records.append(rec)
@@ -178,7 +180,7 @@ def _check_settings(out_dir: Path, cfg: BenchConfig, resume: bool, inputs: dict[
         # input hashes are compared where the folder has them (folders written before they existed resume)
         keys = {k for k in set(previous) | set(current) if not k.startswith(INPUT_PREFIX) or k in previous}
         diff = sorted(k for k in keys if previous.get(k) != current.get(k))
-        changed = [k[len(INPUT_PREFIX):] for k in diff if k.startswith(INPUT_PREFIX)]
+        changed = [k[len(INPUT_PREFIX) :] for k in diff if k.startswith(INPUT_PREFIX)]
         if changed:
             raise BenchSetupError(
                 f"{results} holds runs made with other contents of the file(s) named by {', '.join(changed)} "
@@ -286,7 +288,11 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
     fresh: list[dict[str, Any]] = []
     snapshots: dict[str, list[Any]] = {}
     pc = config.pictures
-    snap_key = Job(config.maps[0], config.sizes[0], config.crowds[0], pc.run, pc.snapshot_planner).key if pc.snapshots else None
+    snap_key = (
+        Job(config.maps[0], config.sizes[0], config.crowds[0], pc.run, pc.snapshot_planner).key
+        if pc.snapshots
+        else None
+    )
     workers_note = f"{workers} ({os.cpu_count()} CPU cores)"
     with ExitStack() as stack:
         cluster: RaySession | None = None
@@ -297,8 +303,17 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
                 raise BenchSetupError(f"executor=ray: {exc}") from None
             workers = cluster.worker_count(config.workers)
             workers_note = f"{workers} Ray workers ({cluster.describe()})"
-        bar = stack.enter_context(tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="runs", unit="run",
-                                       disable=not config.progress, file=sys.stderr, dynamic_ncols=True))
+        bar = stack.enter_context(
+            tqdm(
+                total=len(jobs),
+                initial=len(jobs) - len(todo),
+                desc="runs",
+                unit="run",
+                disable=not config.progress,
+                file=sys.stderr,
+                dynamic_ncols=True,
+            )
+        )
         fh = stack.enter_context(results_path.open("a"))
         # closed (workers stopped) before the cluster is, also when this loop fails
         messages = stack.enter_context(closing(execute(factory, todo, workers, bounds, snap_key, cluster)))
@@ -371,8 +386,11 @@ def _code_version() -> str:
 
     try:
         out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
-            capture_output=True, text=True, timeout=10,
+            ["git", "describe", "--always", "--dirty"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
         )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -412,6 +430,7 @@ def _wall_notes(records: list[dict[str, Any]], cfg: BenchConfig, workers: int) -
         )
     if cpu:
         notes.append(
-            "mean CPU seconds per run (planning, plus crowd building): " + ", ".join(f"{p} {mean(v):.1f} s" for p, v in cpu.items())
+            "mean CPU seconds per run (planning, plus crowd building): "
+            + ", ".join(f"{p} {mean(v):.1f} s" for p, v in cpu.items())
         )
     return notes

@@ -85,7 +85,6 @@ _MAPS: dict[str, tuple[Obstacle, ...]] = {"map1": _MAP1, "map2": _MAP2, "map3": 
 SCENARIO_MAPS = tuple(_MAPS)
 
 
-
 def normalise_name(name: str, valid: tuple[str, ...] | list[str], what: str) -> str:
     """``name`` lower-cased without ``-``, ``_`` and spaces; ``ValueError`` naming the valid ones if
     it is none of ``valid`` (``what`` names the kind of name)."""
@@ -154,8 +153,13 @@ class Scenario:
         for ob in self.obstacles:
             if isinstance(ob, Rect):
                 out.append(
-                    {"kind": "rect", "x_min": ob.x0 * side, "x_max": ob.x1 * side,
-                     "y_min": (1.0 - ob.y1) * side, "y_max": (1.0 - ob.y0) * side}
+                    {
+                        "kind": "rect",
+                        "x_min": ob.x0 * side,
+                        "x_max": ob.x1 * side,
+                        "y_min": (1.0 - ob.y1) * side,
+                        "y_max": (1.0 - ob.y0) * side,
+                    }
                 )
             else:
                 out.append({"kind": "circle", "x": ob.cx * side, "y": (1.0 - ob.cy) * side, "r": ob.r * side})
@@ -187,11 +191,7 @@ def make_scenario(name: str, size: int = BASE_SIZE, resolution: float = DEFAULT_
     return Scenario(key, int(size), occ, np.array([start[0], start[1], heading]), goal, obstacles)
 
 
-def make_scenario_map(
-    name: str, size: int = BASE_SIZE, resolution: float = DEFAULT_RESOLUTION
-) -> OccupancyMap:
+def make_scenario_map(name: str, size: int = BASE_SIZE, resolution: float = DEFAULT_RESOLUTION) -> OccupancyMap:
     """Only the occupancy map of :func:`make_scenario`; use ``make_scenario(...)`` (or its
     ``.parts()``) when the start and goal are needed too."""
     return make_scenario(name, size, resolution).map
-
-

@@ -137,7 +137,9 @@ class SimConfig:
     goal_tolerance: float = param(0.25, hi=100.0, above=0.0, doc="radius of the goal region, m")
     pedestrian_radius: float = param(0.3, 0.0, 10.0, "disc radius of a person, m")
     footprint: str = param("rectangle", doc="robot shape of the collision tests", choices=("rectangle", "disc"))
-    substep_m: float | None = param(None, hi=100.0, above=0.0, doc="most travel between collision checks, m (None: automatic)")
+    substep_m: float | None = param(
+        None, hi=100.0, above=0.0, doc="most travel between collision checks, m (None: automatic)"
+    )
     max_substep_s: float = param(0.05, hi=100.0, above=0.0, doc="most time between collision checks, s")
     command_tolerance: float = param(1e-6, 0.0, 1.0, "slack on the speed limits before a command is a planner error")
     record_every: int = param(1, 1, None, "keep every k-th cycle-end pose")
@@ -276,8 +278,6 @@ class EpisodeResult:
         }
 
 
-
-
 def _trajectory_row(t: float, pose: np.ndarray) -> tuple[float, float, float, float]:
     """One row ``(t s, x m, y m, theta rad)`` of an episode's recorded trajectory."""
     return (float(t), float(pose[0]), float(pose[1]), float(pose[2]))
@@ -307,7 +307,10 @@ class _Checker:
             return False  # the circumscribed disc is free, so is the rectangle
         c, s = math.cos(pose[2]), math.sin(pose[2])
         pts = np.column_stack(
-            [xy[0] + c * self.samples[:, 0] - s * self.samples[:, 1], xy[1] + s * self.samples[:, 0] + c * self.samples[:, 1]]
+            [
+                xy[0] + c * self.samples[:, 0] - s * self.samples[:, 1],
+                xy[1] + s * self.samples[:, 0] + c * self.samples[:, 1],
+            ]
         )
         return not bool(self.map.is_free_m(pts).all())
 
@@ -452,7 +455,9 @@ def run_episode(
         length += abs(command[0]) * cfg.dt
         if (cycle + 1) % cfg.record_every == 0:
             episode.traj.append(_trajectory_row(t + cfg.dt, pose))
-    return episode.finish(Outcome.TIMEOUT, f"goal not reached within {cfg.max_time:g} s", n_cycles * cfg.dt, length, pose)
+    return episode.finish(
+        Outcome.TIMEOUT, f"goal not reached within {cfg.max_time:g} s", n_cycles * cfg.dt, length, pose
+    )
 
 
 class _Episode:
@@ -471,12 +476,21 @@ class _Episode:
         on_cycle: Callable[[CycleRecord], None] | None,
         start: np.ndarray,
     ) -> None:
-        self.planner, self.robot, self.crowd, self.goal, self.cfg, self.on_cycle = planner, robot, crowd, goal, cfg, on_cycle
+        self.planner, self.robot, self.crowd, self.goal, self.cfg, self.on_cycle = (
+            planner,
+            robot,
+            crowd,
+            goal,
+            cfg,
+            on_cycle,
+        )
         self.check = _Checker(occupancy_map, robot, crowd, cfg)
         self.people = _Contacts(cfg)
         #: with continue_after_contact: (message, t, length, speed) of the first pedestrian contact
         self.decided: tuple[str, float, float, float] | None = None
-        self.substep_m = cfg.substep_m if cfg.substep_m is not None else 0.5 * min(robot.radius, occupancy_map.resolution)
+        self.substep_m = (
+            cfg.substep_m if cfg.substep_m is not None else 0.5 * min(robot.radius, occupancy_map.resolution)
+        )
         self.compute: list[float] = []
         self.cpu: list[float] = []
         self.trees: list[float] = []
@@ -495,7 +509,13 @@ class _Episode:
         if gap0.size and bool((gap0 < check.ped_radius).any()):
             k0 = int(np.argmin(gap0))
             people.min_gap = 0.0  # in contact; not counted as one: the episode never starts
-            return self.finish(Outcome.INVALID_START, f"start pose collides with {check.describe(peds0, gap0, k0, 0.0)}", 0.0, 0.0, start)
+            return self.finish(
+                Outcome.INVALID_START,
+                f"start pose collides with {check.describe(peds0, gap0, k0, 0.0)}",
+                0.0,
+                0.0,
+                start,
+            )
         people.observe(0.0, peds0, gap0, 0.0, 0.0)
         try:
             status = self.planner.reset(start.copy(), self.goal.copy())
@@ -521,7 +541,9 @@ class _Episode:
         except Exception as exc:
             self.compute.append(time.perf_counter() - tic)
             self.cpu.append(time.process_time() - cpu_tic)
-            return self.finish(Outcome.PLANNER_ERROR, f"step at t={t:.3f} s: {type(exc).__name__}: {exc}", t, length, pose)
+            return self.finish(
+                Outcome.PLANNER_ERROR, f"step at t={t:.3f} s: {type(exc).__name__}: {exc}", t, length, pose
+            )
         elapsed = time.perf_counter() - tic
         self.compute.append(elapsed)
         self.cpu.append(time.process_time() - cpu_tic)
@@ -575,7 +597,13 @@ class _Episode:
         return path[-1].copy()
 
     def finish(
-        self, outcome: Outcome, message: str, t: float, length: float, pose: np.ndarray, contact_speed: float | None = None
+        self,
+        outcome: Outcome,
+        message: str,
+        t: float,
+        length: float,
+        pose: np.ndarray,
+        contact_speed: float | None = None,
     ) -> EpisodeResult:
         """The episode's result, ended at ``t`` with ``outcome`` (the first contact's outcome when
         the episode went on after it)."""

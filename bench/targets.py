@@ -23,7 +23,13 @@ from typing import Any
 from bench.metrics import PLANNER_LABELS, CellKey, CellStats, GroupKey, run_contacts, standing
 
 #: crowd -> NAMR-RRT's least success rate
-SUCCESS_TARGETS: dict[str, float] = {"static": 1.0, "dynamic1": 0.98, "dynamic2": 0.95, "dynamic3": 0.90, "replay2": 0.80}
+SUCCESS_TARGETS: dict[str, float] = {
+    "static": 1.0,
+    "dynamic1": 0.98,
+    "dynamic2": 0.95,
+    "dynamic3": 0.90,
+    "replay2": 0.80,
+}
 #: the crowds whose cells must keep contacts with the robot moving rare, and how rare (share of runs)
 MOVING_CONTACT_CROWDS: tuple[str, ...] = ("dynamic1", "dynamic2", "dynamic3")
 MOVING_CONTACT_MAX = 0.01
@@ -70,10 +76,17 @@ def check_targets(stats: dict[CellKey, CellStats], records: Sequence[dict[str, A
         if namr is not None and crowd in SUCCESS_TARGETS:
             want = SUCCESS_TARGETS[crowd]
             met = namr.success_rate >= want - 1e-12
-            out.append(TargetCheck(
-                group, "success", f">= {_pct(want)}", f"{_pct(namr.success_rate)} ({namr.successes}/{namr.runs})",
-                met, "" if met else f"{100.0 * (want - namr.success_rate):.0f} pp short", namr.runs,
-            ))
+            out.append(
+                TargetCheck(
+                    group,
+                    "success",
+                    f">= {_pct(want)}",
+                    f"{_pct(namr.success_rate)} ({namr.successes}/{namr.runs})",
+                    met,
+                    "" if met else f"{100.0 * (want - namr.success_rate):.0f} pp short",
+                    namr.runs,
+                )
+            )
         cells = [s for s in stats.values() if (s.map, s.size, s.crowd) == group and s.runs]
         if crowd in MOVING_CONTACT_CROWDS and cells:
             out.append(_moving_check(records, group, cells))
@@ -89,10 +102,19 @@ def _moving_check(records: Sequence[dict[str, Any]], group: GroupKey, cells: lis
     share, fewest = shares[worst.planner], min(s.runs for s in cells)
     met = share <= MOVING_CONTACT_MAX + 1e-12
     label = PLANNER_LABELS.get(worst.planner, worst.planner)
-    measured = f"worst {label}: {_pct(share)} of {worst.runs} runs" if share > 0 else f"none in {len(cells)} planner(s) x {fewest} runs"
+    measured = (
+        f"worst {label}: {_pct(share)} of {worst.runs} runs"
+        if share > 0
+        else f"none in {len(cells)} planner(s) x {fewest} runs"
+    )
     return TargetCheck(
-        group, "moving contacts", f"<= {100 * MOVING_CONTACT_MAX:g} % of runs, every planner", measured, met,
-        "" if met else f"{100.0 * (share - MOVING_CONTACT_MAX):.0f} pp over", fewest,
+        group,
+        "moving contacts",
+        f"<= {100 * MOVING_CONTACT_MAX:g} % of runs, every planner",
+        measured,
+        met,
+        "" if met else f"{100.0 * (share - MOVING_CONTACT_MAX):.0f} pp over",
+        fewest,
     )
 
 
@@ -107,17 +129,23 @@ def _standing_check(records: Sequence[dict[str, Any]], group: GroupKey, metric: 
         measured, shortfall = "no success", "no run reached the goal"
     elif st.verdict == "undecided":
         best = PLANNER_LABELS.get(str(st.best), str(st.best))
-        measured, shortfall = f"undecided vs {best}: both reached the goal in {d.n} run(s)", "too few runs both reached the goal"
+        measured, shortfall = (
+            f"undecided vs {best}: both reached the goal in {d.n} run(s)",
+            "too few runs both reached the goal",
+        )
     else:
         best = PLANNER_LABELS.get(str(st.best), str(st.best))
         measured = f"{st.verdict}: {d.mean:+.{digits}f} ± {d.se:.{digits}f}{unit} vs {best} ({d.n} pairs)"
         shortfall = "" if st.verdict == "within" else f"{d.mean - d.se:.{digits}f}{unit} beyond one SE"
-    return TargetCheck(group, metric, "lowest, or within one paired SE", measured, st.verdict in ("lowest", "within"), shortfall, runs)
+    return TargetCheck(
+        group, metric, "lowest, or within one paired SE", measured, st.verdict in ("lowest", "within"), shortfall, runs
+    )
 
 
 def _moving_runs(records: Iterable[dict[str, Any]], key: CellKey) -> int:
     """Runs of cell ``key`` with at least one contact with the robot moving."""
     return sum(
-        1 for r in records
+        1
+        for r in records
         if (str(r["map"]), int(r["size"]), str(r["crowd"]), str(r["planner"])) == key and run_contacts(r)[1] > 0
     )

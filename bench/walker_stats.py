@@ -40,8 +40,17 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 __all__ = [
-    "COMPARED", "HORIZONS_S", "SAMPLE_DT_S", "STANDING_SPEED", "WalkerSamples", "WalkerStats", "covered_area",
-    "crowd_samples", "pooled_stats", "walker_samples", "walker_stats",
+    "COMPARED",
+    "HORIZONS_S",
+    "SAMPLE_DT_S",
+    "STANDING_SPEED",
+    "WalkerSamples",
+    "WalkerStats",
+    "covered_area",
+    "crowd_samples",
+    "pooled_stats",
+    "walker_samples",
+    "walker_stats",
 ]
 
 #: Common sampling period of recorded and simulated crowds, s (the ETH/UCY frame step).
@@ -89,8 +98,16 @@ class WalkerStats:
 
 #: Fields compared against recorded walkers (calibration targets), in table order.
 COMPARED = (
-    "speed_median", "speed_p10", "speed_p90", "standing_fraction", "cv_error_1s", "cv_error_2s",
-    "cv_error_4s", "heading_rate", "nn_distance", "density",
+    "speed_median",
+    "speed_p10",
+    "speed_p90",
+    "standing_fraction",
+    "cv_error_1s",
+    "cv_error_2s",
+    "cv_error_4s",
+    "heading_rate",
+    "nn_distance",
+    "density",
 )
 
 

@@ -30,7 +30,9 @@ CONF_DIR: Path = NAMR_CONF_DIR
 T = TypeVar("T")
 
 
-def run_stage(stage: str, func: Callable[[DictConfig], T], cfg: DictConfig, errors: tuple[type[BaseException], ...]) -> T:
+def run_stage(
+    stage: str, func: Callable[[DictConfig], T], cfg: DictConfig, errors: tuple[type[BaseException], ...]
+) -> T:
     """Return ``func(cfg)``; an exception of one of ``errors`` becomes a one-line exit.
 
     Args:
@@ -63,9 +65,7 @@ def check_config_keys(cfg: DictConfig, config_name: str, conf_dir: Path = CONF_D
     """
     missing = sorted(OmegaConf.missing_keys(cfg))
     if missing:
-        raise ConfigError(
-            f"config field(s) {', '.join(repr(k) for k in missing)} must be set, e.g. {missing[0]}=..."
-        )
+        raise ConfigError(f"config field(s) {', '.join(repr(k) for k in missing)} must be set, e.g. {missing[0]}=...")
     reference = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(conf_dir / f"{config_name}.yaml")))
     given = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=False))
     groups = _group_names(reference.pop("defaults", []))

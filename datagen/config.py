@@ -151,7 +151,12 @@ class DatagenConfig:
         for name, weight in self.families.items():
             if name not in FAMILY_NAMES:
                 raise ConfigError(f"families.{name} is not a map family; known: {', '.join(FAMILY_NAMES)}")
-            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight) or weight < 0:
+            if (
+                isinstance(weight, bool)
+                or not isinstance(weight, (int, float))
+                or not math.isfinite(weight)
+                or weight < 0
+            ):
                 raise ConfigError(f"families.{name} must be a finite number >= 0, got {weight!r}")
         if not any(w > 0 for w in self.families.values()):
             raise ConfigError(f"families needs a family of weight > 0, got {self.families!r}")

@@ -144,7 +144,9 @@ def _grid_walls(
             _open(free, pos, int(ys[b]) - half - 1, width, thick + 2)
 
 
-def _furniture(free: np.ndarray, x0: int, y0: int, x1: int, y1: int, inset: int, count: int, rng: np.random.Generator) -> None:
+def _furniture(
+    free: np.ndarray, x0: int, y0: int, x1: int, y1: int, inset: int, count: int, rng: np.random.Generator
+) -> None:
     """Up to ``count`` boxes inside ``[x0, x1) x [y0, y1)``, kept ``inset`` px from its edges."""
     size = free.shape[0]
     ax, bx, ay, by = x0 + inset, x1 - inset, y0 + inset, y1 - inset
@@ -167,7 +169,9 @@ def rooms(size: int, rng: np.random.Generator) -> np.ndarray:
     for i in range(nx):
         for j in range(ny):
             if rng.random() < 0.6:
-                _furniture(free, int(xs[i]), int(ys[j]), int(xs[i + 1]), int(ys[j + 1]), inset, int(rng.integers(1, 4)), rng)
+                _furniture(
+                    free, int(xs[i]), int(ys[j]), int(xs[i + 1]), int(ys[j + 1]), inset, int(rng.integers(1, 4)), rng
+                )
     return free
 
 

@@ -185,7 +185,10 @@ def _produce(out_dir: Path, config: DatagenConfig, shards: list[int]) -> int:
 
 
 def _write_shard(
-    out_dir: Path, config: DatagenConfig, shard: int, samples: Iterator[dict[str, np.ndarray]],
+    out_dir: Path,
+    config: DatagenConfig,
+    shard: int,
+    samples: Iterator[dict[str, np.ndarray]],
     on_sample: Callable[[], object] | None = None,
 ) -> Path:
     """Write shard ``shard`` into ``out_dir`` from the next samples of ``samples``; returns its path."""

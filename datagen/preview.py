@@ -38,7 +38,9 @@ def render_preview(ds: Dataset, rows: list[int], out: Path, columns: int = 3) ->
         ax.plot(s.path[:, 0], s.path[:, 1], c="#1f5fd1", lw=1.2)
         ax.scatter(*s.start, s=40, c="#1fa31f", edgecolors="k", zorder=3)
         ax.scatter(*s.goal, s=40, c="#d11f1f", edgecolors="k", zorder=3)
-        ax.set_title(f"#{s.index} {s.family} {s.split}  cost {s.cost:.1f} px  {int(near.sum())}/{near.size} near", fontsize=9)
+        ax.set_title(
+            f"#{s.index} {s.family} {s.split}  cost {s.cost:.1f} px  {int(near.sum())}/{near.size} near", fontsize=9
+        )
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

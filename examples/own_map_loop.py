@@ -57,14 +57,18 @@ def drive(pose: np.ndarray, command: tuple[float, float], dt: float) -> np.ndarr
     x, y, th = pose
     if abs(w) < 1e-9:
         return np.array([x + v * dt * math.cos(th), y + v * dt * math.sin(th), th])
-    return np.array([
-        x + v / w * (math.sin(th + w * dt) - math.sin(th)),
-        y - v / w * (math.cos(th + w * dt) - math.cos(th)),
-        th + w * dt,
-    ])
+    return np.array(
+        [
+            x + v / w * (math.sin(th + w * dt) - math.sin(th)),
+            y - v / w * (math.cos(th + w * dt) - math.cos(th)),
+            th + w * dt,
+        ]
+    )
 
 
-def run(map_yaml: Path, start: np.ndarray, goal: np.ndarray, max_time: float = 60.0, planner_name: str = "namr_rrt") -> plugin.Status:
+def run(
+    map_yaml: Path, start: np.ndarray, goal: np.ndarray, max_time: float = 60.0, planner_name: str = "namr_rrt"
+) -> plugin.Status:
     """Drive from ``start`` (x, y, theta) to ``goal`` (x, y) on ``map_yaml``; returns the final status."""
     occ = plugin.OccupancyMap.from_ros_yaml(map_yaml)
     robot = plugin.RobotModel(v_max=0.8, w_max=1.5, a_max=1.0, length=0.5, width=0.4)  # your robot's limits
@@ -81,12 +85,18 @@ def run(map_yaml: Path, start: np.ndarray, goal: np.ndarray, max_time: float = 6
             status = res.status
             if status is plugin.Status.REACHED:
                 break
-            if res.info.holding_for_people and res.info.held_s >= 5.0 and math.isclose(res.info.held_s % 5.0, 0.0, abs_tol=dt / 2):
+            if (
+                res.info.holding_for_people
+                and res.info.held_s >= 5.0
+                and math.isclose(res.info.held_s % 5.0, 0.0, abs_tol=dt / 2)
+            ):
                 print(f"t = {t:5.1f} s: waiting for people for {res.info.held_s:.0f} s")
             pose = drive(pose, res.command, dt)
             t += dt
-        print(f"{status.value} after {t:.1f} s at ({pose[0]:.2f}, {pose[1]:.2f}); "
-              f"{res.info.inference_count} network inferences")
+        print(
+            f"{status.value} after {t:.1f} s at ({pose[0]:.2f}, {pose[1]:.2f}); "
+            f"{res.info.inference_count} network inferences"
+        )
         return status
     finally:
         heuristic.close()
@@ -103,7 +113,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         map_yaml = args.map if args.map is not None else write_office(Path(tmp))
         status = run(map_yaml, np.array(args.start), np.array(args.goal), args.max_time, args.planner)
-    raise SystemExit(0 if status in (plugin.Status.REACHED, plugin.Status.RUNNING, plugin.Status.STOPPED_NO_SAFE_TRAJECTORY) else 1)
+    raise SystemExit(
+        0 if status in (plugin.Status.REACHED, plugin.Status.RUNNING, plugin.Status.STOPPED_NO_SAFE_TRAJECTORY) else 1
+    )
 
 
 if __name__ == "__main__":

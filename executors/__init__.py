@@ -109,8 +109,9 @@ def _check_reachable(address: str | None, timeout_s: float = 10.0) -> None:
     try:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
     except OSError as exc:
-        raise ExecutorError(f"no Ray cluster answers at {address} ({exc}); start one with `ray start --head` "
-                            "or check the address") from None
+        raise ExecutorError(
+            f"no Ray cluster answers at {address} ({exc}); start one with `ray start --head` or check the address"
+        ) from None
 
 
 class RayWorker:
@@ -283,6 +284,9 @@ class RaySession:
             if attempts[uid] >= max_attempts:
                 raise RuntimeError(f"{item!r} lost its Ray worker {attempts[uid]} times; the last time: {err}")
         if lost:
-            log.warning("a Ray worker died (%s); submitting its %d unfinished item(s) again",
-                        str(err).splitlines()[0], len(lost))
+            log.warning(
+                "a Ray worker died (%s); submitting its %d unfinished item(s) again",
+                str(err).splitlines()[0],
+                len(lost),
+            )
             queue.appendleft(lost)

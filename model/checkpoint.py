@@ -42,7 +42,11 @@ def code_version() -> str:
         ).stdout.strip()
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no", "--", "model", "plugin"],
-            cwd=root, capture_output=True, text=True, check=True, timeout=10,
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -67,7 +71,13 @@ def save_atomic(payload: dict[str, Any], path: str | Path) -> Path:
         os.replace(tmp, path)
     except (OSError, RuntimeError) as err:  # torch reports a failed write as a RuntimeError
         tmp.unlink(missing_ok=True)
-        reason = "no space left on device" if is_no_space(err) else str(err).splitlines()[0] if str(err) else type(err).__name__
+        reason = (
+            "no space left on device"
+            if is_no_space(err)
+            else str(err).splitlines()[0]
+            if str(err)
+            else type(err).__name__
+        )
         kept = f"the previous {path.name} is kept" if path.exists() else f"no {path.name} was written"
         raise CheckpointError(f"could not write {path} ({reason}); {kept}") from None
     return path
@@ -90,7 +100,9 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not a {CHECKPOINT_FORMAT!r} file")
     if ckpt.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(f"{path} has checkpoint version {ckpt.get('version')!r}, this code reads {CHECKPOINT_VERSION}")
+        raise CheckpointError(
+            f"{path} has checkpoint version {ckpt.get('version')!r}, this code reads {CHECKPOINT_VERSION}"
+        )
     if ckpt.get("feature_schema_version") != FEATURE_SCHEMA_VERSION:
         raise CheckpointError(
             f"{path} was trained on feature_schema_version {ckpt.get('feature_schema_version')!r}; "

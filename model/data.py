@@ -110,7 +110,9 @@ class CloudSet:
     def __len__(self) -> int:
         return int(self.features.shape[0])
 
-    def batch(self, select: np.ndarray, device: torch.device | str = "cpu") -> tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor]:
+    def batch(
+        self, select: np.ndarray, device: torch.device | str = "cpu"
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor]:
         """Stack the clouds ``select`` (``(b,)`` positions) into tensors.
 
         Returns:
@@ -124,7 +126,9 @@ class CloudSet:
         idx = {}
         for name, value in self.indices.items():
             rows = value[select]
-            idx[name] = torch.tensor(rows, dtype=torch.float32 if rows.dtype.kind == "f" else torch.int64, device=device)
+            idx[name] = torch.tensor(
+                rows, dtype=torch.float32 if rows.dtype.kind == "f" else torch.int64, device=device
+            )
         return feats, idx, labels
 
 
@@ -158,7 +162,8 @@ def prepare_split(
     positions = np.arange(total) if positions is None else np.asarray(positions, dtype=np.int64)
     plain: list[dict[str, Any]] = [dict(level) for level in levels]
     jobs = (
-        (arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], plain, feature_set) for p in positions
+        (arrays["maps"][p], arrays["points"][p], arrays["start"][p], arrays["goal"][p], plain, feature_set)
+        for p in positions
     )
     bar = dict(total=len(positions), desc=desc, disable=not progress, unit="cloud", leave=False)
     if workers > 0 and len(positions) > 1:

@@ -130,7 +130,9 @@ class DeployGraph(nn.Module):
         super().__init__()
         config = model.config
         if config.num_classes != 2:
-            raise ValueError(f"the exported graph is a two-class region classifier, got num_classes={config.num_classes}")
+            raise ValueError(
+                f"the exported graph is a two-class region classifier, got num_classes={config.num_classes}"
+            )
         self.names = config.index_names()
         self.point_dim = config.point_dim
         self.num_levels = len(config.levels)

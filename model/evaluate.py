@@ -50,11 +50,35 @@ from plugin.guidance.pointnet_indices import compute_indices
 from plugin.guidance.region import Predictor, net_infer
 
 #: Rows of the per-split table of report.md (keys of ``metrics.json["splits"][split]``).
-SPLIT_KEYS = ("samples", "accuracy", "precision", "recall", "f1", "iou", "mean_iou", "coverage", "coverage_mean",
-              "connected_single", "connected_iterative", "mean_inferences")
+SPLIT_KEYS = (
+    "samples",
+    "accuracy",
+    "precision",
+    "recall",
+    "f1",
+    "iou",
+    "mean_iou",
+    "coverage",
+    "coverage_mean",
+    "connected_single",
+    "connected_iterative",
+    "mean_inferences",
+)
 #: Columns of the per-family tables of report.md (keys of ``...[split]["families"][family]``).
-FAMILY_KEYS = ("n", "accuracy", "precision", "recall", "f1", "iou", "mean_iou", "coverage", "connected_single",
-               "connected_iterative", "mean_inferences", "connectivity_samples")
+FAMILY_KEYS = (
+    "n",
+    "accuracy",
+    "precision",
+    "recall",
+    "f1",
+    "iou",
+    "mean_iou",
+    "coverage",
+    "connected_single",
+    "connected_iterative",
+    "mean_inferences",
+    "connectivity_samples",
+)
 
 
 def torch_predictor(model: PointNet2Seg, device: torch.device | str = "cpu") -> Predictor:
@@ -136,13 +160,19 @@ def load_net(path: str | Path, device: str = "auto", threads: int | None = None)
     """
     path = Path(path)
     if not path.is_file():
-        raise CheckpointError(f"config field 'checkpoint': {path} does not exist (a .pt from model.train or a .onnx from model.export)")
+        raise CheckpointError(
+            f"config field 'checkpoint': {path} does not exist (a .pt from model.train or a .onnx from model.export)"
+        )
     if path.suffix.lower() == ".onnx":
         model = OnnxRegionModel(path, threads=int(threads) if threads is not None else _cpu_count())
         meta = model.metadata
         epoch = meta.get("checkpoint_epoch")
         return RegionNet(
-            format="onnx", path=path, levels=model.levels, num_points=model.num_points, threshold=model.threshold,
+            format="onnx",
+            path=path,
+            levels=model.levels,
+            num_points=model.num_points,
+            threshold=model.threshold,
             dataset=None,
             trained_on={"map_size": model.map_size, "label_radius": model.label_radius, "num_points": model.num_points},
             info={
@@ -158,15 +188,27 @@ def load_net(path: str | Path, device: str = "auto", threads: int | None = None)
     ckpt = load_checkpoint(path)
     torch_model, config = model_from_checkpoint(ckpt)
     try:
-        dev = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else ("cpu" if device == "auto" else device))
+        dev = torch.device(
+            "cuda" if device == "auto" and torch.cuda.is_available() else ("cpu" if device == "auto" else device)
+        )
     except (RuntimeError, TypeError) as err:
-        raise ValueError(f"config field 'device' = {device!r} is not a torch device (auto, cpu, cuda, cuda:0, ...): {err}") from None
+        raise ValueError(
+            f"config field 'device' = {device!r} is not a torch device (auto, cpu, cuda, cuda:0, ...): {err}"
+        ) from None
     torch_model.to(dev)
     info = checkpoint_json(ckpt, "dataset")
     return RegionNet(
-        format="pytorch", path=path, levels=config.index_levels(), num_points=int(info["num_points"]),
-        threshold=float(ckpt["threshold"]), dataset=str(info["path"]),
-        trained_on={"map_size": info.get("map_size"), "label_radius": info.get("label_radius"), "num_points": int(info["num_points"])},
+        format="pytorch",
+        path=path,
+        levels=config.index_levels(),
+        num_points=int(info["num_points"]),
+        threshold=float(ckpt["threshold"]),
+        dataset=str(info["path"]),
+        trained_on={
+            "map_size": info.get("map_size"),
+            "label_radius": info.get("label_radius"),
+            "num_points": int(info["num_points"]),
+        },
         info={
             "checkpoint_epoch": int(ckpt["epoch"]),
             "train_code_version": ckpt["code_version"],
@@ -205,7 +247,9 @@ def connectivity_positions(families: np.ndarray, per_family: int | None) -> np.n
     return np.sort(np.concatenate(chosen)) if chosen else np.zeros(0, dtype=np.int64)
 
 
-def _point_and_coverage(pred: np.ndarray, truth: np.ndarray, covered: np.ndarray, per_sample: np.ndarray) -> dict[str, Any]:
+def _point_and_coverage(
+    pred: np.ndarray, truth: np.ndarray, covered: np.ndarray, per_sample: np.ndarray
+) -> dict[str, Any]:
     """Point metrics and coverage of a group of samples (rows of the split's arrays)."""
     confusion = np.array([(~pred & ~truth).sum(), (pred & ~truth).sum(), (~pred & truth).sum(), (pred & truth).sum()])
     out: dict[str, Any] = {"points": int(truth.size), **segmentation_metrics(confusion)}
@@ -214,7 +258,9 @@ def _point_and_coverage(pred: np.ndarray, truth: np.ndarray, covered: np.ndarray
     return out
 
 
-def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, threshold: float) -> tuple[dict[str, Any], dict[str, Any]]:
+def evaluate_split(
+    net: RegionNet, ds: Any, split: str, cfg: DictConfig, threshold: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Metrics of one split (with its ``families`` section) and the arrays the picture needs."""
     timings: dict[str, float] = {}
     t_split = time.perf_counter()
@@ -223,12 +269,20 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
         raise DataError(f"dataset has no {split!r} split (0 samples)")
     count = rows.size if cfg.max_samples is None else min(rows.size, int(cfg.max_samples))
     arrays = ds.load_split(split, in_memory=False)
-    small = {name: np.asarray(arrays[name][:count]) for name in ("points", "labels", "start", "goal", "path", "path_len")}
+    small = {
+        name: np.asarray(arrays[name][:count]) for name in ("points", "labels", "start", "goal", "path", "path_len")
+    }
     small["maps"] = arrays["maps"]
     families = np.asarray(ds.family_codes[rows[:count]], dtype=np.int64)
     t0 = time.perf_counter()
-    data = prepare_split(small, net.levels, workers=int(cfg.workers), desc=f"{split} prepare", progress=bool(cfg.progress),
-                         feature_set=net.feature_set)
+    data = prepare_split(
+        small,
+        net.levels,
+        workers=int(cfg.workers),
+        desc=f"{split} prepare",
+        progress=bool(cfg.progress),
+        feature_set=net.feature_set,
+    )
     timings["prepare_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     probs = net.probabilities(data, int(cfg.batch_size))
@@ -257,9 +311,15 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
         start = (int(small["start"][i][0]), int(small["start"][i][1]))
         goal = (int(small["goal"][i][0]), int(small["goal"][i][1]))
         result = net_infer(
-            net.predictor, free, start, goal,
-            num_points=int(small["points"].shape[1]), threshold=threshold, max_iter=int(cfg.max_iter),
-            link_radius_px=float(cfg.link_radius_px), rng=np.random.default_rng([int(cfg.seed), int(rows[i])]),
+            net.predictor,
+            free,
+            start,
+            goal,
+            num_points=int(small["points"].shape[1]),
+            threshold=threshold,
+            max_iter=int(cfg.max_iter),
+            link_radius_px=float(cfg.link_radius_px),
+            rng=np.random.default_rng([int(cfg.seed), int(rows[i])]),
             clearance=clearance_map(free),
             relaxed_threshold=None if cfg.get("relaxed_threshold") is None else float(cfg.relaxed_threshold),
             feature_set=net.feature_set,
@@ -275,14 +335,20 @@ def evaluate_split(net: RegionNet, ds: Any, split: str, cfg: DictConfig, thresho
     weighted = np.zeros(3)
     for code in sorted(set(families.tolist())):
         member = families == code
-        entry: dict[str, Any] = {"n": int(member.sum()),
-                                 **_point_and_coverage(pred[member], truth[member], covered[member], per_sample[member])}
+        entry: dict[str, Any] = {
+            "n": int(member.sum()),
+            **_point_and_coverage(pred[member], truth[member], covered[member], per_sample[member]),
+        }
         sel = member & run
         if sel.any():
             rates = np.array([single[sel].mean(), iterative[sel].mean(), inferences[sel].mean()])
             weighted += rates * member.sum() / count
-            entry.update(connectivity_samples=int(sel.sum()), connected_single=float(rates[0]),
-                         connected_iterative=float(rates[1]), mean_inferences=float(rates[2]))
+            entry.update(
+                connectivity_samples=int(sel.sum()),
+                connected_single=float(rates[0]),
+                connected_iterative=float(rates[1]),
+                mean_inferences=float(rates[2]),
+            )
         by_family[FAMILY_NAMES[code]] = entry
     if chosen.size:
         metrics.update(
@@ -321,8 +387,10 @@ def draw_grid(picture: dict[str, Any], threshold: float, path: Path) -> None:
     fig, axes = plt.subplots(n, 2, figsize=(6.4, 3.2 * n), squeeze=False)
     for i in range(n):
         for j, (title, colour, cmap) in enumerate(
-            ((f"true region ({names[i]})", picture["labels"][i], "coolwarm"),
-             (f"predicted p (region: p >= {threshold:g})", picture["probs"][i], "viridis"))
+            (
+                (f"true region ({names[i]})", picture["labels"][i], "coolwarm"),
+                (f"predicted p (region: p >= {threshold:g})", picture["probs"][i], "viridis"),
+            )
         ):
             ax = axes[i][j]
             ax.imshow(picture["maps"][i], cmap="gray", vmin=0, vmax=1, interpolation="nearest")
@@ -365,7 +433,9 @@ def _check_fields(cfg: DictConfig) -> None:
     check_config_keys(cfg, "evaluate")
     splits = cfg.splits
     if isinstance(splits, str) or not splits:
-        raise ValueError(f"config field 'splits' must name at least one split of {SPLITS}, e.g. splits=[test], got {splits!r}")
+        raise ValueError(
+            f"config field 'splits' must name at least one split of {SPLITS}, e.g. splits=[test], got {splits!r}"
+        )
     for split in splits:
         if split not in SPLITS:
             raise ValueError(f"config field 'splits': split must be one of {SPLITS}, got {split!r}")
@@ -484,13 +554,19 @@ def _report_lines(report: dict[str, Any], cfg: DictConfig, grid_split: str | Non
     results = report["splits"]
     if report["model_format"] == "onnx":
         epoch = report.get("checkpoint_epoch")
-        what = (f"- ONNX model (run by the plugin's onnxruntime `OnnxRegionModel`): `{report['checkpoint']}` "
-                f"(exported from epoch {epoch if epoch is not None else '?'}, trained at `{report.get('train_code_version')}`, "
-                f"exported at `{report.get('export_code_version')}`)")
+        what = (
+            f"- ONNX model (run by the plugin's onnxruntime `OnnxRegionModel`): `{report['checkpoint']}` "
+            f"(exported from epoch {epoch if epoch is not None else '?'}, trained at `{report.get('train_code_version')}`, "
+            f"exported at `{report.get('export_code_version')}`)"
+        )
     else:
-        what = (f"- checkpoint: `{report['checkpoint']}` (epoch {report['checkpoint_epoch']}, "
-                f"trained at `{report['train_code_version']}`)")
-    per_family = "all samples" if cfg.connectivity_samples is None else f"up to {cfg.connectivity_samples} samples (the first)"
+        what = (
+            f"- checkpoint: `{report['checkpoint']}` (epoch {report['checkpoint_epoch']}, "
+            f"trained at `{report['train_code_version']}`)"
+        )
+    per_family = (
+        "all samples" if cfg.connectivity_samples is None else f"up to {cfg.connectivity_samples} samples (the first)"
+    )
     lines = [
         "# Region model evaluation",
         "",
@@ -513,8 +589,13 @@ def _report_lines(report: dict[str, Any], cfg: DictConfig, grid_split: str | Non
     for key in SPLIT_KEYS:
         lines.append(f"| {key} | " + " | ".join(_fmt(results[s].get(key, "-")) for s in results) + " |")
     for split, metrics in results.items():
-        lines += ["", f"### Per map family: {split}", "",
-                  "| family | " + " | ".join(FAMILY_KEYS) + " |", "|---|" + "---|" * len(FAMILY_KEYS)]
+        lines += [
+            "",
+            f"### Per map family: {split}",
+            "",
+            "| family | " + " | ".join(FAMILY_KEYS) + " |",
+            "|---|" + "---|" * len(FAMILY_KEYS),
+        ]
         for name, entry in metrics["families"].items():
             lines.append(f"| {name} | " + " | ".join(_fmt(entry.get(key, "-")) for key in FAMILY_KEYS) + " |")
     if grid_split is not None:

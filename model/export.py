@@ -64,7 +64,9 @@ class ProbGraph(nn.Module):
 MIN_OPSET = 18
 
 
-def parity_samples(dataset: str, config: PointNet2Config, num_points: int, count: int, split: str = "test") -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def parity_samples(
+    dataset: str, config: PointNet2Config, num_points: int, count: int, split: str = "test"
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Features ``(n, N, F)`` and int64/float32 indices of the first ``count`` clouds of ``split``."""
     ds = open_checked(dataset, num_points)
     try:
@@ -81,7 +83,13 @@ def parity_samples(dataset: str, config: PointNet2Config, num_points: int, count
     return feats.numpy(), {name: value.numpy() for name, value in idx.items()}
 
 
-def check_parity(session: ort.InferenceSession, model: PointNet2Seg, features: np.ndarray, indices: dict[str, np.ndarray], threshold: float) -> dict[str, float]:
+def check_parity(
+    session: ort.InferenceSession,
+    model: PointNet2Seg,
+    features: np.ndarray,
+    indices: dict[str, np.ndarray],
+    threshold: float,
+) -> dict[str, float]:
     """Run both engines on the same clouds (in one batch and one cloud alone).
 
     Returns:
@@ -96,7 +104,9 @@ def check_parity(session: ort.InferenceSession, model: PointNet2Seg, features: n
     (onnx_prob,) = session.run(["prob"], feed)
     (single,) = session.run(["prob"], {name: value[:1] for name, value in feed.items()})
     with torch.no_grad():
-        torch_prob = model.region_prob(torch.from_numpy(features), {k: torch.from_numpy(v) for k, v in indices.items()}).numpy()
+        torch_prob = model.region_prob(
+            torch.from_numpy(features), {k: torch.from_numpy(v) for k, v in indices.items()}
+        ).numpy()
     diff = float(np.abs(onnx_prob - torch_prob).max())
     diff = max(diff, float(np.abs(single - torch_prob[:1]).max()))
     clear = np.abs(torch_prob - threshold) > PARITY_ATOL
@@ -122,8 +132,10 @@ def export(cfg: DictConfig) -> dict[str, Any]:
         try:
             lock = FileLock(target.with_name(target.name + ".lock")).acquire()
         except LockHeldError as err:
-            raise ValueError(f"config field 'out' = {str(cfg.out)!r} is being written by another export ({err.holder}); "
-                             "wait for it or choose another out") from None
+            raise ValueError(
+                f"config field 'out' = {str(cfg.out)!r} is being written by another export ({err.holder}); "
+                "wait for it or choose another out"
+            ) from None
         try:
             return export_unlocked(cfg)
         finally:
@@ -148,9 +160,7 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
     if out.is_symlink():  # checkpoints/*.onnx link to plugin/models: write the shipped file, keep the link
         out = out.resolve()
     if out.exists() and Path(cfg.checkpoint).exists() and out.resolve() == Path(cfg.checkpoint).resolve():
-        raise ValueError(
-            f"config field 'out' = {cfg.out!r} is the checkpoint being exported; give another .onnx path"
-        )
+        raise ValueError(f"config field 'out' = {cfg.out!r} is the checkpoint being exported; give another .onnx path")
     if out.is_dir():
         raise ValueError(
             f"config field 'out' = {str(out)!r} is a directory; give the .onnx file to write, e.g. out={out / 'model.onnx'}"
@@ -161,7 +171,9 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
         raise ValueError(f"config field 'parity_samples' must be an integer >= 2 (clouds compared), got {samples!r}")
     opset, newest = cfg.opset, onnx.defs.onnx_opset_version()
     if isinstance(opset, bool) or not isinstance(opset, int) or not MIN_OPSET <= opset <= newest:
-        raise ValueError(f"config field 'opset' must be an integer in [{MIN_OPSET}, {newest}] (this onnx), got {opset!r}")
+        raise ValueError(
+            f"config field 'opset' must be an integer in [{MIN_OPSET}, {newest}] (this onnx), got {opset!r}"
+        )
     for noisy in ("onnx_ir", "onnxscript", "torch.onnx", "torch.export"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     ckpt = load_checkpoint(cfg.checkpoint)
@@ -198,7 +210,9 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
     proto = program.model_proto
     written = next((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), None)
     if written != opset:
-        raise ValueError(f"config field 'opset' = {opset}: the exporter wrote opset {written}; choose an opset it supports")
+        raise ValueError(
+            f"config field 'opset' = {opset}: the exporter wrote opset {written}; choose an opset it supports"
+        )
     best = checkpoint_json(ckpt, "best_metrics") or checkpoint_json(ckpt, "metrics")
     metadata = {
         "feature_schema_version": str(FEATURE_SCHEMA_VERSION),

@@ -87,7 +87,9 @@ class PointNet2Config:
         if self.in_features is None:
             object.__setattr__(self, "in_features", width)
         elif self.in_features != width:
-            raise ValueError(f"model.in_features={self.in_features} does not match the {self.features!r} feature set's {width} columns")
+            raise ValueError(
+                f"model.in_features={self.in_features} does not match the {self.features!r} feature set's {width} columns"
+            )
         try:
             validate_levels(self.index_levels())
         except ValueError as err:
@@ -134,7 +136,9 @@ class PointNet2Config:
                 if missing:
                     raise ValueError(f"model levels[{i}] lacks {sorted(missing)}")
                 levels.append(
-                    LevelConfig(int(lv["npoint"]), float(lv["radius"]), int(lv["nsample"]), tuple(int(w) for w in lv["mlp"]))
+                    LevelConfig(
+                        int(lv["npoint"]), float(lv["radius"]), int(lv["nsample"]), tuple(int(w) for w in lv["mlp"])
+                    )
                 )
             data["levels"] = tuple(levels)
         if "fp_mlps" in data:

@@ -124,7 +124,9 @@ def _check_cfg(cfg: DictConfig) -> None:
     weights = cfg.loss.class_weights
     if weights is not None and weights != "balanced":
         if len(weights) != 2 or any(float(w) <= 0 for w in weights):
-            raise ValueError(f"config field 'loss.class_weights' must be null, 'balanced' or two positive numbers, got {weights}")
+            raise ValueError(
+                f"config field 'loss.class_weights' must be null, 'balanced' or two positive numbers, got {weights}"
+            )
     if not 0.0 < cfg.threshold < 1.0:
         raise ValueError(f"config field 'threshold' must be in (0, 1), got {cfg.threshold}")
     for name in ("max_train_samples", "max_val_samples"):
@@ -209,9 +211,16 @@ def _load_splits(cfg: DictConfig, config: PointNet2Config, env: Env) -> tuple[di
             small = {name: np.asarray(arrays[name]) for name in ("points", "labels", "start", "goal")}
             small = {name: value[:count] for name, value in small.items()}
             small["maps"] = arrays["maps"]
-            key = cache_key(dataset={k: info[k] for k in ("path", "num_samples", "seed")}, config=ds.config,
-                            levels=config.index_levels(), split=split, count=int(count), rank=env.rank, world=env.world,
-                            features=config.features)
+            key = cache_key(
+                dataset={k: info[k] for k in ("path", "num_samples", "seed")},
+                config=ds.config,
+                levels=config.index_levels(),
+                split=split,
+                count=int(count),
+                rank=env.rank,
+                world=env.world,
+                features=config.features,
+            )
             cached = Path(cfg.cache_dir) / f"{split}-{key}-rank{env.rank}of{env.world}.npz" if cfg.cache_dir else None
             prepared = _read_cache(cached) if cached is not None else None
             if prepared is not None:
@@ -278,7 +287,12 @@ def evaluate_loss_confusion(
         pred = logp[..., 1].exp() >= threshold
         truth = labels.bool()
         confusion += np.array(
-            [int((~pred & ~truth).sum()), int((pred & ~truth).sum()), int((~pred & truth).sum()), int((pred & truth).sum())]
+            [
+                int((~pred & ~truth).sum()),
+                int((pred & ~truth).sum()),
+                int((~pred & truth).sum()),
+                int((pred & truth).sum()),
+            ]
         )
         points += labels.numel()
     return loss_sum, confusion, points
@@ -449,8 +463,11 @@ def _train(
     opt_cfg = cfg.optimizer
     if opt_cfg.name == "sgd":
         optimizer: torch.optim.Optimizer = torch.optim.SGD(
-            model.parameters(), lr=opt_cfg.lr, momentum=opt_cfg.momentum,
-            weight_decay=opt_cfg.weight_decay, nesterov=bool(opt_cfg.nesterov) and opt_cfg.momentum > 0,
+            model.parameters(),
+            lr=opt_cfg.lr,
+            momentum=opt_cfg.momentum,
+            weight_decay=opt_cfg.weight_decay,
+            nesterov=bool(opt_cfg.nesterov) and opt_cfg.momentum > 0,
         )
     else:
         optimizer = torch.optim.AdamW(model.parameters(), lr=opt_cfg.lr, weight_decay=opt_cfg.weight_decay)
@@ -475,7 +492,9 @@ def _train(
     # per-rank stream for dropout; restored exactly on resume
     torch.manual_seed(int(cfg.seed) * 1000 + env.rank + 1)
     if resume_ckpt is not None:
-        torch.set_rng_state(resume_ckpt["rng_torch"][env.rank] if resume_ckpt["rng_torch"].dim() > 1 else resume_ckpt["rng_torch"])
+        torch.set_rng_state(
+            resume_ckpt["rng_torch"][env.rank] if resume_ckpt["rng_torch"].dim() > 1 else resume_ckpt["rng_torch"]
+        )
         if env.device.type == "cuda" and resume_ckpt.get("rng_cuda") is not None:
             torch.cuda.set_rng_state(resume_ckpt["rng_cuda"])
 
@@ -500,14 +519,23 @@ def _train(
         best_epoch = int(best_metrics.get("epoch", 0)) if best_metrics else 0
         if patience is not None and best_epoch and epoch - 1 - best_epoch >= int(patience):
             if env.main:
-                print(f"stopping after epoch {epoch - 1}: val_iou has not risen for {patience} epochs (best {best_iou:.4f} at epoch {best_epoch})", flush=True)
+                print(
+                    f"stopping after epoch {epoch - 1}: val_iou has not risen for {patience} epochs (best {best_iou:.4f} at epoch {best_epoch})",
+                    flush=True,
+                )
             break
         net.train()
         order = np.random.default_rng([int(cfg.seed), epoch, env.rank]).permutation(len(train_set))
         aug = torch.Generator().manual_seed(int(cfg.seed) * 1_000_003 + epoch * 101 + env.rank)
         loss_sum, seen = torch.zeros((), dtype=torch.float64), 0
         t0 = time.perf_counter()
-        bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch}/{cfg.epochs}", disable=not (cfg.progress and env.main), unit="batch", leave=False)
+        bar = tqdm(
+            range(steps_per_epoch),
+            desc=f"epoch {epoch}/{cfg.epochs}",
+            disable=not (cfg.progress and env.main),
+            unit="batch",
+            leave=False,
+        )
         for step in bar:
             select = order[step * cfg.batch_size : (step + 1) * cfg.batch_size]
             feats, idx, labels = train_set.batch(select, env.device)
@@ -525,8 +553,13 @@ def _train(
             seen += len(select)
             bar.set_postfix(loss=f"{loss.item():.4f}", clouds_s=f"{seen * env.world / (time.perf_counter() - t0):.1f}")
         train_time = time.perf_counter() - t0
-        val_loss, confusion, val_points = evaluate_loss_confusion(net, val_set, cfg.batch_size, cfg.threshold, env.device, weights)
-        totals = torch.tensor([float(loss_sum), float(steps_per_epoch), val_loss, float(val_points), *confusion.tolist()], dtype=torch.float64)
+        val_loss, confusion, val_points = evaluate_loss_confusion(
+            net, val_set, cfg.batch_size, cfg.threshold, env.device, weights
+        )
+        totals = torch.tensor(
+            [float(loss_sum), float(steps_per_epoch), val_loss, float(val_points), *confusion.tolist()],
+            dtype=torch.float64,
+        )
         if env.world > 1:
             dist.all_reduce(totals)
         metrics = segmentation_metrics(totals[4:].numpy())

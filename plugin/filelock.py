@@ -143,6 +143,7 @@ def writable_dir(path: str | os.PathLike[str], field: str, keep: bool = True) ->
                 p.rmdir()
     except OSError as err:
         reason = err.strerror or str(err)
-        raise OutputLocationError(f"config field {field!r} = {str(folder)!r}: {reason} ({type(err).__name__})") from None
+        raise OutputLocationError(
+            f"config field {field!r} = {str(folder)!r}: {reason} ({type(err).__name__})"
+        ) from None
     return folder
-

@@ -132,8 +132,10 @@ def _check_pair(name: str, f: dataclasses.Field[Any], value: Any) -> None:
     ``low <= high``, both within the range."""
     integer = isinstance(f.default, tuple) and all(isinstance(v, int) and not isinstance(v, bool) for v in f.default)
     kinds = int if integer else (int, float)
-    ok = isinstance(value, tuple) and len(value) == 2 and all(
-        isinstance(v, kinds) and not isinstance(v, bool) and math.isfinite(v) for v in value
+    ok = (
+        isinstance(value, tuple)
+        and len(value) == 2
+        and all(isinstance(v, kinds) and not isinstance(v, bool) and math.isfinite(v) for v in value)
     )
     if not ok or value[0] > value[1]:
         what = "integers" if integer else "finite numbers"
@@ -179,6 +181,11 @@ def config_from_mapping(cls: type[C], values: Mapping[str, Any], where: str | No
     kwargs = dict(values)
     for f in dataclasses.fields(cls):
         # YAML writes 0.5 as float but 1 as int: accept ints for float fields
-        if f.name in kwargs and isinstance(f.default, float) and isinstance(kwargs[f.name], int) and not isinstance(kwargs[f.name], bool):
+        if (
+            f.name in kwargs
+            and isinstance(f.default, float)
+            and isinstance(kwargs[f.name], int)
+            and not isinstance(kwargs[f.name], bool)
+        ):
             kwargs[f.name] = float(kwargs[f.name])
     return cls(**kwargs)

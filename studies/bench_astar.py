@@ -59,8 +59,11 @@ def maze_map(rng: np.random.Generator, corridor: int = 4) -> np.ndarray:
     free[:corridor, :corridor] = True
     while stack:
         cx, cy = stack[-1]
-        options = [(cx + dx, cy + dy) for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))
-                   if 0 <= cx + dx < n and 0 <= cy + dy < n and not seen[cy + dy, cx + dx]]
+        options = [
+            (cx + dx, cy + dy)
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))
+            if 0 <= cx + dx < n and 0 <= cy + dy < n and not seen[cy + dy, cx + dx]
+        ]
         if not options:
             stack.pop()
             continue
@@ -112,7 +115,9 @@ def largest_region_cells(free: np.ndarray) -> np.ndarray:
     return np.stack([xs, ys], axis=1)
 
 
-def made_problems(queries: int, seed: int) -> list[tuple[str, np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]]]:
+def made_problems(
+    queries: int, seed: int
+) -> list[tuple[str, np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]]]:
     """The three generated maps (through the Moving AI text format) and their queries."""
     rng = np.random.default_rng(seed)
     out = []
@@ -127,7 +132,9 @@ def made_problems(queries: int, seed: int) -> list[tuple[str, np.ndarray, list[t
     return out
 
 
-def file_problems(folder: Path, queries: int) -> list[tuple[str, np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]]]:
+def file_problems(
+    folder: Path, queries: int
+) -> list[tuple[str, np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]]]:
     """Every ``X.map`` of ``folder`` with an ``X.map.scen``: its first ``queries`` problems."""
     out = []
     for map_file in sorted(folder.glob("*.map")):
@@ -206,8 +213,10 @@ def main() -> None:
         for j, (_, free, _) in enumerate(problems):
             ref[j] = min(ref[j], min(reference_op(free) for _ in range(3)))
     ref_ms = 1e3 * statistics.median(ref)
-    print(f"{len(queries)} queries on {len(problems)} maps of {problems[0][1].shape[1]} px "
-          f"({', '.join(p[0] for p in problems)}), {args.rounds} rounds")
+    print(
+        f"{len(queries)} queries on {len(problems)} maps of {problems[0][1].shape[1]} px "
+        f"({', '.join(p[0] for p in problems)}), {args.rounds} rounds"
+    )
     print(f"reference: OpenCV exact distance transform of one map, median {ref_ms:.3f} ms\n")
     print("| A* | median ms per query | mean ms | max ms | median / reference |")
     print("|---|---|---|---|---|")
@@ -217,7 +226,8 @@ def main() -> None:
     if args.versus:
         ratio = np.median(best["this"]) / np.median(best["versus"])
         same = sum(
-            (a is None and b is None) or (a is not None and b is not None and np.array_equal(a[0], b[0]) and a[1] == b[1])
+            (a is None and b is None)
+            or (a is not None and b is not None and np.array_equal(a[0], b[0]) and a[1] == b[1])
             for a, b in zip(results["this"], results["versus"])
         )
         print(f"\nthis / versus (median): {ratio:.3f}; identical paths and costs: {same} of {len(queries)}")
@@ -237,6 +247,7 @@ def main() -> None:
                     optimal += bool(cost == expected or abs(cost - expected) <= 1e-9)
             offset += len(pairs)
         print(f"optimal (Dijkstra): {optimal} of {len(queries)}")
+
 
 if __name__ == "__main__":
     main()

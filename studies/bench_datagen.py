@@ -109,7 +109,11 @@ def run_process(root: Path, out_dir: Path, overrides: list[str]) -> dict[str, fl
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "datagen", f"out_dir={out_dir}", "progress=false", *overrides],
-        cwd=root, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cwd=root,
+        env=env,
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -132,19 +136,23 @@ def versus(other: Path, repeat: int, overrides: list[str]) -> dict[str, Any]:
                 run = run_process(root, Path(tmp) / name, overrides)
                 run.update(reference_s=ref, load=load())
                 runs[name].append(run)
-                print(f"| {r + 1} | {name} | {run['wall_s']:.1f} | {run['cpu_s']:.1f} | {ref:.2f} | "
-                      f"{run['wall_s'] / ref:.1f} | {run['load']:.1f} |")
+                print(
+                    f"| {r + 1} | {name} | {run['wall_s']:.1f} | {run['cpu_s']:.1f} | {ref:.2f} | "
+                    f"{run['wall_s'] / ref:.1f} | {run['load']:.1f} |"
+                )
             shards = sorted(p.name for p in (Path(tmp) / "versus").glob("shard-*.h5"))
             identical &= bool(shards) and all(
                 filecmp.cmp(Path(tmp) / "this" / n, Path(tmp) / "versus" / n, shallow=False) for n in shards
             )
     med = {name: {k: statistics.median(run[k] for run in runs[name]) for k in ("wall_s", "cpu_s")} for name in roots}
     rel = {name: statistics.median(run["wall_s"] / run["reference_s"] for run in runs[name]) for name in roots}
-    print(f"\nmedian wall: this {med['this']['wall_s']:.1f} s, versus {med['versus']['wall_s']:.1f} s "
-          f"(ratio {med['this']['wall_s'] / med['versus']['wall_s']:.2f}); median CPU: this "
-          f"{med['this']['cpu_s']:.1f} s, versus {med['versus']['cpu_s']:.1f} s "
-          f"(ratio {med['this']['cpu_s'] / med['versus']['cpu_s']:.2f}); wall / reference: this "
-          f"{rel['this']:.1f}, versus {rel['versus']:.1f}; shard files byte-identical: {identical}")
+    print(
+        f"\nmedian wall: this {med['this']['wall_s']:.1f} s, versus {med['versus']['wall_s']:.1f} s "
+        f"(ratio {med['this']['wall_s'] / med['versus']['wall_s']:.2f}); median CPU: this "
+        f"{med['this']['cpu_s']:.1f} s, versus {med['versus']['cpu_s']:.1f} s "
+        f"(ratio {med['this']['cpu_s'] / med['versus']['cpu_s']:.2f}); wall / reference: this "
+        f"{rel['this']:.1f}, versus {rel['versus']:.1f}; shard files byte-identical: {identical}"
+    )
     return {"runs": runs, "median": med, "wall_per_reference": rel, "identical": identical}
 
 

@@ -59,7 +59,18 @@ from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, 
 from plugin.guidance.region import net_infer
 from plugin.world.occupancy import OccupancyMap
 
-STAGES = ("featurise", "indices", "ort", "net/pass", "indices_cpu", "ort_cpu", "net_cpu/pass", "bfs", "total", "total_cpu")
+STAGES = (
+    "featurise",
+    "indices",
+    "ort",
+    "net/pass",
+    "indices_cpu",
+    "ort_cpu",
+    "net_cpu/pass",
+    "bfs",
+    "total",
+    "total_cpu",
+)
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -120,8 +131,15 @@ def time_net_infer(
 
 
 def _run_queries(
-    model: OnnxRegionModel, queries: list[Query], max_iter: int, seed: int, desc: str, label_region: bool,
-    label_radius: float, rows: dict[str, list[float]], indices_cpu: list[float],
+    model: OnnxRegionModel,
+    queries: list[Query],
+    max_iter: int,
+    seed: int,
+    desc: str,
+    label_region: bool,
+    label_radius: float,
+    rows: dict[str, list[float]],
+    indices_cpu: list[float],
 ) -> None:
     for k, (free, start, goal, path) in enumerate(tqdm(queries, desc=desc, leave=False)):
         clearance = clearance_map(free)  # per map, not per query: NeuralHeuristic caches it
@@ -144,9 +162,16 @@ def _run_queries(
         c0 = time.thread_time()
         t0 = time.perf_counter()
         region = net_infer(
-            predict, free, start, goal,
-            num_points=model.num_points, threshold=model.threshold, max_iter=max_iter,
-            link_radius_px=DEFAULT_LINK_RADIUS_PX, rng=np.random.default_rng([seed, k]), clearance=clearance,
+            predict,
+            free,
+            start,
+            goal,
+            num_points=model.num_points,
+            threshold=model.threshold,
+            max_iter=max_iter,
+            link_radius_px=DEFAULT_LINK_RADIUS_PX,
+            rng=np.random.default_rng([seed, k]),
+            clearance=clearance,
             feature_set=model.feature_set,
         )
         total = time.perf_counter() - t0 - labelling[0]
@@ -229,7 +254,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "num_points": model.num_points,
         "threads": args.threads,
         "runs": args.runs,
-        "netinfer_median_ms": {name: {s: 1e3 * float(np.median(rows[s])) for s in STAGES} for name, rows in named.items()},
+        "netinfer_median_ms": {
+            name: {s: 1e3 * float(np.median(rows[s])) for s in STAGES} for name, rows in named.items()
+        },
         "netinfer_p90_total_ms": {name: 1e3 * float(np.percentile(rows["total"], 90)) for name, rows in named.items()},
         "netinfer_mean_iterations": {name: float(rows["iterations"].mean()) for name, rows in named.items()},
         "netinfer_connected_rate": {name: float(rows["connected"].mean()) for name, rows in named.items()},
@@ -241,9 +268,11 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def print_run(result: dict[str, Any]) -> None:
-    print(f"model {result['model']} (N={result['num_points']}, {result['threads']} ORT thread(s)), "
-          f"plugin from {result['plugin']}, {result['runs']} random 300 px maps, "
-          f"load average {result['loadavg'][0]:.1f} -> {result['loadavg'][1]:.1f}")
+    print(
+        f"model {result['model']} (N={result['num_points']}, {result['threads']} ORT thread(s)), "
+        f"plugin from {result['plugin']}, {result['runs']} random 300 px maps, "
+        f"load average {result['loadavg'][0]:.1f} -> {result['loadavg'][1]:.1f}"
+    )
     print("| call | " + " | ".join(STAGES) + " | iterations | connected | region share |")
     print("|---|" + "---|" * (len(STAGES) + 3))
     for name, medians in result["netinfer_median_ms"].items():
@@ -256,7 +285,9 @@ def print_run(result: dict[str, Any]) -> None:
     print("| NeuralHeuristic.infer | median wall ms | median CPU ms | p90 wall ms | mean passes | connected |")
     print("|---|---|---|---|---|---|")
     for name, h in result["heuristic_infer"].items():
-        print(f"| {name} | {h['wall_ms']:.2f} | {h['cpu_ms']:.2f} | {h['p90_wall_ms']:.2f} | {h['mean_passes']:.2f} | {h['connected_rate']:.0%} |")
+        print(
+            f"| {name} | {h['wall_ms']:.2f} | {h['cpu_ms']:.2f} | {h['p90_wall_ms']:.2f} | {h['mean_passes']:.2f} | {h['connected_rate']:.0%} |"
+        )
     print(f"torch imported: {result['torch_loaded']}")
 
 
@@ -298,17 +329,32 @@ def compare(args: argparse.Namespace, argv: list[str]) -> dict[str, Any]:
             for name, (root, model) in trees.items():
                 out = Path(tmp) / f"{name}_{r}.json"
                 env = dict(os.environ, PYTHONPATH=str(root), TQDM_DISABLE="1")
-                cmd = [sys.executable, str(Path(__file__).resolve()), *passthrough, "--model", str(model), "--json", str(out)]
+                cmd = [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    *passthrough,
+                    "--model",
+                    str(model),
+                    "--json",
+                    str(out),
+                ]
                 print(f"round {r + 1}/{args.rounds}: {name} ({root})", flush=True)
                 subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
                 runs[name].append(json.loads(out.read_text()))
     figures = {name: [_figures(run, args.max_iter) for run in items] for name, items in runs.items()}
     loads = [load for items in runs.values() for run in items for load in run["loadavg"]]
-    print(f"{args.rounds} alternated rounds per version, load average {min(loads):.1f}-{max(loads):.1f}; "
-          f"median over rounds of each run's median, ms (range)")
+    print(
+        f"{args.rounds} alternated rounds per version, load average {min(loads):.1f}-{max(loads):.1f}; "
+        f"median over rounds of each run's median, ms (range)"
+    )
     print("| figure | before | after | after / before |")
     print("|---|---|---|---|")
-    summary: dict[str, Any] = {"rounds": args.rounds, "loadavg_range": [min(loads), max(loads)], "figures": {}, "runs": runs}
+    summary: dict[str, Any] = {
+        "rounds": args.rounds,
+        "loadavg_range": [min(loads), max(loads)],
+        "figures": {},
+        "runs": runs,
+    }
     for key in figures["after"][0]:
         before = [f[key] for f in figures["before"]]
         after = [f[key] for f in figures["after"]]
@@ -353,7 +399,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--heuristic-maps", type=int, default=10, help="maps per size for NeuralHeuristic.infer")
     parser.add_argument("--heuristic-queries", type=int, default=10, help="queries per map for NeuralHeuristic.infer")
     parser.add_argument("--compare-tree", type=Path, default=None, help="another checkout to time alternately")
-    parser.add_argument("--compare-model", type=Path, default=None, help="model of --compare-tree (default: its checkpoints/*.onnx)")
+    parser.add_argument(
+        "--compare-model", type=Path, default=None, help="model of --compare-tree (default: its checkpoints/*.onnx)"
+    )
     parser.add_argument("--rounds", type=int, default=3, help="alternated runs per version with --compare-tree")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
     args = parser.parse_args(argv)

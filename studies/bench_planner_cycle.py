@@ -151,8 +151,22 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
     other = Path(args.compare_tree).resolve()
     if not (other / "plugin").is_dir() or not (other / "bench").is_dir():
         raise SystemExit(f"--compare-tree {other} needs plugin/ and bench/ folders")
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--planners", *args.planners, "--map", args.map, "--size", str(args.size),
-           "--crowd", args.crowd, "--cycles", str(args.cycles), "--seed", str(args.seed)]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--planners",
+        *args.planners,
+        "--map",
+        args.map,
+        "--size",
+        str(args.size),
+        "--crowd",
+        args.crowd,
+        "--cycles",
+        str(args.cycles),
+        "--seed",
+        str(args.seed),
+    ]
     runs: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
     loads = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -166,9 +180,13 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
                 if done.returncode:
                     raise SystemExit(f"the {name} run failed:\n{done.stderr[-4000:]}")
                 runs[name].append({m["planner"]: m for m in json.loads(out.read_text())["main"]})
-    print(f"## Before ({other}) and after ({REPO}): {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, {args.rounds} alternated rounds\n")
+    print(
+        f"## Before ({other}) and after ({REPO}): {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, {args.rounds} alternated rounds\n"
+    )
     print(f"load average (1 min) at the starts of the runs: {min(loads):.2f}-{max(loads):.2f}\n")
-    print("| planner | before mean ms | before p95 | after mean ms | after p95 | mean ratio | p95 ratio | CPU mean before / after | CPU p95 before / after | CPU ratio | same trees |")
+    print(
+        "| planner | before mean ms | before p95 | after mean ms | after p95 | mean ratio | p95 ratio | CPU mean before / after | CPU p95 before / after | CPU ratio | same trees |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     table = {}
     for name in args.planners:
@@ -177,11 +195,17 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
         med = {k: {f: float(np.median([x[f] for x in v])) for f in fields} for k, v in s.items()}
         ratio = {f: float(np.median([a[f] / b[f] for a, b in zip(s["after"], s["before"])])) for f in fields}
         ref = runs["before"][0][name]
-        same = all(run[name]["iterations"] == ref["iterations"] and run[name]["tree_size"] == ref["tree_size"] for v in runs.values() for run in v)
+        same = all(
+            run[name]["iterations"] == ref["iterations"] and run[name]["tree_size"] == ref["tree_size"]
+            for v in runs.values()
+            for run in v
+        )
         b, a = med["before"], med["after"]
-        print(f"| {name} | {b['mean_ms']:.1f} | {b['p95_ms']:.1f} | {a['mean_ms']:.1f} | {a['p95_ms']:.1f} | {ratio['mean_ms']:.2f} | "
-              f"{ratio['p95_ms']:.2f} | {b['cpu_ms']:.1f} / {a['cpu_ms']:.1f} | {b['cpu_p95_ms']:.1f} / {a['cpu_p95_ms']:.1f} | {ratio['cpu_ms']:.2f} | "
-              f"{'yes' if same else 'NO'} |")
+        print(
+            f"| {name} | {b['mean_ms']:.1f} | {b['p95_ms']:.1f} | {a['mean_ms']:.1f} | {a['p95_ms']:.1f} | {ratio['mean_ms']:.2f} | "
+            f"{ratio['p95_ms']:.2f} | {b['cpu_ms']:.1f} / {a['cpu_ms']:.1f} | {b['cpu_p95_ms']:.1f} / {a['cpu_p95_ms']:.1f} | {ratio['cpu_ms']:.2f} | "
+            f"{'yes' if same else 'NO'} |"
+        )
         table[name] = {"before": med["before"], "after": med["after"], "ratio": ratio, "same_trees": same}
     return {"args": vars(args), "loads": loads, "compare": table, "runs": runs}
 
@@ -196,13 +220,27 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scaling", nargs="*", default=[], choices=PLANNER_NAMES, help="planners for the scaling tables")
     ap.add_argument("--budgets", nargs="+", type=int, default=[50, 150, 400, 1000])
-    ap.add_argument("--time-budget", type=float, default=None, help="also run every planner with budget=time and this many seconds per cycle")
-    ap.add_argument("--episodes", nargs="*", type=int, default=[], help="also run full episodes (<= 1000 cycles) for these seeds")
+    ap.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        help="also run every planner with budget=time and this many seconds per cycle",
+    )
+    ap.add_argument(
+        "--episodes", nargs="*", type=int, default=[], help="also run full episodes (<= 1000 cycles) for these seeds"
+    )
     ap.add_argument("--json", default=None, help="write every raw result here")
-    ap.add_argument("--compare-tree", default=None, help="another checkout (plugin/, bench/) to time alternately with this one")
+    ap.add_argument(
+        "--compare-tree", default=None, help="another checkout (plugin/, bench/) to time alternately with this one"
+    )
     ap.add_argument("--rounds", type=int, default=3, help="alternated runs per version with --compare-tree")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="planner config values for every run (YAML values: lattice_width=8)")
+    ap.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="planner config values for every run (YAML values: lattice_width=8)",
+    )
     args = ap.parse_args()
     base: dict[str, Any] = {}
     for item in args.set:
@@ -218,8 +256,12 @@ def main() -> None:
     raw: dict[str, Any] = {"args": vars(args), "main": [], "budget": [], "people": [], "time": [], "episodes": []}
 
     print(f"## Compute per cycle: {args.map} {args.size} px, {args.crowd}, {args.cycles} cycles, seed {args.seed}\n")
-    print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core); load average {load_average()}\n")
-    print("| planner | mean ms | CPU ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |")
+    print(
+        f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core); load average {load_average()}\n"
+    )
+    print(
+        "| planner | mean ms | CPU ms | p50 | p95 | max | mean % of dt | first cycle ms | reset ms | tree nodes | iterations | us/iteration |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in tqdm(args.planners, desc="planners", leave=False):
         r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, base or None)
@@ -238,16 +280,22 @@ def main() -> None:
             r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, cfg)
             raw["time"].append(r)
             s = summarise(r)
-            print(f"| {name} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | {s['iters']:.0f} | {s['tree']:.0f} |")
+            print(
+                f"| {name} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['max_ms']:.1f} | {s['iters']:.0f} | {s['tree']:.0f} |"
+            )
     for name in args.scaling:
         print(f"\n## {name}: growth budget (tree size), {args.crowd}\n")
         print("| iterations/cycle | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
         print("|---|---|---|---|---|---|")
         for b in tqdm(args.budgets, desc=f"{name} budgets", leave=False):
-            r = run_cycles(name, args.map, args.size, args.crowd, args.cycles, args.seed, {**base, "iterations_per_cycle": b})
+            r = run_cycles(
+                name, args.map, args.size, args.crowd, args.cycles, args.seed, {**base, "iterations_per_cycle": b}
+            )
             raw["budget"].append({"budget": b, **r})
             s = summarise(r)
-            print(f"| {b} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
+            print(
+                f"| {b} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |"
+            )
         print(f"\n## {name}: number of people (default budget)\n")
         print("| crowd | people | tree nodes | mean ms | CPU ms | p95 ms | us/iteration |")
         print("|---|---|---|---|---|---|---|")
@@ -255,9 +303,13 @@ def main() -> None:
             r = run_cycles(name, args.map, args.size, crowd, args.cycles, args.seed, base or None)
             raw["people"].append({"crowd": crowd, **r})
             s = summarise(r)
-            print(f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |")
+            print(
+                f"| {crowd} | {r['people']} | {s['tree']:.0f} | {s['mean_ms']:.1f} | {s['cpu_ms']:.1f} | {s['p95_ms']:.1f} | {s['us_per_iter']:.0f} |"
+            )
     if args.episodes:
-        print(f"\n## Full episodes: {args.map} {args.size} px, {args.crowd} (contact = centres closer than robot + person radius)\n")
+        print(
+            f"\n## Full episodes: {args.map} {args.size} px, {args.crowd} (contact = centres closer than robot + person radius)\n"
+        )
         print("| planner | seed | status | simulated s | cycles in contact | of which moving | mean CPU ms |")
         print("|---|---|---|---|---|---|---|")
         for name in tqdm(args.planners, desc="episodes", leave=False):
@@ -265,7 +317,9 @@ def main() -> None:
                 r = run_cycles(name, args.map, args.size, args.crowd, 1000, seed, base or None)
                 raw["episodes"].append({"seed": seed, **r})
                 s = summarise(r)
-                print(f"| {name} | {seed} | {r['statuses'][-1]} | {r['sim_time_s']:.1f} | {r['contacts']} | {r['contacts_moving']} | {s['cpu_ms']:.1f} |")
+                print(
+                    f"| {name} | {seed} | {r['statuses'][-1]} | {r['sim_time_s']:.1f} | {r['contacts']} | {r['contacts_moving']} | {s['cpu_ms']:.1f} |"
+                )
     print(f"\nload average at the end: {load_average()}")
     if args.json:
         with open(args.json, "w") as fh:

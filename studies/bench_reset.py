@@ -262,7 +262,9 @@ def _median(runs: list[dict[str, object]]) -> dict[str, object]:
         out[key] = {k: float(np.median([r[key][k] for r in runs])) for k in runs[0][key]}  # type: ignore[index, attr-defined]
     if "parts" in runs[0]:
         parts: dict[str, list[float]] = runs[0]["parts"]  # type: ignore[assignment]
-        out["parts"] = {n: [float(np.median([r["parts"][n][i] for r in runs])) for i in range(len(v))] for n, v in parts.items()}  # type: ignore[index]
+        out["parts"] = {
+            n: [float(np.median([r["parts"][n][i] for r in runs])) for i in range(len(v))] for n, v in parts.items()
+        }  # type: ignore[index]
     out["total_s"] = float(np.median([float(r["total_s"]) for r in runs]))  # type: ignore[arg-type]
     return out
 
@@ -277,14 +279,18 @@ def _print_parts(rows: list[dict[str, object]], traced: bool) -> None:
     print("|---|" + "---|" * len(names))
     for row in rows:
         got: dict[str, list[float]] = row["parts"]  # type: ignore[assignment]
-        cells = [f"{got[n][0]:.3f} / {got[n][1]:.3f}" + (f" / {got[n][2]:.0f}" if len(got[n]) > 2 else "") for n in names]
+        cells = [
+            f"{got[n][0]:.3f} / {got[n][1]:.3f}" + (f" / {got[n][2]:.0f}" if len(got[n]) > 2 else "") for n in names
+        ]
         print(f"| {row['size']} x {row['size']} | " + " | ".join(cells) + " |")
 
 
 def _child(flags: list[str], code: Path) -> dict[str, object]:
     """This script in a fresh process, importing ``plugin`` from the checkout ``code``."""
     env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), *flags], capture_output=True, text=True, cwd=code, env=env)
+    proc = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), *flags], capture_output=True, text=True, cwd=code, env=env
+    )
     if proc.returncode != 0:
         raise SystemExit(f"bench_reset {' '.join(flags)} failed:\n{proc.stderr}")
     return dict(json.loads(proc.stdout.strip().splitlines()[-1]))
@@ -293,7 +299,11 @@ def _child(flags: list[str], code: Path) -> dict[str, object]:
 def _print_row(row: dict[str, object], header: bool) -> None:
     names = STAGES + EXTRA
     if header:
-        print("| size (cells) | obstacles | " + " | ".join(f"{s} s" for s in names) + " | reset / distance field | status | peak RSS after each stage (MB) |")
+        print(
+            "| size (cells) | obstacles | "
+            + " | ".join(f"{s} s" for s in names)
+            + " | reset / distance field | status | peak RSS after each stage (MB) |"
+        )
         print("|---|---|" + "---|" * (len(names) + 3))
     secs: dict[str, float] = row["s"]  # type: ignore[assignment]
     peak: dict[str, float] = row["peak_mb"]  # type: ignore[assignment]

@@ -26,7 +26,9 @@ from plugin.guidance.features import NUM_FEATURES
 from plugin.guidance.pointnet_indices import compute_indices
 
 
-def _clouds(dataset: str | None, count: int, num_points: int, config: PointNet2Config, seed: int) -> tuple[CloudSet, float]:
+def _clouds(
+    dataset: str | None, count: int, num_points: int, config: PointNet2Config, seed: int
+) -> tuple[CloudSet, float]:
     t0 = time.perf_counter()
     if dataset:
         ds = open_checked(dataset)

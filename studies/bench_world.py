@@ -48,6 +48,7 @@ def main() -> None:
         for name in SCENARIO_MAPS:
             t_map = _median(lambda: make_scenario(name, size).map.distance_field_m, args.repeats)
             sc = make_scenario(name, size)
+
             def cold() -> None:
                 clear_route_cache()
                 make_crowd("dynamic3", sc, seed=0)

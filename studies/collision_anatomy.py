@@ -39,8 +39,18 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]
         planner = rec.planner
         ids = planner.crowd.ids if hasattr(planner, "crowd") else np.zeros(0)
         means = getattr(planner, "_means", np.zeros((0, 1, 2)))
-        cycles.append((rec.now, rec.pose.copy(), rec.pedestrians.copy(), rec.result.status.value,
-                       rec.result.info.fallback, np.array(rec.result.command), ids.copy(), means.copy()))
+        cycles.append(
+            (
+                rec.now,
+                rec.pose.copy(),
+                rec.pedestrians.copy(),
+                rec.result.status.value,
+                rec.result.info.fallback,
+                np.array(rec.result.command),
+                ids.copy(),
+                means.copy(),
+            )
+        )
 
     result, _ = factory.run(job, on_cycle=hook)
     out: dict[str, Any] = {"key": job.key, "outcome": result.outcome.value, "message": result.message}
@@ -63,7 +73,9 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]
         vel = (where[pid] - before[pid]) / 0.4
         heading = math.atan2(vel[1], vel[0]) - pose[2]
         heading = (math.degrees(heading) + 180.0) % 360.0 - 180.0
-        out.update(bearing_deg=round(bearing), person_heading_deg=round(heading), person_speed=round(float(np.hypot(*vel)), 2))
+        out.update(
+            bearing_deg=round(bearing), person_heading_deg=round(heading), person_speed=round(float(np.hypot(*vel)), 2)
+        )
         out["approach"] = "ahead" if abs(bearing) < 45 else ("behind" if abs(bearing) > 135 else "side")
         # prediction 1 s before the contact
         k1 = max(0, min(len(cycles) - 1, int(round((t_end - 1.0 - cycles[0][0]) / 0.2))))
@@ -95,7 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     cfg = bench_config_from_mapping(settings.get("config", settings))
     factory = EpisodeFactory(cfg)
     rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines() if line.strip()]
-    rows = [r for r in rows if (r["key"] in args.keys if args.keys else r["outcome"] == "collision_pedestrian")][: args.limit]
+    rows = [r for r in rows if (r["key"] in args.keys if args.keys else r["outcome"] == "collision_pedestrian")][
+        : args.limit
+    ]
     summary: Counter[str] = Counter()
     for row in rows:
         info = anatomy(factory, _job(row), args.seconds)

@@ -61,9 +61,19 @@ REPLAY = ("replay1", "replay2", "replay3")
 #: SocialForceSpec defaults before the calibration (Helbing & Molnár 1995, Moussaïd et al. 2009,
 #: Helbing, Farkas & Vicsek 2000): ``--preset original``.
 ORIGINAL = {
-    "speed_mean": 1.34, "speed_sd": 0.26, "speed_range": (0.8, 1.8), "pause_range": (0.0, 2.0), "tau": 0.5,
-    "strength": 4.5, "body_strength": 25.0, "body_range": 0.08, "wall_strength": 10.0, "wall_range": 0.2,
-    "wall_body_strength": 25.0, "wall_brake": 0.0, "slow_radius": 1.0,
+    "speed_mean": 1.34,
+    "speed_sd": 0.26,
+    "speed_range": (0.8, 1.8),
+    "pause_range": (0.0, 2.0),
+    "tau": 0.5,
+    "strength": 4.5,
+    "body_strength": 25.0,
+    "body_range": 0.08,
+    "wall_strength": 10.0,
+    "wall_range": 0.2,
+    "wall_body_strength": 25.0,
+    "wall_brake": 0.0,
+    "slow_radius": 1.0,
 }
 
 #: the fitted fields and the box the search stays in
@@ -80,10 +90,17 @@ SEARCH = {
 }
 
 LABELS = {
-    "speed_median": "speed median m/s", "speed_p10": "speed p10 m/s", "speed_p90": "speed p90 m/s",
-    "standing_fraction": "standing (< 0.2 m/s)", "cv_error_1s": "CV error 1 s m", "cv_error_2s": "CV error 2 s m",
-    "cv_error_4s": "CV error 4 s m", "heading_rate": "heading change rad/s", "nn_distance": "nearest neighbour m",
-    "density": "people / 100 m²", "people_mean": "people present",
+    "speed_median": "speed median m/s",
+    "speed_p10": "speed p10 m/s",
+    "speed_p90": "speed p90 m/s",
+    "standing_fraction": "standing (< 0.2 m/s)",
+    "cv_error_1s": "CV error 1 s m",
+    "cv_error_2s": "CV error 2 s m",
+    "cv_error_4s": "CV error 4 s m",
+    "heading_rate": "heading change rad/s",
+    "nn_distance": "nearest neighbour m",
+    "density": "people / 100 m²",
+    "people_mean": "people present",
 }
 
 
@@ -116,7 +133,9 @@ def _spec_kwargs(values: Mapping[str, object]) -> dict[str, object]:
     return kw
 
 
-def crowd_stats(kind: str, seeds: Sequence[int], duration: float, values: dict[str, object] | None = None) -> WalkerStats:
+def crowd_stats(
+    kind: str, seeds: Sequence[int], duration: float, values: dict[str, object] | None = None
+) -> WalkerStats:
     """A benchmark crowd's statistics pooled over Map-1/2/3 and ``seeds`` (``duration`` s each)."""
     parts = []
     over = _spec_kwargs(values or {}) if kind.startswith("dynamic") else {}
@@ -160,7 +179,11 @@ def ratio_table(rows: Sequence[tuple[str, WalkerStats]], ref: WalkerStats, match
     """Markdown: every statistic over the tuning pool's (``*``: outside 0.8-1.2); ``speed p10`` as
     a difference (m/s), since the recorded value is about 0; density and nearest neighbour also
     over the density-matched scene's."""
-    head = "| crowd | " + " | ".join(LABELS[c] for c in COMPARED) + " | density / matched scene | nearest neighbour / matched scene |"
+    head = (
+        "| crowd | "
+        + " | ".join(LABELS[c] for c in COMPARED)
+        + " | density / matched scene | nearest neighbour / matched scene |"
+    )
     lines = [head, "|---|" + "---|" * (len(COMPARED) + 2)]
     for label, s in rows:
         cells = []
@@ -184,8 +207,13 @@ def ratio_table(rows: Sequence[tuple[str, WalkerStats]], ref: WalkerStats, match
 #: them far above the recordings' whatever the parameters (``docs/crowds.md``), and with full
 #: weight they would drag the speeds down to shorten the mispredictions
 FIT_WEIGHTS = {
-    "speed_median": 2.0, "speed_p90": 1.0, "standing_fraction": 1.0, "cv_error_1s": 0.5,
-    "cv_error_2s": 0.1, "cv_error_4s": 0.05, "heading_rate": 1.0,
+    "speed_median": 2.0,
+    "speed_p90": 1.0,
+    "standing_fraction": 1.0,
+    "cv_error_1s": 0.5,
+    "cv_error_2s": 0.1,
+    "cv_error_4s": 0.05,
+    "heading_rate": 1.0,
 }
 
 
@@ -205,7 +233,12 @@ def _clip(values: dict[str, float]) -> dict[str, float]:
 
 
 def fit(
-    ref: WalkerStats, start: dict[str, float], seeds: Sequence[int], duration: float, iters: int, rng_seed: int = 0,
+    ref: WalkerStats,
+    start: dict[str, float],
+    seeds: Sequence[int],
+    duration: float,
+    iters: int,
+    rng_seed: int = 0,
     base: Mapping[str, object] | None = None,
 ) -> tuple[dict[str, float], float]:
     """Random search (a third of the iterations, uniform in :data:`SEARCH`) then a shrinking
@@ -216,7 +249,10 @@ def fit(
     def evaluate(values: dict[str, float]) -> float:
         kw = dict(base or {})
         kw.update(_spec_kwargs(values))
-        kw["speed_range"] = (max(0.3, values["speed_mean"] - 2.5 * values["speed_sd"]), values["speed_mean"] + 2.5 * values["speed_sd"])
+        kw["speed_range"] = (
+            max(0.3, values["speed_mean"] - 2.5 * values["speed_sd"]),
+            values["speed_mean"] + 2.5 * values["speed_sd"],
+        )
         return loss([crowd_stats(k, seeds, duration, kw) for k in SOCIAL], ref)
 
     best, best_loss = dict(start), evaluate(start)
@@ -230,7 +266,10 @@ def fit(
         value = evaluate(cand)
         if value < best_loss:
             best, best_loss = cand, value
-            print(f"fit: {it + 1}/{iters} loss {value:.3f} {json.dumps({k: round(v, 3) for k, v in best.items()})}", flush=True)
+            print(
+                f"fit: {it + 1}/{iters} loss {value:.3f} {json.dumps({k: round(v, 3) for k, v in best.items()})}",
+                flush=True,
+            )
     return best, best_loss
 
 
@@ -248,8 +287,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: $NAMR_ETHUCY_DIR)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[2027, 2028, 2029, 2030, 2031])
     parser.add_argument("--duration", type=float, default=300.0, help="seconds of each simulated crowd")
-    parser.add_argument("--preset", choices=["current", "original"], default="current",
-                        help="current: SocialForceSpec's defaults; original: the values before the calibration")
+    parser.add_argument(
+        "--preset",
+        choices=["current", "original"],
+        default="current",
+        help="current: SocialForceSpec's defaults; original: the values before the calibration",
+    )
     parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=JSON", help="SocialForceSpec overrides")
     parser.add_argument("--no-replay", action="store_true", help="leave out replay1/2/3")
     parser.add_argument("--fit", action="store_true")
@@ -271,8 +314,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         start["pause_hi"] = float(values.get("pause_range", defaults.pause_range)[1])  # type: ignore[index]
         best, best_loss = fit(ref, _clip(start), args.fit_seeds, args.fit_duration, args.fit_iters, base=values)
         values = {**values, **_spec_kwargs(best)}
-        values["speed_range"] = (max(0.3, best["speed_mean"] - 2.5 * best["speed_sd"]), best["speed_mean"] + 2.5 * best["speed_sd"])
-        print(f"\nfitted (loss {best_loss:.3f}, seeds {args.fit_seeds}, {args.fit_duration:g} s): {json.dumps(values)}\n")
+        values["speed_range"] = (
+            max(0.3, best["speed_mean"] - 2.5 * best["speed_sd"]),
+            best["speed_mean"] + 2.5 * best["speed_sd"],
+        )
+        print(
+            f"\nfitted (loss {best_loss:.3f}, seeds {args.fit_seeds}, {args.fit_duration:g} s): {json.dumps(values)}\n"
+        )
     print("## Recorded walkers (every 0.4 s; eth time-scaled by 10/6)\n")
     rows = [(f"{k} (tuning)" if k in TUNING else f"{k} (held out)", scene_stats[k]) for k in SCENES]
     rows.insert(len(TUNING), ("eth + zara02 pooled (tuning)", ref))

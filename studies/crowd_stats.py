@@ -83,7 +83,8 @@ def main() -> None:
     times = np.arange(0.0, args.duration, STEP)
     minutes = args.duration / 60.0
     rows: dict[str, dict[str, Any]] = {
-        k: {"close": 0, "hits": 0, "discs": 0, "speed": []} for k in ("replay2", "dynamic2", "dynamic2 + react_to_robot")
+        k: {"close": 0, "hits": 0, "discs": 0, "speed": []}
+        for k in ("replay2", "dynamic2", "dynamic2 + react_to_robot")
     }
     crowds = 0
     for name in SCENARIO_MAPS:
@@ -111,8 +112,10 @@ def main() -> None:
                 row["discs"] += 1
                 row["close"] += onsets(pair_distances(xy), CLOSE, CLOSE_OFF)
                 row["speed"].append(float(np.hypot(*np.diff(xy, axis=1).transpose(2, 0, 1)).mean() / STEP))
-    print(f"{len(SCENARIO_MAPS)} maps x {args.seeds} seeds x {args.duration:g} s, 12 people; "
-          f"{args.points} standing discs per map and seed")
+    print(
+        f"{len(SCENARIO_MAPS)} maps x {args.seeds} seeds x {args.duration:g} s, 12 people; "
+        f"{args.points} standing discs per map and seed"
+    )
     print()
     print("| crowd | close encounters (< 0.6 m) / min | robot disc walked into / min | mean speed (m/s) |")
     print("|---|---|---|---|")

@@ -34,9 +34,13 @@ def main() -> None:
     per: dict[str, list[dict]] = defaultdict(list)
     for r in recs:
         per[r["planner"]].append(r)
-    setup = sum(float(r.get("setup_s", 0.0)) for r in recs) / max(len({(r["map"], r["crowd"], r["run"]) for r in recs}), 1)
+    setup = sum(float(r.get("setup_s", 0.0)) for r in recs) / max(
+        len({(r["map"], r["crowd"], r["run"]) for r in recs}), 1
+    )
     print(f"{len(recs)} measured runs; crowd building {setup:.1f} s per (map, crowd, run)")
-    print(f"{'planner':16s} {'runs':>4s} {'cpu ms/cycle':>12s} {'wall ms/cycle':>13s} {'cycles/run':>10s} {'timeouts':>8s}")
+    print(
+        f"{'planner':16s} {'runs':>4s} {'cpu ms/cycle':>12s} {'wall ms/cycle':>13s} {'cycles/run':>10s} {'timeouts':>8s}"
+    )
     low = high = 0.0
     cells = args.maps * args.crowds * args.runs
     for planner, rs in per.items():

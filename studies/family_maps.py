@@ -53,7 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--maps", type=int, default=8, help="maps per family (k = 0 .. maps - 1)")
     parser.add_argument("--planners", nargs="+", default=["risk_rrt", "namr_rrt"])
     parser.add_argument("--max-time", type=float, default=240.0, help="simulated time limit, s")
-    parser.add_argument("--robot-size", type=float, default=0.45, help="side of the robot's square footprint, m (default 0.45)")
+    parser.add_argument(
+        "--robot-size", type=float, default=0.45, help="side of the robot's square footprint, m (default 0.45)"
+    )
     args = parser.parse_args(argv)
     robot = plugin.RobotModel(length=args.robot_size, width=args.robot_size)
     counts: Counter[tuple[str, str, str]] = Counter()
@@ -68,12 +70,17 @@ def main(argv: list[str] | None = None) -> int:
                     heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(str(MODEL)), occ, deterministic=True)
                 planner = plugin.make_planner(name, occ, robot=robot, heuristic=heuristic, rng=k)
                 t0 = time.perf_counter()
-                res = run_episode(planner, occ, robot, TrajectoryCrowd([], []), start, goal, SimConfig(max_time=args.max_time))
+                res = run_episode(
+                    planner, occ, robot, TrajectoryCrowd([], []), start, goal, SimConfig(max_time=args.max_time)
+                )
                 if heuristic is not None:
                     heuristic.close()
                 outcome = res.outcome.value
                 counts[(family, name, outcome)] += 1
-                print(f"| {family} | {k} | {name} | {outcome} | {res.execution_time:.1f} | {res.trajectory_length:.1f} | {time.perf_counter() - t0:.0f} |", flush=True)
+                print(
+                    f"| {family} | {k} | {name} | {outcome} | {res.execution_time:.1f} | {res.trajectory_length:.1f} | {time.perf_counter() - t0:.0f} |",
+                    flush=True,
+                )
     print("\n| family | planner | outcomes |\n|---|---|---|")
     for family in args.families:
         for name in args.planners:

@@ -190,7 +190,9 @@ def beam_search(
             k = int(np.argmin(at_goal))
             parents.append(np.array([k // n_controls]))
             controls.append(uu[k : k + 1])
-            return BeamPlan(True, _backtrack(parents, controls), float(at_goal[k]), layer + 1, time.perf_counter() - tic)
+            return BeamPlan(
+                True, _backtrack(parents, controls), float(at_goal[k]), layer + 1, time.perf_counter() - tic
+            )
         if not alive.any():
             return BeamPlan(False, _backtrack(parents, controls), math.nan, layer, time.perf_counter() - tic)
         end = propagate(pose0, uu, dt)
@@ -198,10 +200,15 @@ def beam_search(
         nxt = np.column_stack([end[keep], uu[keep]])
         cost = field(nxt[:, :2])
         cost = np.where(np.isfinite(cost), cost, 1e9)
-        key = np.column_stack([
-            np.floor(nxt[:, 0] / 0.1), np.floor(nxt[:, 1] / 0.1), np.floor((nxt[:, 2] + math.pi) / math.radians(15)),
-            np.round(nxt[:, 3] / 0.125), np.round(nxt[:, 4] / 0.5),
-        ]).astype(np.int64)
+        key = np.column_stack(
+            [
+                np.floor(nxt[:, 0] / 0.1),
+                np.floor(nxt[:, 1] / 0.1),
+                np.floor((nxt[:, 2] + math.pi) / math.radians(15)),
+                np.round(nxt[:, 3] / 0.125),
+                np.round(nxt[:, 4] / 0.5),
+            ]
+        ).astype(np.int64)
         order = np.lexsort((cost, *key.T[::-1]))  # by cell, then cost: the first of each cell is its best
         first = np.ones(order.size, dtype=bool)
         first[1:] = (np.diff(key[order], axis=0) != 0).any(axis=1)
@@ -253,8 +260,17 @@ def foresight_plan(
     start = np.asarray(start_pose, dtype=np.float64)
     field = GoalDistance(occupancy_map, robot.radius, np.asarray(goal_xy, float), start[:2], robot.radius)
     plan = beam_search(
-        occupancy_map, robot, field, goal_xy, goal_tolerance, np.array([*start, 0.0, 0.0]), 0.0,
-        int(math.ceil(max_time / dt)), dt, true_people(crowd, pedestrian_radius + settings.margin), settings,
+        occupancy_map,
+        robot,
+        field,
+        goal_xy,
+        goal_tolerance,
+        np.array([*start, 0.0, 0.0]),
+        0.0,
+        int(math.ceil(max_time / dt)),
+        dt,
+        true_people(crowd, pedestrian_radius + settings.margin),
+        settings,
     )
     return replace(plan, controls=plan.controls if plan.found else np.zeros((0, 2)), search_s=time.perf_counter() - tic)
 
@@ -262,7 +278,9 @@ def foresight_plan(
 def _brake(last: np.ndarray, robot: RobotModel, dt: float) -> np.ndarray:
     """``(v, w)`` one cycle of braking from ``last`` toward rest within the acceleration limits."""
     v, w = float(last[0]), float(last[1])
-    return np.array([max(0.0, v - robot.a_max * dt), float(np.clip(0.0, w - robot.alpha_max * dt, w + robot.alpha_max * dt))])
+    return np.array(
+        [max(0.0, v - robot.a_max * dt), float(np.clip(0.0, w - robot.alpha_max * dt, w + robot.alpha_max * dt))]
+    )
 
 
 class PredictingBeamPlanner:
@@ -276,8 +294,16 @@ class PredictingBeamPlanner:
     not one of the plugin's planners."""
 
     def __init__(
-        self, occupancy_map: OccupancyMap, robot: RobotModel, crowd_config: CrowdConfig, dt: float, goal_tolerance: float,
-        horizon: float = 3.0, settings: BeamSettings = RECEDING, sigma_scale: float = 1.0, truth: CrowdSource | None = None,
+        self,
+        occupancy_map: OccupancyMap,
+        robot: RobotModel,
+        crowd_config: CrowdConfig,
+        dt: float,
+        goal_tolerance: float,
+        horizon: float = 3.0,
+        settings: BeamSettings = RECEDING,
+        sigma_scale: float = 1.0,
+        truth: CrowdSource | None = None,
     ) -> None:
         self.map, self.robot, self.dt, self.goal_tolerance = occupancy_map, robot, dt, goal_tolerance
         self.crowd_config, self.settings, self.sigma_scale = crowd_config, settings, sigma_scale
@@ -294,7 +320,9 @@ class PredictingBeamPlanner:
         self._last = np.zeros(2)
         self.tracker.reset()
         self.goal = np.asarray(goal_xy, dtype=np.float64)
-        self.field = GoalDistance(self.map, self.robot.radius, self.goal, np.asarray(start_pose, float)[:2], self.robot.radius)
+        self.field = GoalDistance(
+            self.map, self.robot.radius, self.goal, np.asarray(start_pose, float)[:2], self.robot.radius
+        )
         return Status.RUNNING
 
     def _predicted(self, now: float) -> PeopleAt:
@@ -320,8 +348,17 @@ class PredictingBeamPlanner:
         self.tracker.update(now, pedestrians)
         state = np.array([*np.asarray(robot_pose, float), *self._last])
         plan = beam_search(
-            self.map, self.robot, self.field, self.goal, self.goal_tolerance, state, now, self.layers, self.dt,
-            self.truth or self._predicted(now), self.settings,
+            self.map,
+            self.robot,
+            self.field,
+            self.goal,
+            self.goal_tolerance,
+            state,
+            now,
+            self.layers,
+            self.dt,
+            self.truth or self._predicted(now),
+            self.settings,
         )
         # nothing survives even one cycle: brake
         u = plan.controls[0] if plan.controls.shape[0] else _brake(self._last, self.robot, self.dt)
@@ -366,6 +403,7 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
     sim = factory.sim_config(job.planner)
     extra: dict[str, Any] = {}
     if args.mode == "tree-truth":
+
         def oracle(truth: CrowdSource) -> OracleTracker:
             config = factory.crowd_config
             if args.oracle_radius is not None:  # the planners' contact radius, robot disc + this
@@ -376,15 +414,35 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
         extra = {"planner": args.planner, "found": result.success}
     elif args.mode == "foresight":
         plan = foresight_plan(
-            sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, dt=sim.dt, goal_tolerance=sim.goal_tolerance,
-            max_time=sim.max_time, pedestrian_radius=sim.pedestrian_radius, settings=args.settings,
+            sc.map,
+            factory.robot,
+            crowd,
+            sc.start_pose,
+            sc.goal_xy,
+            dt=sim.dt,
+            goal_tolerance=sim.goal_tolerance,
+            max_time=sim.max_time,
+            pedestrian_radius=sim.pedestrian_radius,
+            settings=args.settings,
         )
         planner: Any = ReplayPlanner(plan, sim.dt, factory.robot)
-        extra = {"found": plan.found, "plan_time_s": plan.reach_time, "layers": plan.layers, "search_s": round(plan.search_s, 2)}
+        extra = {
+            "found": plan.found,
+            "plan_time_s": plan.reach_time,
+            "layers": plan.layers,
+            "search_s": round(plan.search_s, 2),
+        }
     else:
         planner = PredictingBeamPlanner(
-            sc.map, factory.robot, factory.crowd_config, sim.dt, sim.goal_tolerance, horizon=args.horizon,
-            settings=args.settings, sigma_scale=args.sigma_scale, truth=crowd if args.mode == "receding-truth" else None,
+            sc.map,
+            factory.robot,
+            factory.crowd_config,
+            sim.dt,
+            sim.goal_tolerance,
+            horizon=args.horizon,
+            settings=args.settings,
+            sigma_scale=args.sigma_scale,
+            truth=crowd if args.mode == "receding-truth" else None,
         )
     if args.mode != "tree-truth":
         result = run_episode(planner, sc.map, factory.robot, crowd, sc.start_pose, sc.goal_xy, sim)
@@ -392,10 +450,18 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
         extra = {"found": result.success, "compute_p95_ms": round(1e3 * float(np.percentile(planner.compute, 95)), 1)}
     summary = result.summary()
     return {
-        "map": job.map, "size": job.size, "crowd": job.crowd, "run": job.run, "mode": args.mode,
-        "outcome": result.outcome.value, "success": result.success, "execution_time_s": round(result.execution_time, 3),
+        "map": job.map,
+        "size": job.size,
+        "crowd": job.crowd,
+        "run": job.run,
+        "mode": args.mode,
+        "outcome": result.outcome.value,
+        "success": result.success,
+        "execution_time_s": round(result.execution_time, 3),
         "trajectory_length_m": round(result.trajectory_length, 3),
-        "contact_robot_moving": summary.get("contact_robot_moving"), **extra, "message": result.message,
+        "contact_robot_moving": summary.get("contact_robot_moving"),
+        **extra,
+        "message": result.message,
     }
 
 
@@ -405,17 +471,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--crowds", nargs="+", default=["dynamic1", "dynamic2", "dynamic3"])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--first-run", type=int, default=0)
-    parser.add_argument("--mode", choices=("foresight", "predicting", "receding-truth", "tree-truth"), default="foresight")
+    parser.add_argument(
+        "--mode", choices=("foresight", "predicting", "receding-truth", "tree-truth"), default="foresight"
+    )
     parser.add_argument("--planner", default="namr_rrt", help="tree-truth: the plugin planner given the true future")
     parser.add_argument("--sigma", type=float, default=0.1, help="tree-truth: the oracle prediction's sigma, m")
-    parser.add_argument("--oracle-radius", type=float, default=None,
-                        help="tree-truth: the person radius the planner is told, m (default: the simulator's)")
+    parser.add_argument(
+        "--oracle-radius",
+        type=float,
+        default=None,
+        help="tree-truth: the person radius the planner is told, m (default: the simulator's)",
+    )
     parser.add_argument("--beam", type=int, default=None, help="states per cycle (foresight 1500, predicting 200)")
-    parser.add_argument("--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)")
+    parser.add_argument(
+        "--substeps", type=int, default=None, help="contact checks per cycle (foresight 4, predicting 2)"
+    )
     parser.add_argument("--margin", type=float, default=None, help="extra clearance to people, m (0.03)")
-    parser.add_argument("--per-place", type=int, default=None, help="states per 0.3 m square (foresight 40, predicting 10)")
+    parser.add_argument(
+        "--per-place", type=int, default=None, help="states per 0.3 m square (foresight 40, predicting 10)"
+    )
     parser.add_argument("--horizon", type=float, default=3.0, help="predicting: look-ahead, s")
-    parser.add_argument("--sigma-scale", type=float, default=1.0, help="predicting: clearance grows by this x (sigma - sigma0)")
+    parser.add_argument(
+        "--sigma-scale", type=float, default=1.0, help="predicting: clearance grows by this x (sigma - sigma0)"
+    )
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per run here")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/bench.yaml (key=value)")
     args = parser.parse_args(argv)
@@ -427,11 +505,17 @@ def main(argv: list[str] | None = None) -> int:
     container = OmegaConf.to_container(composed, resolve=True)
     assert isinstance(container, dict)
     values = {str(k): v for k, v in container.items()}
-    values.update(planners=[args.planner if args.mode == "tree-truth" else "risk_rrt"], maps=args.maps, crowds=args.crowds)
+    values.update(
+        planners=[args.planner if args.mode == "tree-truth" else "risk_rrt"], maps=args.maps, crowds=args.crowds
+    )
     cfg = bench_config_from_mapping(values)
     factory = EpisodeFactory(cfg)
-    jobs = [Job(m, 300, c, r, values["planners"][0]) for m in args.maps for c in args.crowds
-            for r in range(args.first_run, args.first_run + args.runs)]
+    jobs = [
+        Job(m, 300, c, r, values["planners"][0])
+        for m in args.maps
+        for c in args.crowds
+        for r in range(args.first_run, args.first_run + args.runs)
+    ]
     tally: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0])
     for job in tqdm(jobs, desc="foresight"):
         rec = foresight_run(factory, job, args)

@@ -60,7 +60,10 @@ class _TrueVelocityTracker(CrowdTracker):
         before = {int(r[0]): r[1:] for r in self._people.positions(now - 0.1)}
         rows = {int(r[0]): r[1:] for r in np.asarray(pedestrians).reshape(-1, 3)}
         self._velocity = np.array(
-            [(rows[int(i)] - before[int(i)]) / 0.1 if int(i) in before and int(i) in rows else np.zeros(2) for i in self.ids]
+            [
+                (rows[int(i)] - before[int(i)]) / 0.1 if int(i) in before and int(i) in rows else np.zeros(2)
+                for i in self.ids
+            ]
         ).reshape(-1, 2)
 
 
@@ -120,7 +123,13 @@ KINEMATIC = ("low_lag", "turning", "damped")
 
 
 def errors(
-    map_name: str, crowd: str, seed: int, duration: float, config: CrowdConfig, model: str | None = None, spec: dict[str, object] | None = None,
+    map_name: str,
+    crowd: str,
+    seed: int,
+    duration: float,
+    config: CrowdConfig,
+    model: str | None = None,
+    spec: dict[str, object] | None = None,
 ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
     """Per look-ahead: ``(errors (E,) m, sigmas (E,) m)`` over one crowd's walk (``model``
     :data:`ORACLE`: the true-velocity extrapolation; ``spec``: crowd overrides)."""
@@ -174,16 +183,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--duration", type=float, default=240.0)
-    parser.add_argument("--models", nargs="+", default=["constant_velocity", "map_aware"], help=f"also {ORACLE} (constant velocity from the true velocity) and {', '.join(KINEMATIC)}")
-    parser.add_argument("--window", type=float, default=None, help="the tracker's velocity window, s (default CrowdConfig's)")
-    parser.add_argument("--spec", nargs="*", default=[], metavar="KEY=VALUE", help="crowd overrides, e.g. strength=0 wall_strength=0")
-    parser.add_argument("--sigma", nargs=3, type=float, metavar=("S0", "GROWTH", "ACCEL"), help="sigma model to evaluate (default: CrowdConfig's)")
+    parser.add_argument(
+        "--models",
+        nargs="+",
+        default=["constant_velocity", "map_aware"],
+        help=f"also {ORACLE} (constant velocity from the true velocity) and {', '.join(KINEMATIC)}",
+    )
+    parser.add_argument(
+        "--window", type=float, default=None, help="the tracker's velocity window, s (default CrowdConfig's)"
+    )
+    parser.add_argument(
+        "--spec", nargs="*", default=[], metavar="KEY=VALUE", help="crowd overrides, e.g. strength=0 wall_strength=0"
+    )
+    parser.add_argument(
+        "--sigma",
+        nargs=3,
+        type=float,
+        metavar=("S0", "GROWTH", "ACCEL"),
+        help="sigma model to evaluate (default: CrowdConfig's)",
+    )
     parser.add_argument("--fit", action="store_true", help="print the sigma parameters that calibrate each model")
     parser.add_argument("--json", help="write the table as JSON here")
     args = parser.parse_args(argv)
     spec: dict[str, object] = {k: float(v) for k, v in (item.split("=", 1) for item in args.spec)}
     rows = []
-    print("| crowd | model | look-ahead (s) | errors | median (m) | p90 (m) | RMS per axis (m) | sigma (m) | within 90 % radius |")
+    print(
+        "| crowd | model | look-ahead (s) | errors | median (m) | p90 (m) | RMS per axis (m) | sigma (m) | within 90 % radius |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for crowd in args.crowds:
         for model in args.models:
@@ -205,18 +231,27 @@ def main(argv: list[str] | None = None) -> int:
                 if e.size == 0:
                     continue
                 row = {
-                    "crowd": crowd, "model": model, "horizon_s": h, "n": int(e.size),
-                    "median_m": float(np.median(e)), "p90_m": float(np.quantile(e, 0.9)),
-                    "rms_axis_m": float(np.sqrt(np.mean(e**2) / 2.0)), "sigma_m": float(np.median(s)),
+                    "crowd": crowd,
+                    "model": model,
+                    "horizon_s": h,
+                    "n": int(e.size),
+                    "median_m": float(np.median(e)),
+                    "p90_m": float(np.quantile(e, 0.9)),
+                    "rms_axis_m": float(np.sqrt(np.mean(e**2) / 2.0)),
+                    "sigma_m": float(np.median(s)),
                     "within_r90": float(np.mean(e <= R90 * s)),
                 }
                 p90s[h] = row["p90_m"]
                 rows.append(row)
-                print(f"| {crowd} | {model} | {h:g} | {row['n']} | {row['median_m']:.2f} | {row['p90_m']:.2f} | "
-                      f"{row['rms_axis_m']:.2f} | {row['sigma_m']:.2f} | {100 * row['within_r90']:.0f} % |")
+                print(
+                    f"| {crowd} | {model} | {h:g} | {row['n']} | {row['median_m']:.2f} | {row['p90_m']:.2f} | "
+                    f"{row['rms_axis_m']:.2f} | {row['sigma_m']:.2f} | {100 * row['within_r90']:.0f} % |"
+                )
             if args.fit and p90s:
                 s0, g, q = fit_sigma(p90s)
-                print(f"|   | fit for {model} on {crowd}: sigma0={s0:g} sigma_growth={g:.3f} sigma_accel={q:.3f} | | | | | | | |")
+                print(
+                    f"|   | fit for {model} on {crowd}: sigma0={s0:g} sigma_growth={g:.3f} sigma_accel={q:.3f} | | | | | | | |"
+                )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)

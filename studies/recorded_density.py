@@ -39,13 +39,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     ap.add_argument("--crowds", nargs="+", default=list(RECORDED_CROWDS))
     args = ap.parse_args(argv)
-    cfg = bench_config_from_mapping({"maps": args.maps, "crowds": args.crowds, "runs": args.runs,
-                                     "seed": args.seed, "sizes": [args.size]})
+    cfg = bench_config_from_mapping(
+        {"maps": args.maps, "crowds": args.crowds, "runs": args.runs, "seed": args.seed, "sizes": [args.size]}
+    )
     factory = EpisodeFactory(cfg)
     tic = time.perf_counter()
-    print(f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px; folder {factory.recordings(args.crowds[0]).folder}")
+    print(
+        f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px; folder {factory.recordings(args.crowds[0]).folder}"
+    )
     print()
-    print("| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | dropped at start/goal / run |")
+    print(
+        "| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | dropped at start/goal / run |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for map_name in args.maps:
         for crowd_name in args.crowds:

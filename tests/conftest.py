@@ -22,13 +22,24 @@ def conf_dir() -> Path:
     return CONF_DIR
 
 
-def write_tiny_dataset(out_dir: Path, num_maps: int = 48, map_size: int = 64, num_points: int = 256, seed: int = 0) -> Path:
+def write_tiny_dataset(
+    out_dir: Path, num_maps: int = 48, map_size: int = 64, num_points: int = 256, seed: int = 0
+) -> Path:
     """A small real dataset written by ``datagen.generate``, for model-stage tests."""
     from datagen.generate import generate
 
     generate(
-        {"seed": seed, "num_maps": num_maps, "map_size": map_size, "num_points": num_points,
-         "num_shards": 2, "out_dir": str(out_dir), "compression": "none", "workers": 1, "progress": False}
+        {
+            "seed": seed,
+            "num_maps": num_maps,
+            "map_size": map_size,
+            "num_points": num_points,
+            "num_shards": 2,
+            "out_dir": str(out_dir),
+            "compression": "none",
+            "workers": 1,
+            "progress": False,
+        }
     )
     return out_dir
 

@@ -16,8 +16,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LOCKCHECK = ROOT / "tools" / "lockcheck.py"
 #: One short run of the demo: enough to load the shipped network and every config group.
-DEMO_ARGS = ["experiment=demo", "planners=[namr_rrt]", "runs=1", "max_time=20", "workers=1",
-             "pictures.snapshots=false", "pictures.trajectories=false", "progress=false"]
+DEMO_ARGS = [
+    "experiment=demo",
+    "planners=[namr_rrt]",
+    "runs=1",
+    "max_time=20",
+    "workers=1",
+    "pictures.snapshots=false",
+    "pictures.trajectories=false",
+    "progress=false",
+]
 
 
 def test_lock_is_current_with_pyproject() -> None:
@@ -32,8 +40,9 @@ def test_stale_lock_fails_with_one_line(tmp_path: Path) -> None:
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     assert '"tqdm>=4.64",\n]' in text
     (tmp_path / "pyproject.toml").write_text(text.replace('"tqdm>=4.64",\n]', '"tqdm>=4.64",\n    "rich>=13",\n]', 1))
-    done = subprocess.run([sys.executable, str(tmp_path / "tools" / "lockcheck.py")], capture_output=True, text=True,
-                          check=False)
+    done = subprocess.run(
+        [sys.executable, str(tmp_path / "tools" / "lockcheck.py")], capture_output=True, text=True, check=False
+    )
     assert done.returncode == 1
     assert done.stderr.count("\n") == 1 and "make lock" in done.stderr
 
@@ -49,8 +58,12 @@ def test_lock_pins_every_requirement() -> None:
 
 
 def _build_wheel(out: Path) -> Path:
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(out),
-                    str(ROOT)], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(out), str(ROOT)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     (wheel,) = out.glob("namr_rrt-*.whl")
     return wheel
 
@@ -77,16 +90,33 @@ def test_wheel_carries_configs_networks_commands_and_license(wheel: Path) -> Non
 
 def test_installed_wheel_runs_the_demo_from_an_empty_folder(wheel: Path, tmp_path: Path) -> None:
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
-                   check=True, capture_output=True, text=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     work = tmp_path / "empty"
     work.mkdir()
     env = {**os.environ, "PYTHONPATH": str(site)}
-    where = subprocess.run([sys.executable, "-c", "import bench, namr_conf, plugin; print(bench.__file__)"],
-                           cwd=work, env=env, capture_output=True, text=True, check=True)
+    where = subprocess.run(
+        [sys.executable, "-c", "import bench, namr_conf, plugin; print(bench.__file__)"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert Path(where.stdout.strip()).is_relative_to(site)  # the installed copy, not the clone
-    done = subprocess.run([str(site / "bin" / "namr-bench"), *DEMO_ARGS], cwd=work, env=env, capture_output=True,
-                          text=True, timeout=300, check=False)
+    done = subprocess.run(
+        [str(site / "bin" / "namr-bench"), *DEMO_ARGS],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     (record,) = [json.loads(ln) for ln in (work / "outputs" / "demo" / "results.jsonl").read_text().splitlines()]
     assert record["planner"] == "namr_rrt" and record["heuristic"] == "onnx:shipped:namr_pointnet2.onnx"
@@ -105,7 +135,13 @@ def test_fresh_venv_from_the_lock_runs_the_demo(wheel: Path, tmp_path: Path) -> 
     subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True)
     work = tmp_path / "empty"
     work.mkdir()
-    done = subprocess.run([str(venv / "bin" / "namr-bench"), *DEMO_ARGS], cwd=work, capture_output=True, text=True,
-                          timeout=600, check=False)
+    done = subprocess.run(
+        [str(venv / "bin" / "namr-bench"), *DEMO_ARGS],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert (work / "outputs" / "demo" / "results.jsonl").is_file()

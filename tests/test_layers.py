@@ -70,7 +70,7 @@ def test_no_import_cycle(package: str) -> None:
         path.append(module)
         for nxt in sorted(graph[module]):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state and (cycle := visit(nxt)):
                 return cycle
         path.pop()

@@ -36,7 +36,7 @@ def lock_hash(lock: Path = ROOT / "requirements.txt") -> str | None:
     if not lock.is_file():
         return None
     first = lock.read_text(encoding="utf-8").split("\n", 1)[0]
-    return first[len(PREFIX):].strip() if first.startswith(PREFIX) else None
+    return first[len(PREFIX) :].strip() if first.startswith(PREFIX) else None
 
 
 def main(argv: list[str]) -> int:
@@ -44,8 +44,10 @@ def main(argv: list[str]) -> int:
         print(deps_hash())
         return 0
     if lock_hash() != deps_hash():
-        print("lockcheck: error: requirements.txt is stale against pyproject.toml's dependencies: run `make lock`",
-              file=sys.stderr)
+        print(
+            "lockcheck: error: requirements.txt is stale against pyproject.toml's dependencies: run `make lock`",
+            file=sys.stderr,
+        )
         return 1
     return 0
 

@@ -75,6 +75,7 @@ def num_features(feature_set: str = "paper") -> int:
     """F, the columns of ``feature_set``."""
     return len(feature_names(feature_set))
 
+
 #: Index of the start point and of the goal point inside every sampled cloud.
 START_INDEX = 0
 GOAL_INDEX = 1

@@ -20,7 +20,15 @@ import numpy as np
 from plugin.guidance.features import clearance_map, free_cells
 from plugin.guidance.onnx_model import REQUIRED_METADATA, ModelError, OnnxRegionModel
 
-__all__ = ["DEFAULT_LINK_RADIUS_PX", "DEFAULT_MAX_ITER", "REQUIRED_METADATA", "ModelError", "NeuralHeuristic", "OnnxRegionModel", "resample_free"]
+__all__ = [
+    "DEFAULT_LINK_RADIUS_PX",
+    "DEFAULT_MAX_ITER",
+    "REQUIRED_METADATA",
+    "ModelError",
+    "NeuralHeuristic",
+    "OnnxRegionModel",
+    "resample_free",
+]
 from plugin.guidance.region import GridRegion, net_infer, segment_groups_free
 from plugin.interfaces import RegionResult
 from plugin.world.occupancy import OccupancyMap
@@ -36,6 +44,7 @@ DEFAULT_RELAXED_THRESHOLD = 0.3
 
 #: Default cap on network inferences per ``netInfer`` call (iterative re-inference).
 DEFAULT_MAX_ITER = 5
+
 
 def resample_free(free: np.ndarray, size: int) -> tuple[np.ndarray, float]:
     """A map resampled to ``size x size`` cells for the network, and its scale.
@@ -209,7 +218,9 @@ class NeuralHeuristic:
         self.max_iter = int(max_iter)
         self.link_radius_px = float(link_radius_px)
         if relaxed_threshold is not None and not 0.0 <= float(relaxed_threshold) <= 1.0:
-            raise ValueError(f"relaxed_threshold must be in [0, 1] (capped at the threshold {threshold}), got {relaxed_threshold}")
+            raise ValueError(
+                f"relaxed_threshold must be in [0, 1] (capped at the threshold {threshold}), got {relaxed_threshold}"
+            )
         self.relaxed_threshold = None if relaxed_threshold is None else min(float(relaxed_threshold), threshold)
         self.deterministic = bool(deterministic)
         self.seed = int(seed)
@@ -341,7 +352,9 @@ class NeuralHeuristic:
         connected, reason = bool(grid.connected), ""
         if connected:
             from_px = self._snap(m.world_to_grid(from_xy))
-            chain = np.vstack([from_px, self._snap(self.small_to_grid(grid.waypoints[:-1])), m.world_to_grid(goal_xy)[None, :]])
+            chain = np.vstack(
+                [from_px, self._snap(self.small_to_grid(grid.waypoints[:-1])), m.world_to_grid(goal_xy)[None, :]]
+            )
             # repair, then re-check what the caller sees (px -> metres -> px may move a point by
             # rounding, enough to flip a half-pixel-wide segment test at a wall)
             for _ in range(3):

@@ -107,7 +107,9 @@ class NeuralGuide(Sampler):
         result: the last :class:`plugin.interfaces.RegionResult` applied.
     """
 
-    def __init__(self, heuristic: RegionHeuristic, uniform: PositionSampler, goal_xy: np.ndarray, jitter: float, bias: float) -> None:
+    def __init__(
+        self, heuristic: RegionHeuristic, uniform: PositionSampler, goal_xy: np.ndarray, jitter: float, bias: float
+    ) -> None:
         if not isinstance(heuristic, RegionHeuristic):
             raise TypeError(f"heuristic must implement RegionHeuristic, got {type(heuristic).__name__}")
         if not 0.0 <= bias <= 1.0:

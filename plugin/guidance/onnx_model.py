@@ -25,8 +25,6 @@ from plugin.guidance.pointnet_indices import compute_indices, index_names, valid
 REQUIRED_METADATA = ("feature_schema_version", "num_points", "map_size", "threshold", "model_config")
 
 
-
-
 class ModelError(ValueError):
     """An ONNX file that is not a usable region model (unreadable, or foreign to this plugin)."""
 
@@ -142,9 +140,7 @@ class OnnxRegionModel:
         inputs = {item.name: item for item in self._session.get_inputs()}
         self.input_names = ["features", *index_names(len(self.levels))]
         if set(inputs) != set(self.input_names):
-            raise ModelError(
-                f"{self.path}: graph inputs {sorted(inputs)} do not match the expected {self.input_names}"
-            )
+            raise ModelError(f"{self.path}: graph inputs {sorted(inputs)} do not match the expected {self.input_names}")
         for name, axes in _expected_inputs(self.num_points, self.levels, self.feature_set).items():
             shape = list(inputs[name].shape or [])
             if len(shape) != 1 + len(axes):
@@ -169,11 +165,15 @@ class OnnxRegionModel:
         feats = featurise(free, points, start, goal, feature_set=self.feature_set)[None]
         prob = OnnxRegionModel.predict_batch(self, feats)[0]  # the graph itself, whatever a subclass overrides
         if not np.isfinite(prob).all():
-            raise ModelError(f"{self.path}: output 'prob' is not finite on a probe cloud ({int((~np.isfinite(prob)).sum())} "
-                             f"of {prob.size} values NaN or inf)")
+            raise ModelError(
+                f"{self.path}: output 'prob' is not finite on a probe cloud ({int((~np.isfinite(prob)).sum())} "
+                f"of {prob.size} values NaN or inf)"
+            )
         if prob.min() < 0.0 or prob.max() > 1.0:
-            raise ModelError(f"{self.path}: output 'prob' leaves [0, 1] on a probe cloud "
-                             f"(min {float(prob.min()):.3g}, max {float(prob.max()):.3g})")
+            raise ModelError(
+                f"{self.path}: output 'prob' leaves [0, 1] on a probe cloud "
+                f"(min {float(prob.min()):.3g}, max {float(prob.max()):.3g})"
+            )
 
     def predict(self, features: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
         """Region-class probability of every point of one cloud.
@@ -210,7 +210,9 @@ class OnnxRegionModel:
         feed: dict[str, np.ndarray] = {"features": feats}
         for name in self.input_names[1:]:
             # one cloud (every netInfer pass): a view with the batch axis, no copy
-            feed[name] = per_cloud[0][name][None] if len(per_cloud) == 1 else np.stack([item[name] for item in per_cloud])
+            feed[name] = (
+                per_cloud[0][name][None] if len(per_cloud) == 1 else np.stack([item[name] for item in per_cloud])
+            )
         t1 = time.perf_counter()
         (prob,) = self._session.run(["prob"], feed)
         t2 = time.perf_counter()

@@ -59,9 +59,7 @@ def validate_levels(levels: Sequence[Mapping[str, Any]], num_points: int | None 
         if npoint < NUM_INTERP:
             raise ValueError(f"levels[{number - 1}].npoint must be >= {NUM_INTERP}, got {npoint}")
         if previous is not None and npoint > previous:
-            raise ValueError(
-                f"levels[{number - 1}].npoint={npoint} exceeds the {previous} points of the level below"
-            )
+            raise ValueError(f"levels[{number - 1}].npoint={npoint} exceeds the {previous} points of the level below")
         if not radius > 0.0:
             raise ValueError(f"levels[{number - 1}].radius must be > 0, got {radius}")
         if nsample < 1:

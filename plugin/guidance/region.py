@@ -119,8 +119,14 @@ def segments_free(
     dx, dy = b[:, 0] - ax, b[:, 1] - ay
     bx, by = ax + dx, ay + dy
     out: np.ndarray = (
-        (ax >= -0.5) & (ax < width - 0.5) & (ay >= -0.5) & (ay < height - 0.5)
-        & (bx >= -0.5) & (bx < width - 0.5) & (by >= -0.5) & (by < height - 0.5)
+        (ax >= -0.5)
+        & (ax < width - 0.5)
+        & (ay >= -0.5)
+        & (ay < height - 0.5)
+        & (bx >= -0.5)
+        & (bx < width - 0.5)
+        & (by >= -0.5)
+        & (by < height - 0.5)
     )
     length = np.sqrt(dx * dx + dy * dy)
     todo = np.flatnonzero(out)
@@ -182,8 +188,14 @@ def segment_groups_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: fl
     dx, dy = b[..., 0] - ax, b[..., 1] - ay  # as segments_free: the far end is a + (b - a)
     bx, by = ax + dx, ay + dy
     inside = (
-        (ax >= -0.5) & (ax < width - 0.5) & (ay >= -0.5) & (ay < height - 0.5)
-        & (bx >= -0.5) & (bx < width - 0.5) & (by >= -0.5) & (by < height - 0.5)
+        (ax >= -0.5)
+        & (ax < width - 0.5)
+        & (ay >= -0.5)
+        & (ay < height - 0.5)
+        & (bx >= -0.5)
+        & (bx < width - 0.5)
+        & (by >= -0.5)
+        & (by < height - 0.5)
     )
     out: np.ndarray = inside.all(axis=1)
     todo = np.flatnonzero(out)

@@ -23,6 +23,7 @@ from plugin.world.geodesic import cost_to_go, descend, inflated_free, nearest_ce
 
 __all__ = ["ShortestPathHeuristic"]
 
+
 class ShortestPathHeuristic:
     """Stand-in :class:`plugin.interfaces.RegionHeuristic` built from a shortest path on the map.
 

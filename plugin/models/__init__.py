@@ -41,7 +41,7 @@ def resolve_model_path(path: str | Path) -> Path:
     text = str(path)
     if not text.startswith(SHIPPED_PREFIX):
         return Path(text)
-    name = text[len(SHIPPED_PREFIX):]
+    name = text[len(SHIPPED_PREFIX) :]
     if name not in shipped_names() or "/" in name:
         raise FileNotFoundError(f"no shipped model {name!r}: shipped are {shipped_names()}")
     return MODELS_DIR / name

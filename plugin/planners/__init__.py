@@ -28,6 +28,7 @@ from plugin.planners.config import (
     BiRiskRRTConfig,
     MultiRiskRRTConfig,
     NAMRRRTConfig,
+    NeuralConfig,
     NMRRRTConfig,
     RiskRRTConfig,
     config_from_mapping,
@@ -143,6 +144,8 @@ def make_planner(
             raise TypeError(f"rng must be a numpy Generator or an integer seed, got {type(rng).__name__}")
         rng = np.random.default_rng(int(rng))
     if neural:
-        assert heuristic is not None and issubclass(cls, NeuralPlanner)
-        return cls(occupancy_map, robot, cfg, rng, heuristic, crowd_config=crowd_config, risk_config=risk_config, crowd=crowd)  # type: ignore[arg-type]
+        assert heuristic is not None and issubclass(cls, NeuralPlanner) and isinstance(cfg, NeuralConfig)
+        return cls(
+            occupancy_map, robot, cfg, rng, heuristic, crowd_config=crowd_config, risk_config=risk_config, crowd=crowd
+        )
     return cls(occupancy_map, robot, cfg, rng, crowd_config=crowd_config, risk_config=risk_config, crowd=crowd)

@@ -24,7 +24,9 @@ class BiRiskRRT(TreePlanner):
 
     def make_forest(self) -> tuple[SubTreeForest, SubTreeGuide]:
         cfg = self.config
-        forest = SubTreeForest(self.map, self.goal, self.robot.radius, cfg.goal_tree_step, cfg.meet_radius, cfg.max_subtree_nodes)
+        forest = SubTreeForest(
+            self.map, self.goal, self.robot.radius, cfg.goal_tree_step, cfg.meet_radius, cfg.max_subtree_nodes
+        )
         return forest, SubTreeGuide(forest, cfg.omega, cfg.reach_radius)
 
     def grow_subtree(self, xy: np.ndarray) -> int:

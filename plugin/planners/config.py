@@ -48,39 +48,77 @@ class RiskRRTConfig:
     budget: str = _f("iterations", doc="per-cycle growth budget kind", choices=("iterations", "time"))
     iterations_per_cycle: int = _f(150, 0, 1_000_000, "growth iterations per step (budget=iterations)")
     time_per_cycle: float = _f(0.04, 0.0, 60.0, "wall-clock seconds per step, growth included (budget=time)")
-    batch_size: int = _f(16, 1, 4096, "growth iterations whose root-tree Extends are vectorised together (1 = sequential)")
+    batch_size: int = _f(
+        16, 1, 4096, "growth iterations whose root-tree Extends are vectorised together (1 = sequential)"
+    )
     initial_iterations: int = _f(600, 0, 10_000_000, "extra growth iterations at the first step after reset")
     goal_bias: float = _f(0.05, 0.0, 1.0, "probability of sampling the goal itself")
     goal_tolerance: float = _f(0.25, 1e-3, 100.0, "REACHED when the robot is this close to the goal, m")
     w_dist: float = _f(1.0, 0.0, 1e6, "eq. 5 distance weight w1, 1/m")
     w_angle: float = _f(0.3, 0.0, 1e6, "eq. 5 angle weight w2, 1/rad")
-    risk_threshold: float = _f(0.3, 1e-6, 1.0, "a node with P_static above this (and above its parent's) is rejected / pruned")
-    people_risk_threshold: float = _f(0.6, 1e-6, 1.0, "... and one with P_collision above this (>= risk_threshold; and above its parent's P_static); also the passive-safety limit")
+    risk_threshold: float = _f(
+        0.3, 1e-6, 1.0, "a node with P_static above this (and above its parent's) is rejected / pruned"
+    )
+    people_risk_threshold: float = _f(
+        0.6,
+        1e-6,
+        1.0,
+        "... and one with P_collision above this (>= risk_threshold; and above its parent's P_static); also the passive-safety limit",
+    )
     clearance_margin: float = _f(0.02, 0.0, 10.0, "extra clearance beyond the robot radius, m")
     braking_check: bool = _f(True, doc="a node also needs clearance for a full-deceleration stop")
     arc_samples: int = _f(4, 1, 100, "poses checked along each motion of dt")
     selection: str = _f("geodesic", doc="goal distance used to rank branch ends", choices=("geodesic", "euclidean"))
     w_risk: float = _f(0.5, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival)")
     w_time: float = _f(0.05, 0.0, 1e6, "selection: metres per second of branch duration")
-    min_branch_steps: int = _f(10, 1, 1000, "selection: only branch ends this deep (or in the goal region) qualify while the tree has any")
-    w_risk_near: float = _f(10.0, 0.0, 1e6, "selection: metres of goal distance per unit of (1 - survival of the first risk_near_steps levels)")
+    min_branch_steps: int = _f(
+        10, 1, 1000, "selection: only branch ends this deep (or in the goal region) qualify while the tree has any"
+    )
+    w_risk_near: float = _f(
+        10.0,
+        0.0,
+        1e6,
+        "selection: metres of goal distance per unit of (1 - survival of the first risk_near_steps levels)",
+    )
     risk_near_steps: int = _f(8, 1, 1000, "levels (from the root) whose survival w_risk_near weighs")
     pose_tolerance: float = _f(0.1, 0.0, 100.0, "re-root on the child within this distance of the measured pose, m")
     angle_tolerance: float = _f(0.2, 0.0, math.pi, "... and within this heading difference, rad")
-    fallback: str = _f("evade", doc="no safe branch: evade (control of widest predicted gap) or brake", choices=("evade", "brake"))
-    evade_steps: int = _f(10, 1, 1000, "evade: look-ahead of the roll-outs (first control, then held or braked), in steps of dt")
-    rest_check: str = _f("hard", doc="passive safety: hard (nodes need a stop at a_max clear of predicted people) or off", choices=("hard", "off"))
-    rest_hold: float = _f(0.0, 0.0, 60.0, "... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched)")
-    rest_steps: int = _f(3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans")
-    turn_in_place: bool = _f(True, doc="a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first")
+    fallback: str = _f(
+        "evade", doc="no safe branch: evade (control of widest predicted gap) or brake", choices=("evade", "brake")
+    )
+    evade_steps: int = _f(
+        10, 1, 1000, "evade: look-ahead of the roll-outs (first control, then held or braked), in steps of dt"
+    )
+    rest_check: str = _f(
+        "hard",
+        doc="passive safety: hard (nodes need a stop at a_max clear of predicted people) or off",
+        choices=("hard", "off"),
+    )
+    rest_hold: float = _f(
+        0.0,
+        0.0,
+        60.0,
+        "... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched)",
+    )
+    rest_steps: int = _f(
+        3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans"
+    )
+    turn_in_place: bool = _f(
+        True,
+        doc="a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first",
+    )
     turn_angle: float = _f(math.pi / 2, 0.0, math.pi, "... the angle, rad")
-    slow_gap: float = _f(1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)")
+    slow_gap: float = _f(
+        1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)"
+    )
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
 
     def __post_init__(self) -> None:
         _validate(self)
         if self.people_risk_threshold < self.risk_threshold:
-            raise ValueError(f"{type(self).__name__}.people_risk_threshold must be >= risk_threshold, got {self.people_risk_threshold} < {self.risk_threshold}")
+            raise ValueError(
+                f"{type(self).__name__}.people_risk_threshold must be >= risk_threshold, got {self.people_risk_threshold} < {self.risk_threshold}"
+            )
 
 
 @dataclass(frozen=True)

@@ -199,10 +199,14 @@ class TreePlanner:
         self.status_detail = ""
         if not bool(self.map.is_free_m(start[:2], r)):
             self.status = Status.INVALID_START
-            self.status_detail = f"the robot's disc (radius {r:.3f} m) at the start {_xy(start)} leaves the map or overlaps an obstacle"
+            self.status_detail = (
+                f"the robot's disc (radius {r:.3f} m) at the start {_xy(start)} leaves the map or overlaps an obstacle"
+            )
         elif not bool(self.map.is_free_m(goal, r)):
             self.status = Status.INVALID_GOAL
-            self.status_detail = f"the robot's disc (radius {r:.3f} m) at the goal {_xy(goal)} leaves the map or overlaps an obstacle"
+            self.status_detail = (
+                f"the robot's disc (radius {r:.3f} m) at the goal {_xy(goal)} leaves the map or overlaps an obstacle"
+            )
         elif (passage := self._passage(start[:2], goal)) is None:
             self.status = Status.GOAL_UNREACHABLE
             need = 2.0 * self.checker.clearance
@@ -354,7 +358,9 @@ class TreePlanner:
         if not off.any():
             return peds
         cfg = self.config
-        reach = cfg.horizon_steps * cfg.dt * (self.robot.v_max + PERSON_SPEED_BOUND) + 2.0 * (self.robot.radius + self.crowd.radius)
+        reach = cfg.horizon_steps * cfg.dt * (self.robot.v_max + PERSON_SPEED_BOUND) + 2.0 * (
+            self.robot.radius + self.crowd.radius
+        )
         far = np.hypot(peds[:, 1] - pose[0], peds[:, 2] - pose[1]) > reach
         return peds[~(off & far)]
 
@@ -402,14 +408,18 @@ class TreePlanner:
         root = self.tree.states[0]
         if float(self.checker.clearance_at(root[None, :2])[0]) >= self.checker.clearance:
             return None
-        return escape_command(self.checker, root, self.growth.control_set(self._last_command), self._means, self.config.dt, ESCAPE_STEPS)
+        return escape_command(
+            self.checker, root, self.growth.control_set(self._last_command), self._means, self.config.dt, ESCAPE_STEPS
+        )
 
     def evade_command(self) -> np.ndarray | None:
         """``(2,)`` the fallback when no safe branch exists: the control that delays contact longest
         (:func:`plugin.planners.fallback.evade_command`), or None (the robot then brakes)."""
         cfg = self.config
         controls = self.growth.control_set(self._last_command)
-        return evade_command(self.checker, self.tree.states[0], controls, self._means, self._sigmas, cfg.dt, cfg.evade_steps)
+        return evade_command(
+            self.checker, self.tree.states[0], controls, self._means, self._sigmas, cfg.dt, cfg.evade_steps
+        )
 
     def _stop(
         self,
@@ -433,14 +443,17 @@ class TreePlanner:
         )
 
     def _cycle_info(
-        self, t_start: float, t_now: float, pose: np.ndarray, peds: np.ndarray, command: np.ndarray,
+        self,
+        t_start: float,
+        t_now: float,
+        pose: np.ndarray,
+        peds: np.ndarray,
+        command: np.ndarray,
         values: dict[str, Any],
     ) -> CycleInfo:
         """The step's :class:`CycleInfo` from the cycle's own ``values``; updates the hold timer and
         logs a warning when the guidance starts to fall back."""
-        near = peds.shape[0] > 0 and bool(
-            np.min(np.hypot(peds[:, 1] - pose[0], peds[:, 2] - pose[1])) <= HOLD_RADIUS
-        )
+        near = peds.shape[0] > 0 and bool(np.min(np.hypot(peds[:, 1] - pose[0], peds[:, 2] - pose[1])) <= HOLD_RADIUS)
         holding = bool(values["planned"]) and abs(float(command[0])) <= HOLD_SPEED and near
         if not holding:
             self._held_since = None
@@ -449,8 +462,11 @@ class TreePlanner:
         guide = self.guidance.guide_state if self.guidance is not None else None
         falling_back = guide is not None and guide.startswith("fallback:")
         if guide is not None and falling_back and guide != self._guide_warned:
-            _log.warning("%s: guidance falls back to sampling without the network's region (%s)",
-                         type(self).__name__, guide.split(":", 1)[1])
+            _log.warning(
+                "%s: guidance falls back to sampling without the network's region (%s)",
+                type(self).__name__,
+                guide.split(":", 1)[1],
+            )
         self._guide_warned = guide if falling_back else None
         bias = self.guidance.bias if self.guidance is not None else None
         return CycleInfo(
@@ -519,7 +535,9 @@ class TreePlanner:
         invalid = ~self.checker.risk_ok(risks, p_static, p_static[np.maximum(tree.parents, 0)])
         shallow = np.flatnonzero(tree.depths <= self.config.rest_steps)
         if self.config.rest_check == "hard" and shallow.size:
-            rest = self.checker.rest_risk(tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], self._means, self._sigmas)
+            rest = self.checker.rest_risk(
+                tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], self._means, self._sigmas
+            )
             invalid[shallow] |= rest > self.config.people_risk_threshold
         removed = tree.prune(invalid)
         self.growth.goal_node = self._find_goal_node()

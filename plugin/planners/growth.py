@@ -93,8 +93,9 @@ class Growth:
             the planner sets it again after its re-check prunes).
     """
 
-    def __init__(self, config: RiskRRTConfig, robot: RobotModel, rng: np.random.Generator, tree: TimeTree,
-                 checker: MotionChecker) -> None:
+    def __init__(
+        self, config: RiskRRTConfig, robot: RobotModel, rng: np.random.Generator, tree: TimeTree, checker: MotionChecker
+    ) -> None:
         self.config, self.robot, self.rng, self.tree, self.checker = config, robot, rng, tree, checker
         self.forest: SubTreeForest | None = None
         self.guide: SubTreeGuide | None = None
@@ -336,8 +337,13 @@ class Growth:
         if todo.size:
             motions = self.checker.motions.gather(tree.controls[todo])
             checked = self.checker.check_motions(
-                tree.states[todo], tree.depths[todo], tree.static_risks[todo], tree.controls[todo, 0],
-                motions, self.means, self.sigmas,
+                tree.states[todo],
+                tree.depths[todo],
+                tree.static_risks[todo],
+                tree.controls[todo, 0],
+                motions,
+                self.means,
+                self.sigmas,
             )
             store.put(todo, motions.controls, *checked)
         return store.get(nodes)
@@ -371,4 +377,3 @@ class Growth:
             out = self.robot.control_set(key[0], key[1], self.config.dt)
             self._control_cache[key] = out
         return out
-

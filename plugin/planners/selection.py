@@ -12,7 +12,11 @@ __all__ = ["ancestors_at", "near_survival", "select_branch"]
 
 
 def select_branch(
-    tree: TimeTree, goal: np.ndarray, goal_distance: GoalDistance | None, cfg: RiskRRTConfig, extra: np.ndarray | None = None
+    tree: TimeTree,
+    goal: np.ndarray,
+    goal_distance: GoalDistance | None,
+    cfg: RiskRRTConfig,
+    extra: np.ndarray | None = None,
 ) -> int:
     """The best branch end: least ``d_goal + w_risk (1 - survival) + w_risk_near (1 - survival
     of the first risk_near_steps levels) + w_time * t_branch`` (+ ``extra`` ``(n,)`` metres per
@@ -29,7 +33,9 @@ def select_branch(
     if goal_distance is not None:
         geo = goal_distance(xy)
         # a node whose cell is off the inflated map ranks behind every node on it
-        d = np.where(np.isfinite(geo), geo, euclid + float(np.nanmax(np.where(np.isfinite(geo), geo, 0.0), initial=0.0)))
+        d = np.where(
+            np.isfinite(geo), geo, euclid + float(np.nanmax(np.where(np.isfinite(geo), geo, 0.0), initial=0.0))
+        )
         d = np.where(euclid <= cfg.goal_tolerance, 0.0, d)
     else:
         d = euclid

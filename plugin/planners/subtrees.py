@@ -176,7 +176,10 @@ class SubTreeForest:
         x, y = float(xy[0]), float(xy[1])
         if not (math.isfinite(x) and math.isfinite(y)):
             return (2**62, 2**62)  # never searched (a query there falls back to the full scan)
-        return (math.floor((x - float(self._grid_origin[0])) / self._bucket), math.floor((y - float(self._grid_origin[1])) / self._bucket))
+        return (
+            math.floor((x - float(self._grid_origin[0])) / self._bucket),
+            math.floor((y - float(self._grid_origin[1])) / self._bucket),
+        )
 
     def _near_nodes(self, xy: np.ndarray, rings: int, label: int | None = None) -> np.ndarray:
         """Ascending indices of the alive nodes (of sub-tree ``label``, or any) in the buckets at

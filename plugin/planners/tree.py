@@ -109,7 +109,9 @@ class TimeTree:
         return self.t0 + self.depths * self.dt
 
     # ------------------------------------------------------------- mutation
-    def reset(self, state: np.ndarray, control: np.ndarray, t0: float, risk: float = 0.0, static_risk: float = 0.0) -> None:
+    def reset(
+        self, state: np.ndarray, control: np.ndarray, t0: float, risk: float = 0.0, static_risk: float = 0.0
+    ) -> None:
         """Drop every node and make a root at ``state`` (``(3,)``) with current ``control`` (``(2,)``)."""
         self._n = 0
         self.t0 = float(t0)
@@ -255,9 +257,7 @@ class TimeTree:
         return n_old - self._n
 
     # --------------------------------------------------------------- queries
-    def nearest(
-        self, target_xy: np.ndarray, w_dist: float, w_angle: float, max_depth: int | None = None
-    ) -> int:
+    def nearest(self, target_xy: np.ndarray, w_dist: float, w_angle: float, max_depth: int | None = None) -> int:
         """Index of the node of least eq.-5 cost to ``target_xy``; -1 when none is eligible.
 
         Nodes at ``depth >= max_depth`` (the prediction horizon) are not eligible.

@@ -168,7 +168,9 @@ class MotionChecker:
         self.risk = risk
         self.clearance = robot.radius + config.clearance_margin
         decay = risk.config.static_decay
-        self.default_braking_clearance = max(self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold))
+        self.default_braking_clearance = max(
+            self.clearance, robot.radius + decay * math.log(1.0 / config.risk_threshold)
+        )
         self.braking_clearance = self.default_braking_clearance
         self.static_threshold = config.risk_threshold
         self.people_threshold = config.people_risk_threshold
@@ -277,7 +279,9 @@ class MotionChecker:
     #: below this many robot x person pairs :meth:`_pairs` evaluates every pair
     DENSE_PAIRS = 2048
 
-    def _pairs(self, x: np.ndarray, y: np.ndarray, k: np.ndarray, crowd: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    def _pairs(
+        self, x: np.ndarray, y: np.ndarray, k: np.ndarray, crowd: tuple[np.ndarray, ...]
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Robot x person terms of points ``x``, ``y`` ``(R,)`` at prediction steps ``k`` ``(R,)``
         (in range): the distance to the nearest person's centre ``(R,)`` and eq. 4 ``P_moving``
         ``(R,)``, the operations of :meth:`plugin.world.risk.RiskModel.moving` (the clip of its pair
@@ -318,7 +322,9 @@ class MotionChecker:
         """Eq. 3 as :func:`plugin.world.risk.combine_risk` (clip as minimum / maximum)."""
         return np.minimum(np.maximum(p_static + (1.0 - p_static) * p_moving, 0.0), 1.0)
 
-    def node_risk(self, xy: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def node_risk(
+        self, xy: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 3 ``(P_collision, P_static)`` of K nodes ``(K, 2)`` metres at tree depths ``depth``
         ``(K,)`` against the crowd prediction ``means`` ``(M, T, 2)`` / ``sigmas`` ``(M, T)`` at
         ``now + n dt``: the one node-risk function of Extend and of the per-cycle re-check.
@@ -337,9 +343,13 @@ class MotionChecker:
     def risk_ok(self, risk: np.ndarray, p_static: np.ndarray, parent_static: np.ndarray) -> np.ndarray:
         """Whether nodes with ``P_collision`` ``risk`` and ``P_static`` ``p_static`` (broadcast with
         their parents' ``parent_static``) are within the thresholds (module docstring)."""
-        return (p_static <= np.maximum(self.static_threshold, parent_static)) & (risk <= np.maximum(self.people_threshold, parent_static))
+        return (p_static <= np.maximum(self.static_threshold, parent_static)) & (
+            risk <= np.maximum(self.people_threshold, parent_static)
+        )
 
-    def rest_risk(self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
+    def rest_risk(
+        self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray
+    ) -> np.ndarray:
         """``(K,)`` the largest pedestrian risk (eq. 4) on the braking stop of K nodes: poses
         ``(K, 3)`` at depths ``depth`` ``(K,)`` moving at ``v`` ``(K,)`` m/s, braking at ``a_max``
         straight ahead. Checked: half the braking distance (reached after ``(1 - 1/sqrt 2) v / a``),
@@ -354,7 +364,9 @@ class MotionChecker:
         steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
         return self._rest_worst(pts, depth, steps, self._crowd_arrays(means, sigmas))
 
-    def _rest_worst(self, pts: np.ndarray, depth: np.ndarray, steps: np.ndarray, crowd: tuple[np.ndarray, ...]) -> np.ndarray:
+    def _rest_worst(
+        self, pts: np.ndarray, depth: np.ndarray, steps: np.ndarray, crowd: tuple[np.ndarray, ...]
+    ) -> np.ndarray:
         """:meth:`rest_risk` of braking points ``pts`` ``(Q, 2, 2)`` of nodes at ``depth`` ``(Q,)``
         with the stop's step offsets ``steps`` ``(Q, 3)``: the three instants in one pass."""
         q = depth.shape[0]
@@ -367,7 +379,9 @@ class MotionChecker:
         worst = np.maximum(worst, moving[q : 2 * q])
         return np.maximum(worst, moving[2 * q :])
 
-    def speed_ok(self, xy: np.ndarray, v: np.ndarray, v_parent: np.ndarray, depth: np.ndarray, means: np.ndarray) -> np.ndarray:
+    def speed_ok(
+        self, xy: np.ndarray, v: np.ndarray, v_parent: np.ndarray, depth: np.ndarray, means: np.ndarray
+    ) -> np.ndarray:
         """``(K,)`` whether K nodes ``(K, 2)`` at speed ``v`` ``(K,)`` m/s keep the speed limit near
         people (module docstring): ``v <= slow_speed + (v_max - slow_speed) * gap / slow_gap`` for
         a predicted surface gap below ``slow_gap``, or braking at ``a_max`` from ``v_parent``."""
@@ -453,10 +467,16 @@ class MotionChecker:
             last = crowd[0].shape[0] - 1
             n = sel.size
             x, y, k = end[:, 0], end[:, 1], np.minimum(depth, last)
-            shallow = np.flatnonzero(depth <= cfg.rest_steps) if cfg.rest_check == "hard" else np.zeros(0, dtype=np.int64)
+            shallow = (
+                np.flatnonzero(depth <= cfg.rest_steps) if cfg.rest_check == "hard" else np.zeros(0, dtype=np.int64)
+            )
             if shallow.size:  # the braking stops' points go through the same pass
                 at = sel[shallow]
-                pts = np.stack([bx.reshape(-1, 2)[at], by.reshape(-1, 2)[at]], axis=-1) if cfg.braking_check else self.braking_points(end[shallow], motions.controls[..., 0].reshape(-1)[at])
+                pts = (
+                    np.stack([bx.reshape(-1, 2)[at], by.reshape(-1, 2)[at]], axis=-1)
+                    if cfg.braking_check
+                    else self.braking_points(end[shallow], motions.controls[..., 0].reshape(-1)[at])
+                )
                 rest_k = np.minimum((depth[shallow, None] + motions.rest_steps.reshape(-1, 3)[at]).T.reshape(-1), last)
                 x = np.concatenate([x, pts[:, 0, 0], pts[:, 1, 0], pts[:, 1, 0]])
                 y = np.concatenate([y, pts[:, 0, 1], pts[:, 1, 1], pts[:, 1, 1]])

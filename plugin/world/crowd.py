@@ -117,7 +117,9 @@ class CrowdTracker:
 
     def __init__(self, config: CrowdConfig | None = None, occupancy_map: OccupancyMap | None = None) -> None:
         self.config = config or CrowdConfig()
-        self._flow = _FreeSpace(occupancy_map) if occupancy_map is not None and self.config.model == "map_aware" else None
+        self._flow = (
+            _FreeSpace(occupancy_map) if occupancy_map is not None and self.config.model == "map_aware" else None
+        )
         self.reset()
 
     def reset(self) -> None:

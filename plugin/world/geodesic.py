@@ -41,7 +41,9 @@ def inflated_free(occupancy_map: OccupancyMap, radius: float) -> np.ndarray:
     return occupancy_map.free & (occupancy_map.distance_field_m >= radius)
 
 
-def nearest_cell(mask: np.ndarray, occupancy_map: OccupancyMap, xy: np.ndarray, reach: int = 2) -> tuple[int, int] | None:
+def nearest_cell(
+    mask: np.ndarray, occupancy_map: OccupancyMap, xy: np.ndarray, reach: int = 2
+) -> tuple[int, int] | None:
     """The True cell of ``mask`` nearest to the cell of ``xy`` within ``reach`` cells, or None."""
     c = occupancy_map.world_to_cell(np.asarray(xy, float))
     h, w = mask.shape
@@ -74,7 +76,9 @@ def connected(occupancy_map: OccupancyMap, radius: float, a: np.ndarray, b: np.n
     return bool(image[cb[1], cb[0]] == 2)
 
 
-def passage_radius(occupancy_map: OccupancyMap, lo: float, hi: float, a: np.ndarray, b: np.ndarray, tolerance: float = 1e-3) -> float | None:
+def passage_radius(
+    occupancy_map: OccupancyMap, lo: float, hi: float, a: np.ndarray, b: np.ndarray, tolerance: float = 1e-3
+) -> float | None:
     """The widest inflation in ``[lo, hi]`` metres at which ``a`` and ``b`` (``(2,)`` metres) are
     still :func:`connected`: the clearance the narrowest passage between them leaves (to within
     ``tolerance``, rounded down); ``hi`` when they connect at ``hi``, None when not even at ``lo``.

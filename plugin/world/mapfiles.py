@@ -197,7 +197,9 @@ def parse_movingai_grid(file: Path) -> np.ndarray:
         raise ValueError(f"{file}: header says height {height} rows but the grid has {len(rows)} rows")
     for k, row in enumerate(rows):
         if len(row) != width:
-            raise ValueError(f"{file}:{row0 + k + 1}: header says width {width} columns but row {k} has {len(row)} columns")
+            raise ValueError(
+                f"{file}:{row0 + k + 1}: header says width {width} columns but row {k} has {len(row)} columns"
+            )
     return np.frombuffer("".join(rows).encode("ascii"), dtype=np.uint8).reshape(height, width)
 
 
@@ -224,4 +226,3 @@ def _movingai_header(file: Path, lines: list[str]) -> tuple[tuple[int, int], int
     if height <= 0 or width <= 0:
         raise ValueError(f"{file}: height and width must be positive, got {height}x{width}")
     return (height, width), i + 1
-

@@ -73,16 +73,23 @@ def _parse_problem(file: Path, number: int, line: str) -> ScenProblem:
     except ValueError:
         raise ValueError(f"{file}:{number}: optimal_length must be a number, got {fields[8]!r}") from None
     if values["width"] <= 0 or values["height"] <= 0:
-        raise ValueError(f"{file}:{number}: width and height must be positive, got {values['width']}x{values['height']}")
+        raise ValueError(
+            f"{file}:{number}: width and height must be positive, got {values['width']}x{values['height']}"
+        )
     for name, limit in (("start_x", "width"), ("start_y", "height"), ("goal_x", "width"), ("goal_y", "height")):
         if not 0 <= values[name] < values[limit]:
             raise ValueError(f"{file}:{number}: {name} {values[name]} is outside the {limit} {values[limit]}")
     if not (math.isfinite(optimal) and optimal >= 0.0):
         raise ValueError(f"{file}:{number}: optimal_length must be a finite number >= 0, got {fields[8]!r}")
     return ScenProblem(
-        bucket=values["bucket"], map_name=fields[1], width=values["width"], height=values["height"],
-        start=(values["start_x"], values["start_y"]), goal=(values["goal_x"], values["goal_y"]),
-        optimal_length=optimal, line=number,
+        bucket=values["bucket"],
+        map_name=fields[1],
+        width=values["width"],
+        height=values["height"],
+        start=(values["start_x"], values["start_y"]),
+        goal=(values["goal_x"], values["goal_y"]),
+        optimal_length=optimal,
+        line=number,
     )
 
 

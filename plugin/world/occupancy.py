@@ -116,7 +116,9 @@ class OccupancyMap:
         if not np.isfinite(res) or res <= 0.0:
             raise ValueError(f"resolution must be a positive number of metres per cell, got {resolution}")
         if res > MAX_RESOLUTION:
-            raise ValueError(f"resolution must be at most {MAX_RESOLUTION:g} m per cell, got {resolution} (a unit mix-up?)")
+            raise ValueError(
+                f"resolution must be at most {MAX_RESOLUTION:g} m per cell, got {resolution} (a unit mix-up?)"
+            )
         if org.size == 3:
             if org[2] != 0.0:
                 raise ValueError(f"origin yaw must be 0 (rotated maps are not supported), got {org[2]}")
@@ -362,7 +364,12 @@ class OccupancyMap:
         c = _check_xy(cells, "cells")
         if c.shape == (2,):  # one cell (the samplers' case): the same arithmetic on Python floats
             col, row = c.tolist()
-            return np.array([self._origin[0] + (col + 0.5) * self._resolution, self._origin[1] + (self._free.shape[0] - 0.5 - row) * self._resolution])
+            return np.array(
+                [
+                    self._origin[0] + (col + 0.5) * self._resolution,
+                    self._origin[1] + (self._free.shape[0] - 0.5 - row) * self._resolution,
+                ]
+            )
         out = np.empty_like(c)
         out[..., 0] = self._origin[0] + (c[..., 0] + 0.5) * self._resolution
         out[..., 1] = self._origin[1] + (self._free.shape[0] - 0.5 - c[..., 1]) * self._resolution

@@ -36,7 +36,17 @@ TINY = [
     ],
 ]
 
-WALL_FIELDS = {"wall_s", "setup_s", "compute_mean_s", "compute_p50_s", "compute_p95_s", "compute_max_s", "compute_total_s", "cpu_mean_s", "cpu_total_s"}
+WALL_FIELDS = {
+    "wall_s",
+    "setup_s",
+    "compute_mean_s",
+    "compute_p50_s",
+    "compute_p95_s",
+    "compute_max_s",
+    "compute_total_s",
+    "cpu_mean_s",
+    "cpu_total_s",
+}
 
 
 def composed(conf_dir: Path, out_dir: Path, *overrides: str) -> dict:
@@ -81,8 +91,10 @@ def test_tiny_sweep_writes_results_summary_report_and_pictures(conf_dir, tmp_pat
     assert "python -m bench tiny" in report
     assert "### map1, 300 px (16.2 x 16.2 m), crowd static" in report  # the map's real size in the title
     assert "projection" not in report  # one map and crowd at 2 runs: no paper-scale projection
-    assert "Not checked: the targets are stated for 20 runs per cell, this run has at most 2." in report or \
-        "## Against the targets" not in report
+    assert (
+        "Not checked: the targets are stated for 20 runs per cell, this run has at most 2." in report
+        or "## Against the targets" not in report
+    )
     for label in ("Risk-RRT", "Multi-Risk-RRT", "NAMR-RRT"):
         assert f"| {label} |" in report
     assert "paper's ordering" in report and "standin" in report
@@ -115,7 +127,9 @@ def test_interrupted_sweep_resumes_and_repeats_exactly(conf_dir, tmp_path):
     assert "re-ran map1/300/static/bi_risk_rrt/0: identical to the recorded run" in report
     assert (out / "pictures" / "search_bi_risk_rrt_map1_300_static_run0.png").exists()
     # more runs per cell only adds the new ones
-    more = composed(conf_dir, out, "planners=[risk_rrt,bi_risk_rrt]", "runs=3", "pictures.snapshots=false", "pictures.bars=false")
+    more = composed(
+        conf_dir, out, "planners=[risk_rrt,bi_risk_rrt]", "runs=3", "pictures.snapshots=false", "pictures.bars=false"
+    )
     assert run_benchmark(more).ran == 2
 
 
@@ -160,7 +174,9 @@ def test_bad_settings_fail_before_any_work(conf_dir, tmp_path, override, message
 
 def test_missing_model_fails_before_any_work(conf_dir, tmp_path):
     out = tmp_path / "never"
-    cfg = composed(conf_dir, out, "planners=[namr_rrt]", "heuristic.kind=onnx", "heuristic.model_path=nowhere/model.onnx")
+    cfg = composed(
+        conf_dir, out, "planners=[namr_rrt]", "heuristic.kind=onnx", "heuristic.model_path=nowhere/model.onnx"
+    )
     with pytest.raises(FileNotFoundError, match="nowhere/model.onnx"):
         run_benchmark(cfg)
     assert not out.exists()
@@ -170,9 +186,7 @@ def test_malformed_trajectory_file_names_the_line(conf_dir, tmp_path):
     data = tmp_path / "crowd.txt"
     data.write_text("0\t1\t1.0\t2.0\n10\t1\t1.1\t2.0\n20\t1\tx\t2.0\n")
     out = tmp_path / "never"
-    cfg = composed(
-        conf_dir, out, "+crowd@crowd_configs.eth=eth_ucy", f"crowd_configs.eth.path={data}", "crowds=[eth]"
-    )
+    cfg = composed(conf_dir, out, "+crowd@crowd_configs.eth=eth_ucy", f"crowd_configs.eth.path={data}", "crowds=[eth]")
     with pytest.raises(ValueError, match=r"crowd.txt:3: non-numeric"):
         run_benchmark(cfg)
     cfg["crowd_configs"]["eth"]["path"] = str(tmp_path / "missing.txt")
@@ -186,8 +200,14 @@ def test_file_crowd_is_replayed(conf_dir, tmp_path):
     data = tmp_path / "crowd.txt"
     data.write_text("0\t7\t0.97\t0.97\n10\t7\t0.97\t0.97\n")
     cfg = composed(
-        conf_dir, tmp_path / "b", "+crowd@crowd_configs.eth=eth_ucy", f"crowd_configs.eth.path={data}",
-        "crowds=[eth]", "planners=[risk_rrt]", "runs=1", "pictures.snapshots=false",
+        conf_dir,
+        tmp_path / "b",
+        "+crowd@crowd_configs.eth=eth_ucy",
+        f"crowd_configs.eth.path={data}",
+        "crowds=[eth]",
+        "planners=[risk_rrt]",
+        "runs=1",
+        "pictures.snapshots=false",
     )
     res = run_benchmark(cfg)
     assert [r["outcome"] for r in res.records] == ["invalid_start"]
@@ -200,7 +220,9 @@ def test_cli_lists_valid_names_and_plugin_never_imports_hydra(repo_root):
     )
     assert proc.returncode == 1
     assert proc.stderr.strip() == "bench: error: unknown map name(s) ['nowhere']; valid: map1, map2, map3"
-    code = "import sys, bench, bench.sim, bench.draw; assert 'hydra' not in sys.modules and 'omegaconf' not in sys.modules"
+    code = (
+        "import sys, bench, bench.sim, bench.draw; assert 'hydra' not in sys.modules and 'omegaconf' not in sys.modules"
+    )
     subprocess.run([sys.executable, "-c", code], cwd=repo_root, check=True, timeout=120)
 
 
@@ -230,16 +252,30 @@ def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
     import signal
     import time
 
-    cmd = [sys.executable, "-m", "bench", *[t for t in TINY if not t.startswith(("workers", "runs", "max_time"))],
-           "runs=40", "max_time=30", "workers=2", "pictures.bars=false", "pictures.trajectories=false",
-           "pictures.snapshots=false", f"out_dir={tmp_path / 'out'}"]
-    proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[2], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [
+        sys.executable,
+        "-m",
+        "bench",
+        *[t for t in TINY if not t.startswith(("workers", "runs", "max_time"))],
+        "runs=40",
+        "max_time=30",
+        "workers=2",
+        "pictures.bars=false",
+        "pictures.trajectories=false",
+        "pictures.snapshots=false",
+        f"out_dir={tmp_path / 'out'}",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=Path(__file__).resolve().parents[2], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     try:
         deadline = time.monotonic() + 60
         workers: set[int] = set()
         while time.monotonic() < deadline and len(workers) < 2:
             # the spawn start method adds a resource tracker beside the two workers
-            workers = {p for p in _children(proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text(errors="ignore")}
+            workers = {
+                p for p in _children(proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text(errors="ignore")
+            }
             time.sleep(0.2)
         assert len(workers) >= 2, "the sweep did not start its workers"
         proc.send_signal(signal.SIGKILL)
@@ -253,15 +289,27 @@ def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
             proc.kill()
 
 
-SAFETY_FIELDS = {"contact_robot_moving", "contact_in_view_s", "contact_sudden", "contacts", "contacts_moving",
-                 "contacts_sudden", "min_gap_m", "near_time_s", "final_outcome", "final_time_s"}
+SAFETY_FIELDS = {
+    "contact_robot_moving",
+    "contact_in_view_s",
+    "contact_sudden",
+    "contacts",
+    "contacts_moving",
+    "contacts_sudden",
+    "min_gap_m",
+    "near_time_s",
+    "final_outcome",
+    "final_time_s",
+}
 
 
 def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_dir, tmp_path):
     pics = ["pictures.snapshots=false", "pictures.bars=false", "pictures.trajectories=false"]
     out = tmp_path / "people"
     # one run per cell: building a crowd takes seconds
-    res = run_benchmark(composed(conf_dir, out, "planners=[risk_rrt,namr_rrt]", "crowds=[static,dynamic1]", "runs=1", *pics))
+    res = run_benchmark(
+        composed(conf_dir, out, "planners=[risk_rrt,namr_rrt]", "crowds=[static,dynamic1]", "runs=1", *pics)
+    )
     recs = load_results(out / "results.jsonl")
     assert res.ran == 4 and all(SAFETY_FIELDS <= set(r) for r in recs)
     for r in recs:
@@ -272,7 +320,9 @@ def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_d
         assert r["final_outcome"] == r["outcome"]  # the default mode ends at the first contact
         assert (r["contact_robot_moving"] is None) == (r["outcome"] != "collision_pedestrian")
     with (out / "summary.csv").open() as fh:
-        assert {"contacts_moving", "contacts_at_rest", "contacts_sudden", "min_gap_mean", "near_time_mean"} <= set(next(csv.DictReader(fh)))
+        assert {"contacts_moving", "contacts_at_rest", "contacts_sudden", "min_gap_mean", "near_time_mean"} <= set(
+            next(csv.DictReader(fh))
+        )
     report = (out / "report.md").read_text()
     assert report.count("Safety:") == 1 and "## Paired comparison (same crowd per run)" in report
     assert "| NAMR-RRT - Risk-RRT |" in report and "### NAMR-RRT's execution time and length" in report
@@ -283,7 +333,16 @@ def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_d
     sim = EpisodeFactory(cfg).sim_config("risk_rrt")
     assert sim.continue_after_contact is True and sim.rest_speed == 0.2
     with pytest.raises(ValueError, match="differing: sim"):
-        run_benchmark(composed(conf_dir, out, "planners=[risk_rrt,namr_rrt]", "crowds=[static,dynamic1]", "runs=1",
-                               "+sim.continue_after_contact=true", *pics))
+        run_benchmark(
+            composed(
+                conf_dir,
+                out,
+                "planners=[risk_rrt,namr_rrt]",
+                "crowds=[static,dynamic1]",
+                "runs=1",
+                "+sim.continue_after_contact=true",
+                *pics,
+            )
+        )
     with pytest.raises(ValueError, match="SimConfig.continue_after_contact must be true or false"):
         run_benchmark(composed(conf_dir, tmp_path / "never", "+sim.continue_after_contact=3"))

@@ -48,16 +48,24 @@ def write_png(path: Path) -> Path:
 
 def composed(conf_dir: Path, out_dir: Path, *overrides: str) -> dict:
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
-        cfg = compose("bench", overrides=[*TINY, "+map@map_configs.mine=file", "maps=[mine]", f"out_dir={out_dir}", *overrides])
+        cfg = compose(
+            "bench", overrides=[*TINY, "+map@map_configs.mine=file", "maps=[mine]", f"out_dir={out_dir}", *overrides]
+        )
     return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
 
 
 def test_a_png_map_runs_static_and_dynamic1_with_the_bound(conf_dir: Path, tmp_path: Path) -> None:
     png = write_png(tmp_path / "room.png")
     cfg = composed(
-        conf_dir, tmp_path / "out", f"map_configs.mine.path={png}", "map_configs.mine.resolution=0.1",
-        "map_configs.mine.origin=center", "map_configs.mine.start=[-4.0,-4.0,0.0]", "map_configs.mine.goal=[4.0,4.0]",
-        "crowds=[static,dynamic1]", "sizes=[300,500]",
+        conf_dir,
+        tmp_path / "out",
+        f"map_configs.mine.path={png}",
+        "map_configs.mine.resolution=0.1",
+        "map_configs.mine.origin=center",
+        "map_configs.mine.start=[-4.0,-4.0,0.0]",
+        "map_configs.mine.goal=[4.0,4.0]",
+        "crowds=[static,dynamic1]",
+        "sizes=[300,500]",
     )
     res = run_benchmark(cfg)
     recs = {r["crowd"]: r for r in res.records}
@@ -81,8 +89,12 @@ def test_a_png_map_runs_static_and_dynamic1_with_the_bound(conf_dir: Path, tmp_p
 def test_a_ros_yaml_map(conf_dir: Path, tmp_path: Path) -> None:
     OccupancyMap(room(), resolution=0.1, origin=(2.0, 3.0)).save_ros_yaml(tmp_path / "room.yaml")
     cfg = composed(
-        conf_dir, tmp_path / "out", f"map_configs.mine.path={tmp_path / 'room.yaml'}",
-        "map_configs.mine.start=[3.0,4.0]", "map_configs.mine.goal=[11.0,12.0]", "crowds=[static]",
+        conf_dir,
+        tmp_path / "out",
+        f"map_configs.mine.path={tmp_path / 'room.yaml'}",
+        "map_configs.mine.start=[3.0,4.0]",
+        "map_configs.mine.goal=[11.0,12.0]",
+        "crowds=[static]",
     )
     (rec,) = run_benchmark(cfg).records
     assert rec["outcome"] != "setup_error", rec.get("message")
@@ -96,13 +108,18 @@ def test_a_movingai_map_with_scen_rows_per_run(conf_dir: Path, tmp_path: Path) -
     (tmp_path / "room.map").write_text("type octile\nheight 100\nwidth 100\nmap\n" + "\n".join(rows) + "\n")
     (tmp_path / "room.map.scen").write_text(
         "version 1\n"
-        "0\troom.map\t100\t100\t10\t10\t90\t10\t80\n"    # top row band, left to right
-        "0\troom.map\t100\t100\t10\t90\t90\t90\t80\n"    # bottom band
+        "0\troom.map\t100\t100\t10\t10\t90\t10\t80\n"  # top row band, left to right
+        "0\troom.map\t100\t100\t10\t90\t90\t90\t80\n"  # bottom band
     )
     cfg = composed(
-        conf_dir, tmp_path / "out", f"map_configs.mine.path={tmp_path / 'room.map'}", "map_configs.mine.resolution=0.1",
-        f"map_configs.mine.scen={tmp_path / 'room.map.scen'}", "map_configs.mine.scen_per_run=true",
-        "crowds=[static]", "runs=2",
+        conf_dir,
+        tmp_path / "out",
+        f"map_configs.mine.path={tmp_path / 'room.map'}",
+        "map_configs.mine.resolution=0.1",
+        f"map_configs.mine.scen={tmp_path / 'room.map.scen'}",
+        "map_configs.mine.scen_per_run=true",
+        "crowds=[static]",
+        "runs=2",
     )
     recs = sorted(run_benchmark(cfg).records, key=lambda r: r["run"])
     # Moving AI y is the row from the TOP: row 10 is near the top (world y = (100 - 10.5) * 0.1)
@@ -110,9 +127,14 @@ def test_a_movingai_map_with_scen_rows_per_run(conf_dir: Path, tmp_path: Path) -
     for rec in recs:
         assert rec["outcome"] != "setup_error", rec.get("message")
         assert rec["shortest_path_m"] == pytest.approx(8.0, abs=0.05)
-    one = composed(conf_dir, tmp_path / "one", f"map_configs.mine.path={tmp_path / 'room.map'}",
-                   "map_configs.mine.resolution=0.1", f"map_configs.mine.scen={tmp_path / 'room.map.scen'}",
-                   "map_configs.mine.scen_index=1")
+    one = composed(
+        conf_dir,
+        tmp_path / "one",
+        f"map_configs.mine.path={tmp_path / 'room.map'}",
+        "map_configs.mine.resolution=0.1",
+        f"map_configs.mine.scen={tmp_path / 'room.map.scen'}",
+        "map_configs.mine.scen_index=1",
+    )
     factory = EpisodeFactory(bench_config_from_mapping(one))
     assert factory.scenario("mine", 300, 0).start_pose[:2] == pytest.approx([1.05, 0.95])
 
@@ -120,25 +142,63 @@ def test_a_movingai_map_with_scen_rows_per_run(conf_dir: Path, tmp_path: Path) -
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        (["map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[9.0,9.0]"],
-         "map_configs.mine.resolution must be given for an image map: metres per cell > 0, got None"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.goal=[9.0,9.0]"],
-         "map_configs.mine.start must be given ([x, y, theta] (or [x, y]), metres / radians), or a scen file instead of start and goal"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[9.0,9.0]",
-          "map_configs.mine.scen=x.scen"], "map_configs.mine: give start and goal, or scen, not both (start and scen)"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.start=[1.0]", "map_configs.mine.goal=[9.0,9.0]"],
-         "map_configs.mine.start must be [x, y, theta] (or [x, y]) numbers (metres / radians), got [1.0]"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.origin=middle", "map_configs.mine.start=[1.0,1.0]",
-          "map_configs.mine.goal=[9.0,9.0]"], "map_configs.mine.origin must be [x, y] metres or 'center', got 'middle'"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.scen_index=2", "map_configs.mine.start=[1.0,1.0]",
-          "map_configs.mine.goal=[9.0,9.0]"], "map_configs.mine.scen_index needs scen (a Moving AI .scen file)"),
-        (["map_configs.mine.resolution=0.1", "+map_configs.mine.colour=red", "map_configs.mine.start=[1.0,1.0]",
-          "map_configs.mine.goal=[9.0,9.0]"], "map_configs.mine has unknown key(s) ['colour']; valid keys: kind, path"),
-        (["map_configs.mine.resolution=0.1", "map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[90.0,9.0]"],
-         "map_configs.mine: goal (90, 9) m lies off the map (x 0 to 10 m, y 0 to 10 m)"),
+        (
+            ["map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[9.0,9.0]"],
+            "map_configs.mine.resolution must be given for an image map: metres per cell > 0, got None",
+        ),
+        (
+            ["map_configs.mine.resolution=0.1", "map_configs.mine.goal=[9.0,9.0]"],
+            "map_configs.mine.start must be given ([x, y, theta] (or [x, y]), metres / radians), or a scen file instead of start and goal",
+        ),
+        (
+            [
+                "map_configs.mine.resolution=0.1",
+                "map_configs.mine.start=[1.0,1.0]",
+                "map_configs.mine.goal=[9.0,9.0]",
+                "map_configs.mine.scen=x.scen",
+            ],
+            "map_configs.mine: give start and goal, or scen, not both (start and scen)",
+        ),
+        (
+            ["map_configs.mine.resolution=0.1", "map_configs.mine.start=[1.0]", "map_configs.mine.goal=[9.0,9.0]"],
+            "map_configs.mine.start must be [x, y, theta] (or [x, y]) numbers (metres / radians), got [1.0]",
+        ),
+        (
+            [
+                "map_configs.mine.resolution=0.1",
+                "map_configs.mine.origin=middle",
+                "map_configs.mine.start=[1.0,1.0]",
+                "map_configs.mine.goal=[9.0,9.0]",
+            ],
+            "map_configs.mine.origin must be [x, y] metres or 'center', got 'middle'",
+        ),
+        (
+            [
+                "map_configs.mine.resolution=0.1",
+                "map_configs.mine.scen_index=2",
+                "map_configs.mine.start=[1.0,1.0]",
+                "map_configs.mine.goal=[9.0,9.0]",
+            ],
+            "map_configs.mine.scen_index needs scen (a Moving AI .scen file)",
+        ),
+        (
+            [
+                "map_configs.mine.resolution=0.1",
+                "+map_configs.mine.colour=red",
+                "map_configs.mine.start=[1.0,1.0]",
+                "map_configs.mine.goal=[9.0,9.0]",
+            ],
+            "map_configs.mine has unknown key(s) ['colour']; valid keys: kind, path",
+        ),
+        (
+            ["map_configs.mine.resolution=0.1", "map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[90.0,9.0]"],
+            "map_configs.mine: goal (90, 9) m lies off the map (x 0 to 10 m, y 0 to 10 m)",
+        ),
     ],
 )
-def test_bad_file_map_settings_fail_before_any_work(conf_dir: Path, tmp_path: Path, overrides: list[str], message: str) -> None:
+def test_bad_file_map_settings_fail_before_any_work(
+    conf_dir: Path, tmp_path: Path, overrides: list[str], message: str
+) -> None:
     png = write_png(tmp_path / "room.png")
     out = tmp_path / "never"
     with pytest.raises(ValueError) as info:
@@ -151,16 +211,34 @@ def test_map_file_refusals_name_the_field_and_file(conf_dir: Path, tmp_path: Pat
     OccupancyMap(room(), resolution=0.1).save_ros_yaml(tmp_path / "room.yaml")
     base = ["map_configs.mine.start=[1.0,1.0]", "map_configs.mine.goal=[9.0,9.0]"]
     with pytest.raises(ValueError, match=r"map_configs.mine.resolution: a ROS map YAML carries its own resolution"):
-        run_benchmark(composed(conf_dir, tmp_path / "n", f"map_configs.mine.path={tmp_path / 'room.yaml'}",
-                               "map_configs.mine.resolution=0.1", *base))
+        run_benchmark(
+            composed(
+                conf_dir,
+                tmp_path / "n",
+                f"map_configs.mine.path={tmp_path / 'room.yaml'}",
+                "map_configs.mine.resolution=0.1",
+                *base,
+            )
+        )
     with pytest.raises(FileNotFoundError, match=r"map_configs.mine.path: map YAML not found: .*nope.yaml"):
         run_benchmark(composed(conf_dir, tmp_path / "n", f"map_configs.mine.path={tmp_path / 'nope.yaml'}", *base))
     (tmp_path / "room.map.scen").write_text("version 1\n0\troom.map\t100\t100\t10\t10\t90\t10\t80\n")
     write_png(tmp_path / "room.png")
-    with pytest.raises(ValueError, match=r"map_configs.mine: row 1 of .*room.map.scen is needed \(scen_index 0, one row per run\) but the file holds 1 problems"):
-        run_benchmark(composed(conf_dir, tmp_path / "n", f"map_configs.mine.path={tmp_path / 'room.png'}",
-                               "map_configs.mine.resolution=0.1", f"map_configs.mine.scen={tmp_path / 'room.map.scen'}",
-                               "map_configs.mine.scen_per_run=true", "runs=2"))
+    with pytest.raises(
+        ValueError,
+        match=r"map_configs.mine: row 1 of .*room.map.scen is needed \(scen_index 0, one row per run\) but the file holds 1 problems",
+    ):
+        run_benchmark(
+            composed(
+                conf_dir,
+                tmp_path / "n",
+                f"map_configs.mine.path={tmp_path / 'room.png'}",
+                "map_configs.mine.resolution=0.1",
+                f"map_configs.mine.scen={tmp_path / 'room.map.scen'}",
+                "map_configs.mine.scen_per_run=true",
+                "runs=2",
+            )
+        )
     assert not (tmp_path / "n").exists()
 
 
@@ -176,9 +254,17 @@ def test_a_scen_made_for_another_map_is_refused(conf_dir: Path, tmp_path: Path) 
     rows = ["".join("." if ok else "@" for ok in line) for line in room()]
     (tmp_path / "room.map").write_text("type octile\nheight 100\nwidth 100\nmap\n" + "\n".join(rows) + "\n")
     (tmp_path / "other.map.scen").write_text("version 1\n0\tmaps/other.map\t100\t100\t10\t10\t90\t10\t80\n")
-    cfg = composed(conf_dir, tmp_path / "out", f"map_configs.mine.path={tmp_path / 'room.map'}",
-                   "map_configs.mine.resolution=0.1", f"map_configs.mine.scen={tmp_path / 'other.map.scen'}",
-                   "crowds=[static]")
-    with pytest.raises(Exception, match=r"map_configs.mine.scen: row 0 of .* was made for 'other.map', but map_configs.mine.path is 'room.map'"):
+    cfg = composed(
+        conf_dir,
+        tmp_path / "out",
+        f"map_configs.mine.path={tmp_path / 'room.map'}",
+        "map_configs.mine.resolution=0.1",
+        f"map_configs.mine.scen={tmp_path / 'other.map.scen'}",
+        "crowds=[static]",
+    )
+    with pytest.raises(
+        Exception,
+        match=r"map_configs.mine.scen: row 0 of .* was made for 'other.map', but map_configs.mine.path is 'room.map'",
+    ):
         run_benchmark(cfg)
     assert not (tmp_path / "out" / "results.jsonl").exists()

@@ -15,10 +15,22 @@ from plugin.world.occupancy import OccupancyMap
 
 def rec(planner, outcome, t=0.0, length=0.0, crowd="static", run=0, bound=10.0):
     return {
-        "map": "map1", "size": 300, "crowd": crowd, "planner": planner, "run": run, "outcome": outcome,
-        "execution_time_s": t, "trajectory_length_m": length, "cycles": 5, "compute_mean_s": 0.01,
-        "compute_p95_s": 0.02, "compute_max_s": 0.03, "shortest_path_m": bound, "v_max": 1.0,
-        "tree_size_mean": 100.0, "inference_count": 2,
+        "map": "map1",
+        "size": 300,
+        "crowd": crowd,
+        "planner": planner,
+        "run": run,
+        "outcome": outcome,
+        "execution_time_s": t,
+        "trajectory_length_m": length,
+        "cycles": 5,
+        "compute_mean_s": 0.01,
+        "compute_p95_s": 0.02,
+        "compute_max_s": 0.03,
+        "shortest_path_m": bound,
+        "v_max": 1.0,
+        "tree_size_mean": 100.0,
+        "inference_count": 2,
     }
 
 
@@ -58,17 +70,30 @@ def test_ordering_inversions_follow_the_papers_claim():
     records = []
     # claimed order NAMR > NMR > Multi > Bi > Risk; here NMR beats NAMR clearly on time, and
     # Bi-Risk-RRT ties Risk-RRT on success (a strict claim: a tie counts, within noise)
-    times = {"namr_rrt": [40, 41, 42, 43], "nmr_rrt": [20, 21, 22, 23], "multi_risk_rrt": [50, 51, 52, 53],
-             "bi_risk_rrt": [60, 61, 62, 63], "risk_rrt": [70, 71, 72, 73]}
+    times = {
+        "namr_rrt": [40, 41, 42, 43],
+        "nmr_rrt": [20, 21, 22, 23],
+        "multi_risk_rrt": [50, 51, 52, 53],
+        "bi_risk_rrt": [60, 61, 62, 63],
+        "risk_rrt": [70, 71, 72, 73],
+    }
     for p, ts in times.items():
         for i, t in enumerate(ts):
             records.append(rec(p, "reached", float(t), float(t) / 2, run=i))
     invs = ordering_inversions(aggregate(records))
     got = {(i.metric, i.claimed_better, i.claimed_worse, i.clear) for i in invs}
-    pairs = [("namr_rrt", "nmr_rrt"), ("namr_rrt", "multi_risk_rrt"), ("namr_rrt", "bi_risk_rrt"),
-             ("namr_rrt", "risk_rrt"), ("nmr_rrt", "multi_risk_rrt"), ("nmr_rrt", "bi_risk_rrt"),
-             ("nmr_rrt", "risk_rrt"), ("multi_risk_rrt", "bi_risk_rrt"), ("multi_risk_rrt", "risk_rrt"),
-             ("bi_risk_rrt", "risk_rrt")]
+    pairs = [
+        ("namr_rrt", "nmr_rrt"),
+        ("namr_rrt", "multi_risk_rrt"),
+        ("namr_rrt", "bi_risk_rrt"),
+        ("namr_rrt", "risk_rrt"),
+        ("nmr_rrt", "multi_risk_rrt"),
+        ("nmr_rrt", "bi_risk_rrt"),
+        ("nmr_rrt", "risk_rrt"),
+        ("multi_risk_rrt", "bi_risk_rrt"),
+        ("multi_risk_rrt", "risk_rrt"),
+        ("bi_risk_rrt", "risk_rrt"),
+    ]
     expected = {("success", a, b, False) for a, b in pairs}  # all succeed: every pair ties
     expected |= {("time", "namr_rrt", "nmr_rrt", True), ("length", "namr_rrt", "nmr_rrt", True)}
     assert got == expected
@@ -100,5 +125,14 @@ def test_shortest_path_length_is_the_octile_cost_at_the_clearance():
 def test_derived_seeds_are_stable_and_distinct():
     a = derive_seed(0, "crowd", "map1", 300, "dynamic1", 0)
     assert a == derive_seed(0, "crowd", "map1", 300, "dynamic1", 0)
-    assert len({a, derive_seed(0, "crowd", "map1", 300, "dynamic1", 1), derive_seed(1, "crowd", "map1", 300, "dynamic1", 0)}) == 3
+    assert (
+        len(
+            {
+                a,
+                derive_seed(0, "crowd", "map1", 300, "dynamic1", 1),
+                derive_seed(1, "crowd", "map1", 300, "dynamic1", 0),
+            }
+        )
+        == 3
+    )
     assert 0 <= a < 2**63

@@ -26,9 +26,21 @@ G = ("map1", 300, "dynamic2")
 
 def rec(planner, run, outcome="reached", t=0.0, length=0.0, crowd="dynamic2", **extra):
     r = {
-        "map": "map1", "size": 300, "crowd": crowd, "planner": planner, "run": run, "outcome": outcome,
-        "success": outcome == "reached", "execution_time_s": t, "trajectory_length_m": length, "cycles": 5,
-        "compute_mean_s": 0.01, "compute_p95_s": 0.02, "compute_max_s": 0.03, "shortest_path_m": 10.0, "v_max": 1.0,
+        "map": "map1",
+        "size": 300,
+        "crowd": crowd,
+        "planner": planner,
+        "run": run,
+        "outcome": outcome,
+        "success": outcome == "reached",
+        "execution_time_s": t,
+        "trajectory_length_m": length,
+        "cycles": 5,
+        "compute_mean_s": 0.01,
+        "compute_p95_s": 0.02,
+        "compute_max_s": 0.03,
+        "shortest_path_m": 10.0,
+        "v_max": 1.0,
     }
     r.update(extra)
     return r
@@ -54,12 +66,24 @@ def test_paired_difference_by_hand():
 
 def three_planners():
     """NAMR-RRT, NMR-RRT and Risk-RRT over the same 4 runs (2 = a pedestrian collision for two of them)."""
-    namr = [rec("namr_rrt", 0, t=20, length=10), rec("namr_rrt", 1, t=30, length=14),
-            rec("namr_rrt", 2, "collision_pedestrian", 5, 2), rec("namr_rrt", 3, t=26, length=11)]
-    risk = [rec("risk_rrt", 0, t=24, length=11), rec("risk_rrt", 1, "collision_pedestrian", 8, 3),
-            rec("risk_rrt", 2, t=40, length=20), rec("risk_rrt", 3, t=30, length=13)]
-    nmr = [rec("nmr_rrt", 0, t=19, length=9), rec("nmr_rrt", 1, t=22, length=13),
-           rec("nmr_rrt", 2, "timeout", 720, 30), rec("nmr_rrt", 3, t=27, length=10)]
+    namr = [
+        rec("namr_rrt", 0, t=20, length=10),
+        rec("namr_rrt", 1, t=30, length=14),
+        rec("namr_rrt", 2, "collision_pedestrian", 5, 2),
+        rec("namr_rrt", 3, t=26, length=11),
+    ]
+    risk = [
+        rec("risk_rrt", 0, t=24, length=11),
+        rec("risk_rrt", 1, "collision_pedestrian", 8, 3),
+        rec("risk_rrt", 2, t=40, length=20),
+        rec("risk_rrt", 3, t=30, length=13),
+    ]
+    nmr = [
+        rec("nmr_rrt", 0, t=19, length=9),
+        rec("nmr_rrt", 1, t=22, length=13),
+        rec("nmr_rrt", 2, "timeout", 720, 30),
+        rec("nmr_rrt", 3, t=27, length=10),
+    ]
     return namr + risk + nmr
 
 
@@ -95,7 +119,11 @@ def test_namr_standing_lowest_within_above_undecided():
     t = standing(records, G, "time")
     assert (t.verdict, t.best) == ("within", "nmr_rrt")
     assert t.value == pytest.approx(76 / 3) and t.best_value == pytest.approx(68 / 3)
-    assert t.diff is not None and t.diff.mean == pytest.approx(8 / 3) and t.diff.se == pytest.approx(math.sqrt(67 / 3) / math.sqrt(3))
+    assert (
+        t.diff is not None
+        and t.diff.mean == pytest.approx(8 / 3)
+        and t.diff.se == pytest.approx(math.sqrt(67 / 3) / math.sqrt(3))
+    )
     # length: NMR 10.67 < NAMR 11.67; differences 1, 1, 1: se 0 -> above
     ln = standing(records, G, "length")
     assert (ln.verdict, ln.best, ln.diff) == ("above", "nmr_rrt", PairedDiff(3, 1.0, 0.0))
@@ -113,15 +141,73 @@ def test_namr_standing_lowest_within_above_undecided():
 
 def test_contacts_moving_at_rest_sudden_and_gaps_per_cell():
     records = [
-        rec("risk_rrt", 0, "collision_pedestrian", 5, 2, contacts=1, contacts_moving=1, contacts_sudden=0,
-            contact_robot_moving=True, contact_speed_mps=0.6, min_gap_m=0.0, near_time_s=2.0),
-        rec("risk_rrt", 1, "collision_pedestrian", 6, 2, contacts=1, contacts_moving=0, contacts_sudden=1,
-            contact_robot_moving=False, contact_speed_mps=0.0, min_gap_m=0.0, near_time_s=1.0),
-        rec("risk_rrt", 2, "reached", 20, 12, contacts=0, contacts_moving=0, contacts_sudden=0, min_gap_m=0.4, near_time_s=3.0),
-        rec("risk_rrt", 3, "reached", 22, 12, contacts=0, contacts_moving=0, contacts_sudden=0, min_gap_m=0.8, near_time_s=0.0),
+        rec(
+            "risk_rrt",
+            0,
+            "collision_pedestrian",
+            5,
+            2,
+            contacts=1,
+            contacts_moving=1,
+            contacts_sudden=0,
+            contact_robot_moving=True,
+            contact_speed_mps=0.6,
+            min_gap_m=0.0,
+            near_time_s=2.0,
+        ),
+        rec(
+            "risk_rrt",
+            1,
+            "collision_pedestrian",
+            6,
+            2,
+            contacts=1,
+            contacts_moving=0,
+            contacts_sudden=1,
+            contact_robot_moving=False,
+            contact_speed_mps=0.0,
+            min_gap_m=0.0,
+            near_time_s=1.0,
+        ),
+        rec(
+            "risk_rrt",
+            2,
+            "reached",
+            20,
+            12,
+            contacts=0,
+            contacts_moving=0,
+            contacts_sudden=0,
+            min_gap_m=0.4,
+            near_time_s=3.0,
+        ),
+        rec(
+            "risk_rrt",
+            3,
+            "reached",
+            22,
+            12,
+            contacts=0,
+            contacts_moving=0,
+            contacts_sudden=0,
+            min_gap_m=0.8,
+            near_time_s=0.0,
+        ),
         # continue_after_contact: 3 contacts in one run, 2 with the robot moving, 1 sudden; outcome stays
-        rec("risk_rrt", 4, "collision_pedestrian", 7, 3, contacts=3, contacts_moving=2, contacts_sudden=1,
-            contact_robot_moving=True, contact_speed_mps=0.5, min_gap_m=0.0, near_time_s=4.0),
+        rec(
+            "risk_rrt",
+            4,
+            "collision_pedestrian",
+            7,
+            3,
+            contacts=3,
+            contacts_moving=2,
+            contacts_sudden=1,
+            contact_robot_moving=True,
+            contact_speed_mps=0.5,
+            min_gap_m=0.0,
+            near_time_s=4.0,
+        ),
     ]
     s = aggregate(records)[(*G, "risk_rrt")]
     assert (s.contacts, s.contacts_moving, s.contacts_at_rest, s.contacts_sudden, s.contact_runs) == (5, 3, 2, 2, 3)
@@ -131,9 +217,11 @@ def test_contacts_moving_at_rest_sudden_and_gaps_per_cell():
 
 
 def test_records_older_than_the_safety_fields_still_count():
-    old = [rec("risk_rrt", 0, "collision_pedestrian", 5, 2, contact_speed_mps=0.05),
-           rec("risk_rrt", 1, "collision_pedestrian", 5, 2, contact_speed_mps=0.5),
-           rec("risk_rrt", 2, "reached", 20, 12, tree_size_mean=None)]
+    old = [
+        rec("risk_rrt", 0, "collision_pedestrian", 5, 2, contact_speed_mps=0.05),
+        rec("risk_rrt", 1, "collision_pedestrian", 5, 2, contact_speed_mps=0.5),
+        rec("risk_rrt", 2, "reached", 20, 12, tree_size_mean=None),
+    ]
     assert [run_contacts(r) for r in old] == [(1, 0, 0), (1, 1, 0), (0, 0, 0)]
     s = aggregate(old)[(*G, "risk_rrt")]
     assert (s.contacts, s.contacts_moving, s.contacts_at_rest) == (2, 1, 1)
@@ -151,17 +239,28 @@ def test_dynamic_groups_are_the_ones_that_met_people():
 
 
 def test_summary_and_report_show_safety_and_the_paired_comparison(tmp_path):
-    records = three_planners() + [rec(p, 0, crowd="static", t=15, length=9, min_gap_m=None) for p in ("namr_rrt", "risk_rrt")]
+    records = three_planners() + [
+        rec(p, 0, crowd="static", t=15, length=9, min_gap_m=None) for p in ("namr_rrt", "risk_rrt")
+    ]
     for r in records:
         if r["crowd"] == "dynamic2":
-            r.update(min_gap_m=0.0 if r["outcome"] == "collision_pedestrian" else 0.5, near_time_s=1.0,
-                     contacts=int(r["outcome"] == "collision_pedestrian"), contacts_moving=int(r["outcome"] == "collision_pedestrian"),
-                     contacts_sudden=0)
+            r.update(
+                min_gap_m=0.0 if r["outcome"] == "collision_pedestrian" else 0.5,
+                near_time_s=1.0,
+                contacts=int(r["outcome"] == "collision_pedestrian"),
+                contacts_moving=int(r["outcome"] == "collision_pedestrian"),
+                contacts_sudden=0,
+            )
     stats = aggregate(records)
     with write_summary_csv(stats, tmp_path / "summary.csv").open() as fh:
         rows = {(r["crowd"], r["planner"]): r for r in csv.DictReader(fh)}
     risk = rows[("dynamic2", "risk_rrt")]
-    assert (risk["contacts"], risk["contacts_moving"], risk["contacts_at_rest"], risk["contacts_sudden"]) == ("1", "1", "0", "0")
+    assert (risk["contacts"], risk["contacts_moving"], risk["contacts_at_rest"], risk["contacts_sudden"]) == (
+        "1",
+        "1",
+        "0",
+        "0",
+    )
     assert float(risk["min_gap_mean"]) == pytest.approx(0.375) and float(risk["near_time_mean"]) == 1.0
     assert rows[("static", "risk_rrt")]["min_gap_mean"] == ""  # nobody there: no gap
 
@@ -175,6 +274,9 @@ def test_summary_and_report_show_safety_and_the_paired_comparison(tmp_path):
     assert "crowd static" not in paired_part  # no paired table for the group without people
     assert "| NAMR-RRT - Risk-RRT | +0 pp ± 41 pp (4) | -4.0 ± 0.0 (2) * | -1.50 ± 0.50 (2) * |" in paired_part
     assert "| NMR-RRT - Risk-RRT | +0 pp ± 41 pp (4) | -4.0 ± 1.0 (2) * | -2.50 ± 0.50 (2) * |" in paired_part
-    assert "| map1, 300 px, crowd dynamic2 | within: +2.7 s ± 2.7 s (3) vs NMR-RRT | above: +1.00 m ± 0.00 m (3) * vs NMR-RRT |" in paired_part
+    assert (
+        "| map1, 300 px, crowd dynamic2 | within: +2.7 s ± 2.7 s (3) vs NMR-RRT | above: +1.00 m ± 0.00 m (3) * vs NMR-RRT |"
+        in paired_part
+    )
     # without records (an older caller): the report still renders, with no paired section
     assert "## Paired comparison" not in render_report(stats)

@@ -26,9 +26,17 @@ class FakePlanner:
 
 
 def cycle(k: int, dt: float = 0.2) -> SimpleNamespace:
-    result = StepResult(Status.RUNNING, (0.5, 0.0), np.array([[0.5, 0.5, 0.0], [0.6, 0.5, 0.0]]), np.zeros(2), CycleInfo(bias=0.7))
-    return SimpleNamespace(cycle=k, now=k * dt, pose=np.array([0.5 + 0.01 * k, 0.5, 0.0]),
-                           pedestrians=np.array([[3.0, 2.0, 2.0]]), result=result, planner=FakePlanner())
+    result = StepResult(
+        Status.RUNNING, (0.5, 0.0), np.array([[0.5, 0.5, 0.0], [0.6, 0.5, 0.0]]), np.zeros(2), CycleInfo(bias=0.7)
+    )
+    return SimpleNamespace(
+        cycle=k,
+        now=k * dt,
+        pose=np.array([0.5 + 0.01 * k, 0.5, 0.0]),
+        pedestrians=np.array([[3.0, 2.0, 2.0]]),
+        result=result,
+        planner=FakePlanner(),
+    )
 
 
 def test_snapshot_recorder_is_bounded_and_ends_at_the_last_cycle():

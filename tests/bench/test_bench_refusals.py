@@ -14,14 +14,30 @@ from bench import BenchSetupError, run_benchmark
 from plugin.filelock import FileLock, LockHeldError
 
 QUICK = {
-    "planners": ["risk_rrt"], "maps": ["map1"], "crowds": ["static"], "runs": 1, "max_time": 3.0,
-    "workers": 1, "progress": False, "heuristic": {"kind": "standin"},
+    "planners": ["risk_rrt"],
+    "maps": ["map1"],
+    "crowds": ["static"],
+    "runs": 1,
+    "max_time": 3.0,
+    "workers": 1,
+    "progress": False,
+    "heuristic": {"kind": "standin"},
     "pictures": {"bars": False, "trajectories": False, "snapshots": False},
     "planner_configs": {"risk_rrt": {"iterations_per_cycle": 20, "initial_iterations": 40}},
 }
-CLI_QUICK = ["planners=[risk_rrt]", "maps=[map1]", "crowds=[static]", "runs=1", "max_time=3.0", "workers=1",
-             "progress=false", "heuristic.kind=standin", "pictures.bars=false", "pictures.trajectories=false",
-             "pictures.snapshots=false"]
+CLI_QUICK = [
+    "planners=[risk_rrt]",
+    "maps=[map1]",
+    "crowds=[static]",
+    "runs=1",
+    "max_time=3.0",
+    "workers=1",
+    "progress=false",
+    "heuristic.kind=standin",
+    "pictures.bars=false",
+    "pictures.trajectories=false",
+    "pictures.snapshots=false",
+]
 HOLD = "import sys, time\nfrom plugin.filelock import FileLock\nFileLock(sys.argv[1]).acquire()\nprint('locked', flush=True)\ntime.sleep(120)\n"
 
 
@@ -45,15 +61,21 @@ def test_a_second_sweep_on_a_locked_out_dir_is_refused_with_one_line(tmp_path, r
     out = tmp_path / "bench"
     out.mkdir()
     (out / "results.jsonl").write_text('{"key": "x"}\n')
-    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out / ".lock")], cwd=repo_root,
-                              stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(out / ".lock")], cwd=repo_root, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
         with pytest.raises(BenchSetupError, match=f"in use by another benchmark run \\(pid {holder.pid}"):
             run_benchmark({**QUICK, "out_dir": str(out), "resume": False})
         assert (out / "results.jsonl").read_text() == '{"key": "x"}\n'  # resume=false deleted nothing
-        proc = subprocess.run([sys.executable, "-m", "bench", *CLI_QUICK, f"out_dir={out}"], cwd=repo_root,
-                              capture_output=True, text=True, timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "bench", *CLI_QUICK, f"out_dir={out}"],
+            cwd=repo_root,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode == 1
         assert proc.stderr.strip() == (
             f"bench: error: out_dir {out} is in use by another benchmark run (pid {holder.pid}, lock {out / '.lock'}); "
@@ -70,7 +92,9 @@ def test_results_without_settings_are_refused(tmp_path):
     out = tmp_path / "bench"
     out.mkdir()
     (out / "results.jsonl").write_text('{"key": "map1/300/static/risk_rrt/0", "outcome": "reached"}\n')
-    with pytest.raises(BenchSetupError, match="settings.json is missing, so the settings they were made with are unknown"):
+    with pytest.raises(
+        BenchSetupError, match="settings.json is missing, so the settings they were made with are unknown"
+    ):
         run_benchmark({**QUICK, "out_dir": str(out)})
     assert not (out / "settings.json").exists()  # the old rows were not labelled with the new settings
     res = run_benchmark({**QUICK, "out_dir": str(out), "resume": False})  # the way out the message names
@@ -127,6 +151,7 @@ def test_settings_are_checked_by_the_parameter_mechanism_naming_the_field(overri
 def test_optional_settings_accept_none():
     from bench.config import bench_config_from_mapping
 
-    cfg = bench_config_from_mapping({**QUICK, "heuristic": {"kind": "standin", "threshold": None,
-                                                            "relaxed_threshold": None}})
+    cfg = bench_config_from_mapping(
+        {**QUICK, "heuristic": {"kind": "standin", "threshold": None, "relaxed_threshold": None}}
+    )
     assert cfg.heuristic.threshold is None and cfg.heuristic.relaxed_threshold is None

@@ -14,7 +14,14 @@ def _write(path: Path, rows: list[dict]) -> Path:
     return path
 
 
-ROW = {"key": "map1/300/static/risk_rrt/0", "outcome": "reached", "execution_time_s": 27.9, "trajectory_length_m": 27.3, "cycles": 140, "wall_s": 2.0}
+ROW = {
+    "key": "map1/300/static/risk_rrt/0",
+    "outcome": "reached",
+    "execution_time_s": 27.9,
+    "trajectory_length_m": 27.3,
+    "cycles": 140,
+    "wall_s": 2.0,
+}
 
 
 def test_identical_runs_pass_and_timing_fields_are_ignored(tmp_path, capsys):
@@ -36,7 +43,12 @@ def test_paired_differences_of_two_settings_from_gzipped_records(tmp_path, capsy
     import gzip
 
     def run(i: int, success: bool, moving: bool | None) -> dict:
-        return {"key": f"map1/300/dynamic2/namr_rrt/{i}", "planner": "namr_rrt", "success": success, "contact_robot_moving": moving}
+        return {
+            "key": f"map1/300/dynamic2/namr_rrt/{i}",
+            "planner": "namr_rrt",
+            "success": success,
+            "contact_robot_moving": moving,
+        }
 
     before = [run(0, False, True), run(1, False, True), run(2, True, None), run(3, False, False)]
     after = [run(0, False, False), run(1, True, None), run(2, True, None), run(3, False, False), run(4, True, None)]

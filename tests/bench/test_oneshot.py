@@ -24,7 +24,9 @@ def test_a_plan_around_the_wall_is_found_and_measured(name: str) -> None:
     res = plan_once(planner, np.array([1.0, 1.0, 0.0]), np.array([5.0, 1.0]), max_iterations=20000)
     assert res.solved and res.status == "running"
     assert 0 < res.iterations <= 20000 and res.nodes > 1 and res.planning_time_s > 0
-    assert res.trajectory_length_m is not None and res.trajectory_length_m > 6.0  # over the wall: >= 2 x 3 m, not 4 m straight
+    assert (
+        res.trajectory_length_m is not None and res.trajectory_length_m > 6.0
+    )  # over the wall: >= 2 x 3 m, not 4 m straight
     assert planner.config.horizon_steps == ONESHOT_LIMITS["horizon_steps"]
 
 
@@ -58,9 +60,18 @@ def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> 
 
     room().save_ros_yaml(tmp_path / "room.yaml")
     overrides = [
-        "mode=oneshot", "planners=[risk_rrt,namr_rrt]", "heuristic.kind=standin", "runs=2", "workers=1", "progress=false",
-        "+map@map_configs.room=file", f"map_configs.room.path={tmp_path / 'room.yaml'}", "maps=[room]",
-        "map_configs.room.start=[1.0,1.0,0.0]", "map_configs.room.goal=[5.0,1.0]", f"out_dir={tmp_path / 'out'}",
+        "mode=oneshot",
+        "planners=[risk_rrt,namr_rrt]",
+        "heuristic.kind=standin",
+        "runs=2",
+        "workers=1",
+        "progress=false",
+        "+map@map_configs.room=file",
+        f"map_configs.room.path={tmp_path / 'room.yaml'}",
+        "maps=[room]",
+        "map_configs.room.start=[1.0,1.0,0.0]",
+        "map_configs.room.goal=[5.0,1.0]",
+        f"out_dir={tmp_path / 'out'}",
     ]
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
         cfg = OmegaConf.to_container(compose("bench", overrides=overrides), resolve=True)
@@ -72,4 +83,8 @@ def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> 
     lines = (tmp_path / "out" / "results.jsonl").read_text().splitlines()
     assert [json.loads(x)["key"] for x in lines] == [r["key"] for r in res.records]
     report = (tmp_path / "out" / "report.md").read_text()
-    assert "## room, 120 x 80 cells (6.0 x 4.0 m)" in report and "| risk_rrt | 2/2 |" in report and "Paired with namr_rrt" in report
+    assert (
+        "## room, 120 x 80 cells (6.0 x 4.0 m)" in report
+        and "| risk_rrt | 2/2 |" in report
+        and "Paired with namr_rrt" in report
+    )

@@ -144,7 +144,9 @@ def test_spec_validation_and_overrides() -> None:
     ]:
         with pytest.raises(ValueError, match=f"SocialForceSpec.{field}"):
             SocialForceSpec(num_people=1, **kwargs)  # type: ignore[arg-type]
-    slow = _knots(make_crowd("dynamic1", sc, seed=0, duration=DURATION, speed_mean=0.9, speed_sd=0.0, speed_range=[0.9, 0.9]))
+    slow = _knots(
+        make_crowd("dynamic1", sc, seed=0, duration=DURATION, speed_mean=0.9, speed_sd=0.0, speed_range=[0.9, 0.9])
+    )
     assert np.hypot(*np.diff(slow, axis=1).transpose(2, 0, 1)).max() / SPEC.dt <= 1.3 * 0.9 + 1e-9
 
 
@@ -157,7 +159,10 @@ def test_reactive_crowd_without_a_robot_is_the_replayed_crowd() -> None:
         np.testing.assert_allclose(crowd.positions(t), replay.positions(t), atol=1e-9)
     assert crowd.positions(2.0).shape == (12, 3)  # earlier times come from the history
     assert crowd.positions(30.5).shape == (0, 3)
-    assert len(make_reactive_crowd("static", sc)) == 0 and make_reactive_crowd("static", sc).positions(1.0).shape == (0, 3)
+    assert len(make_reactive_crowd("static", sc)) == 0 and make_reactive_crowd("static", sc).positions(1.0).shape == (
+        0,
+        3,
+    )
     with pytest.raises(ValueError, match="replay"):
         make_reactive_crowd("replay2", sc)
 
@@ -290,11 +295,23 @@ def test_replay_crowds_are_bit_identical_to_the_old_dynamic_crowds(name: str) ->
 @pytest.mark.parametrize(
     ("crowd", "message"),
     [
-        ({"kind": "builtin", "name": "dynamic2", "react_to_robot": "yes"}, "crowd_configs.c.react_to_robot must be true or false"),
-        ({"kind": "builtin", "name": "replay2", "react_to_robot": True}, "crowd_configs.c.react_to_robot needs a social-force crowd"),
+        (
+            {"kind": "builtin", "name": "dynamic2", "react_to_robot": "yes"},
+            "crowd_configs.c.react_to_robot must be true or false",
+        ),
+        (
+            {"kind": "builtin", "name": "replay2", "react_to_robot": True},
+            "crowd_configs.c.react_to_robot needs a social-force crowd",
+        ),
         ({"kind": "builtin", "name": "dynamic2", "reactive": True}, "crowd_configs.c has unknown key(s) ['reactive']"),
-        ({"kind": "builtin", "name": "dynamic2", "spec": {"speed": 1.0}}, "crowd_configs.c.spec has unknown SocialForceSpec field(s) ['speed']"),
-        ({"kind": "builtin", "name": "replay2", "spec": {"speed_mean": 1.0}}, "crowd_configs.c.spec has unknown CrowdSpec field(s)"),
+        (
+            {"kind": "builtin", "name": "dynamic2", "spec": {"speed": 1.0}},
+            "crowd_configs.c.spec has unknown SocialForceSpec field(s) ['speed']",
+        ),
+        (
+            {"kind": "builtin", "name": "replay2", "spec": {"speed_mean": 1.0}},
+            "crowd_configs.c.spec has unknown CrowdSpec field(s)",
+        ),
         ({"kind": "file", "path": "x.txt", "axes": ["x", "x"]}, "crowd_configs.c.axes"),
         ({"kind": "file", "path": "x.txt", "loop": "no"}, "crowd_configs.c.loop must be true or false"),
         ({"kind": "file", "path": "x.txt", "run_offset_s": -1.0}, "crowd_configs.c.run_offset_s must be"),

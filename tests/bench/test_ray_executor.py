@@ -21,8 +21,13 @@ from bench.runner import load_results
 ray = pytest.importorskip("ray")
 
 #: 2 planners x {static, dynamic2} x 2 runs = 8 runs in 4 bundles (one per crowd and run).
-SWEEP = ["planners=[risk_rrt,multi_risk_rrt]", "crowds=[static,dynamic2]", "pictures.snapshots=false",
-         "pictures.bars=false", "pictures.trajectories=false"]
+SWEEP = [
+    "planners=[risk_rrt,multi_risk_rrt]",
+    "crowds=[static,dynamic2]",
+    "pictures.snapshots=false",
+    "pictures.bars=false",
+    "pictures.trajectories=false",
+]
 RUNS = 2
 
 
@@ -124,15 +129,29 @@ def test_bad_executor_fails_before_any_work(conf_dir, tmp_path, override, messag
 def test_cli_refusals_name_the_field_and_the_plugin_never_imports_ray(repo_root, tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "bench", "executor=slurm", f"out_dir={tmp_path / 'never'}"],
-        cwd=repo_root, capture_output=True, text=True, timeout=120,
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 1
     assert proc.stderr.strip() == "bench: error: executor must be one of ['local', 'ray'], got 'slurm'"
     assert not (tmp_path / "never").exists()
     # no cluster at the address: one line at once (Ray itself would wait minutes), no run made
     proc = subprocess.run(
-        [sys.executable, "-m", "bench", *SWEEP, "executor=ray", "ray_address=127.0.0.1:1", f"out_dir={tmp_path / 'none'}"],
-        cwd=repo_root, capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "bench",
+            *SWEEP,
+            "executor=ray",
+            "ray_address=127.0.0.1:1",
+            f"out_dir={tmp_path / 'none'}",
+        ],
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 1
     assert proc.stderr.strip().startswith("bench: error: executor=ray: no Ray cluster answers at 127.0.0.1:1 (")

@@ -189,7 +189,9 @@ def test_loop_never_carries_anyone_across_the_seam(tmp_path: Path) -> None:
         want = base.positions(file_t)
         got = crowd.positions(t)
         assert sorted(got[:, 0] % rec.id_stride) == sorted(want[:, 0])
-        np.testing.assert_allclose(got[np.argsort(got[:, 0] % rec.id_stride), 1:], want[np.argsort(want[:, 0]), 1:], atol=1e-9)
+        np.testing.assert_allclose(
+            got[np.argsort(got[:, 0] % rec.id_stride), 1:], want[np.argsort(want[:, 0]), 1:], atol=1e-9
+        )
     # each repetition is a different person to the tracker
     assert len(set(crowd.ids.tolist())) == len(crowd) > len(base)
     # in the seam (file times 3.6..4.0) nobody is present
@@ -219,9 +221,19 @@ def test_the_benchmark_replays_a_file_crowd_per_run(tmp_path: Path) -> None:
     from bench.episodes import EpisodeFactory, Job
 
     path = _walk_file(tmp_path)
-    crowd_cfg = {"kind": "file", "path": str(path), "run_offset_s": 1.0, "loop": True, "duration": 12.0,
-                 "axes": ["y", "x"], "rotation_deg": 0.0, "offset": [2.0, 3.0]}
-    factory = EpisodeFactory(bench_config_from_mapping({"crowds": ["eth"], "crowd_configs": {"eth": crowd_cfg}, "runs": 3}))
+    crowd_cfg = {
+        "kind": "file",
+        "path": str(path),
+        "run_offset_s": 1.0,
+        "loop": True,
+        "duration": 12.0,
+        "axes": ["y", "x"],
+        "rotation_deg": 0.0,
+        "offset": [2.0, 3.0],
+    }
+    factory = EpisodeFactory(
+        bench_config_from_mapping({"crowds": ["eth"], "crowd_configs": {"eth": crowd_cfg}, "runs": 3})
+    )
     run0 = factory.crowd(Job("map1", 300, "eth", 0, "risk_rrt"))
     run1 = factory.crowd(Job("map1", 300, "eth", 1, "risk_rrt"))
     np.testing.assert_allclose(run0.positions(0.0)[:, 1:], [[2.0, 3.0]])  # person 1 at file (0, 0)

@@ -16,7 +16,11 @@ from bench import run_benchmark
 from bench.config import BenchSetupError, bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
 from bench.recorded import (
-    DATA_DIR_ENV, RECORDED_CROWDS, RECORDED_DEFAULTS, RecordingSet, place_recorded_crowd,
+    DATA_DIR_ENV,
+    RECORDED_CROWDS,
+    RECORDED_DEFAULTS,
+    RecordingSet,
+    place_recorded_crowd,
 )
 from plugin.world.occupancy import OccupancyMap
 
@@ -136,8 +140,19 @@ def test_a_walker_through_an_obstacle_is_left_out_for_that_stretch(tmp_path: Pat
     free[130 - 90 : 130 - 50, 60:80] = False  # block x 6.5..8.5 m, y 5.5..9.5 m
     occ = OccupancyMap(free, resolution=0.1, origin=(0.5, 0.5))
     recordings = RecordingSet(tmp_path, quantile=0.0)
-    crowd = place_recorded_crowd(recordings, occ, people=100.0, seed=3, keep_clear=[[3.0, 3.0]], radius=0.3,
-                                 window_s=20.0, duration=13.0, rotate=False, mirror=False, attempts=1)
+    crowd = place_recorded_crowd(
+        recordings,
+        occ,
+        people=100.0,
+        seed=3,
+        keep_clear=[[3.0, 3.0]],
+        radius=0.3,
+        window_s=20.0,
+        duration=13.0,
+        rotate=False,
+        mirror=False,
+        attempts=1,
+    )
     info = crowd.info
     assert info["offset"] == [0.0, 0.0] and info["scale"] == 1.0
     assert info["walkers"] == 4
@@ -160,8 +175,15 @@ def test_a_walker_through_an_obstacle_is_left_out_for_that_stretch(tmp_path: Pat
 
 def test_missing_inputs_are_one_line_errors_before_any_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "out"
-    cfg = {"planners": ["risk_rrt"], "maps": ["map2"], "crowds": ["recorded1"], "runs": 1, "workers": 1,
-           "progress": False, "out_dir": str(out)}
+    cfg = {
+        "planners": ["risk_rrt"],
+        "maps": ["map2"],
+        "crowds": ["recorded1"],
+        "runs": 1,
+        "workers": 1,
+        "progress": False,
+        "out_dir": str(out),
+    }
     monkeypatch.delenv(DATA_DIR_ENV, raising=False)
     with pytest.raises(BenchSetupError) as err:
         run_benchmark(cfg)
@@ -186,7 +208,9 @@ def test_missing_inputs_are_one_line_errors_before_any_run(tmp_path: Path, monke
     # data_dir overrides the variable (here unset)
     monkeypatch.delenv(DATA_DIR_ENV)
     write_scene(empty / "scene.txt")
-    factory = EpisodeFactory(bench_config_from_mapping({**cfg, "crowd_configs": {"recorded1": {"data_dir": str(empty)}}}))
+    factory = EpisodeFactory(
+        bench_config_from_mapping({**cfg, "crowd_configs": {"recorded1": {"data_dir": str(empty)}}})
+    )
     recordings = factory.recordings("recorded1")
     assert [r.name for r in recordings.recordings] == ["scene.txt"]
     assert recordings.skipped and recordings.skipped[0].startswith("bad.txt:")
@@ -202,7 +226,9 @@ def test_missing_inputs_are_one_line_errors_before_any_run(tmp_path: Path, monke
     ],
 )
 def test_bad_settings_are_refused(entry: dict, message: str) -> None:
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(
+        ValueError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")
+    ):
         bench_config_from_mapping({"crowds": ["recorded1"], "crowd_configs": {"recorded1": entry}})
 
 

@@ -50,10 +50,21 @@ def test_resume_refuses_a_map_file_changed_at_the_same_path(conf_dir: Path, tmp_
     png = tmp_path / "room.png"
     cv2.imwrite(str(png), np.where(free, 255, 0).astype(np.uint8))
     overrides = [
-        "planners=[risk_rrt]", "runs=1", "max_time=2.0", "workers=1", "progress=false", "crowds=[static]",
-        "pictures.bars=false", "pictures.trajectories=false", "pictures.snapshots=false",
-        "+map@map_configs.room=file", f"map_configs.room.path={png}", "map_configs.room.resolution=0.1",
-        "map_configs.room.start=[1.0,1.0,0.0]", "map_configs.room.goal=[5.0,5.0]", "maps=[room]",
+        "planners=[risk_rrt]",
+        "runs=1",
+        "max_time=2.0",
+        "workers=1",
+        "progress=false",
+        "crowds=[static]",
+        "pictures.bars=false",
+        "pictures.trajectories=false",
+        "pictures.snapshots=false",
+        "+map@map_configs.room=file",
+        f"map_configs.room.path={png}",
+        "map_configs.room.resolution=0.1",
+        "map_configs.room.start=[1.0,1.0,0.0]",
+        "map_configs.room.goal=[5.0,5.0]",
+        "maps=[room]",
         f"out_dir={tmp_path / 'out'}",
     ]
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
@@ -72,5 +83,13 @@ def test_an_out_dir_inside_a_file_is_refused_before_any_run(tmp_path: Path) -> N
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(BenchSetupError, match=r"config field 'out_dir' = '.*file/out': Not a directory"):
-        run_benchmark({"planners": ["risk_rrt"], "maps": ["map1"], "crowds": ["static"], "runs": 1,
-                       "out_dir": str(blocker / "out"), "progress": False})
+        run_benchmark(
+            {
+                "planners": ["risk_rrt"],
+                "maps": ["map1"],
+                "crowds": ["static"],
+                "runs": 1,
+                "out_dir": str(blocker / "out"),
+                "progress": False,
+            }
+        )

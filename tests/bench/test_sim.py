@@ -37,7 +37,9 @@ class GoToGoal:
         err = (err + math.pi) % (2 * math.pi) - math.pi
         w = float(np.clip(3.0 * err + self.noise * self.rng.normal(), -self.robot.w_max, self.robot.w_max))
         v = self.robot.v_max if abs(err) < 0.5 else 0.0
-        return StepResult(Status.RUNNING, (v, w), np.zeros((0, 3)), np.zeros(0), CycleInfo(planned=True, tree_size=7 + self.calls))
+        return StepResult(
+            Status.RUNNING, (v, w), np.zeros((0, 3)), np.zeros(0), CycleInfo(planned=True, tree_size=7 + self.calls)
+        )
 
 
 class Still(GoToGoal):
@@ -145,23 +147,38 @@ def test_footprint_rectangle_is_exact_and_the_disc_conservative():
     rect = run_episode(Still(robot), m, robot, crowd, start, goal, SimConfig(max_time=1.0))
     assert disc.outcome is Outcome.INVALID_START and rect.outcome is Outcome.TIMEOUT
     # turned by 45 degrees the square's corner (0.318 m out) comes within 0.3 m of the person
-    turned = run_episode(Still(robot), m, robot, crowd, np.array([3.0, 2.7, math.pi / 4]), goal, SimConfig(max_time=1.0))
+    turned = run_episode(
+        Still(robot), m, robot, crowd, np.array([3.0, 2.7, math.pi / 4]), goal, SimConfig(max_time=1.0)
+    )
     assert turned.outcome is Outcome.INVALID_START
     # a person 0.6 m away on the diagonal: the corner (gap 0.282 m) touches, a face (0.375 m) does not
     crowd_diag = LinearCrowd([[3.0 + 0.6 / math.sqrt(2), 2.7 + 0.6 / math.sqrt(2)]], [[0.0, 0.0]])
     corner = run_episode(Still(robot), m, robot, crowd_diag, start, goal, SimConfig(max_time=1.0))
     assert corner.outcome is Outcome.INVALID_START
-    face = run_episode(Still(robot), m, robot, crowd_diag, np.array([3.0, 2.7, math.pi / 4]), goal, SimConfig(max_time=1.0))
+    face = run_episode(
+        Still(robot), m, robot, crowd_diag, np.array([3.0, 2.7, math.pi / 4]), goal, SimConfig(max_time=1.0)
+    )
     assert face.outcome is Outcome.TIMEOUT
     # against obstacles: a wall 0.27 m from the centre touches the disc but not the square
     free = np.ones((100, 200), bool)
     free[:, 61:] = False  # wall face at x = 3.294 m
     wall = OccupancyMap(free, resolution=RES)
     near_wall = np.array([3.294 - 0.27, 2.7, 0.0])
-    assert run_episode(Still(robot), wall, robot, NoCrowd(), near_wall, goal, SimConfig(max_time=1.0)).outcome is Outcome.TIMEOUT
-    assert run_episode(Still(robot), wall, robot, NoCrowd(), near_wall, goal, SimConfig(footprint="disc", max_time=1.0)).outcome is Outcome.INVALID_START
+    assert (
+        run_episode(Still(robot), wall, robot, NoCrowd(), near_wall, goal, SimConfig(max_time=1.0)).outcome
+        is Outcome.TIMEOUT
+    )
+    assert (
+        run_episode(
+            Still(robot), wall, robot, NoCrowd(), near_wall, goal, SimConfig(footprint="disc", max_time=1.0)
+        ).outcome
+        is Outcome.INVALID_START
+    )
     rotated = np.array([3.294 - 0.27, 2.7, math.pi / 4])  # its corner now reaches 0.318 m: into the wall
-    assert run_episode(Still(robot), wall, robot, NoCrowd(), rotated, goal, SimConfig(max_time=1.0)).outcome is Outcome.INVALID_START
+    assert (
+        run_episode(Still(robot), wall, robot, NoCrowd(), rotated, goal, SimConfig(max_time=1.0)).outcome
+        is Outcome.INVALID_START
+    )
 
 
 def test_stopped_robot_times_out():

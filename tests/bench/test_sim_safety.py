@@ -50,7 +50,9 @@ FAR_GOAL = np.array([9.0, 4.0])
 def test_a_person_walking_into_the_robot_at_rest():
     # robot still at (2, 2) facing +x; a person present from t = 0 walks at it along y = 2 at 1 m/s
     people = crowd(([0.0, 10.0], [(5.0, 2.0), (-5.0, 2.0)]))
-    res = run_episode(Command(), open_map(), ROBOT, people, np.array([2.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0))
+    res = run_episode(
+        Command(), open_map(), ROBOT, people, np.array([2.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0)
+    )
     # contact when 3 - t < 0.525 m: first check instant (0.05 s apart) after 2.475 s is 2.5 s
     assert res.outcome is Outcome.COLLISION_PEDESTRIAN
     assert res.execution_time == pytest.approx(2.5)
@@ -70,15 +72,24 @@ def test_a_person_appearing_beside_the_robot_is_a_sudden_contact():
     # present from t = 1.99 s (first seen at the 2.0 s check) 0.9 m beside the robot, then walking
     # into it at 1 m/s: contact when 0.9 - (t - 2) < 0.525, at the 2.4 s check
     people = crowd(([1.99, 2.0, 4.0], [(2.0, 2.9), (2.0, 2.9), (2.0, 0.9)]))
-    res = run_episode(Command(), open_map(), ROBOT, people, np.array([2.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0))
+    res = run_episode(
+        Command(), open_map(), ROBOT, people, np.array([2.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0)
+    )
     assert res.outcome is Outcome.COLLISION_PEDESTRIAN
     assert res.execution_time == pytest.approx(2.4)
     assert res.contact_in_view == pytest.approx(0.4)
     assert res.contact_sudden is True and res.contacts_sudden == 1
     assert res.contact_moving is False
     # the threshold is a setting: with 0.3 s the same contact is not sudden
-    late = run_episode(Command(), open_map(), ROBOT, people, np.array([2.0, 2.0, 0.0]), FAR_GOAL,
-                       SimConfig(max_time=10.0, short_view_s=0.3))
+    late = run_episode(
+        Command(),
+        open_map(),
+        ROBOT,
+        people,
+        np.array([2.0, 2.0, 0.0]),
+        FAR_GOAL,
+        SimConfig(max_time=10.0, short_view_s=0.3),
+    )
     assert late.contact_sudden is False and late.contacts_sudden == 0
 
 
@@ -86,7 +97,9 @@ def test_the_robot_driving_into_a_person_is_a_contact_with_the_robot_moving():
     # robot from x = 1 at 0.5 m/s; a person standing at x = 3.01: the front face reaches 2.71 m
     # after 2.97 s, so the contact is at the 3.0 s check
     people = crowd(([0.0, 20.0], [(3.01, 2.0), (3.01, 2.0)]))
-    res = run_episode(Command(0.5), open_map(), ROBOT, people, np.array([1.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0))
+    res = run_episode(
+        Command(0.5), open_map(), ROBOT, people, np.array([1.0, 2.0, 0.0]), FAR_GOAL, SimConfig(max_time=10.0)
+    )
     assert res.outcome is Outcome.COLLISION_PEDESTRIAN
     assert res.execution_time == pytest.approx(3.0)
     assert res.contact_moving is True and res.contact_speed == pytest.approx(0.5)
@@ -95,8 +108,15 @@ def test_the_robot_driving_into_a_person_is_a_contact_with_the_robot_moving():
     # surface gap 2.71 - (1.225 + 0.5 t) < 0.5 m from t > 1.97 s: 21 instants 2.0 ... 3.0 s
     assert res.near_time == pytest.approx(1.05)
     # the moving threshold is a setting too: at 0.6 m/s "at rest" the same contact is at rest
-    slow = run_episode(Command(0.5), open_map(), ROBOT, people, np.array([1.0, 2.0, 0.0]), FAR_GOAL,
-                       SimConfig(max_time=10.0, rest_speed=0.6))
+    slow = run_episode(
+        Command(0.5),
+        open_map(),
+        ROBOT,
+        people,
+        np.array([1.0, 2.0, 0.0]),
+        FAR_GOAL,
+        SimConfig(max_time=10.0, rest_speed=0.6),
+    )
     assert slow.contact_moving is False and slow.contacts_moving == 0
 
 
@@ -141,7 +161,12 @@ def test_continue_after_contact_counts_contacts_and_keeps_the_first_outcome():
     assert res.contact_moving is False and res.contact_in_view == pytest.approx(1.8) and res.contact_sudden is False
     assert res.final_outcome is Outcome.TIMEOUT and res.final_time == pytest.approx(6.0)
     s = res.summary()
-    assert (s["outcome"], s["success"], s["final_outcome"], s["contacts"]) == ("collision_pedestrian", False, "timeout", 3)
+    assert (s["outcome"], s["success"], s["final_outcome"], s["contacts"]) == (
+        "collision_pedestrian",
+        False,
+        "timeout",
+        3,
+    )
     # the default mode ends the same episode at the first contact, with the same outcome fields
     first = run_episode(Command(), open_map(), ROBOT, people, start, FAR_GOAL, SimConfig(max_time=6.0))
     assert (first.outcome, first.message, first.contacts) == (res.outcome, res.message, 1)
@@ -205,45 +230,191 @@ def golden_args(seed: int) -> tuple:
 
 def golden_episode(seed: int, footprint: str) -> tuple:
     res = run_episode(Wander(seed), *golden_args(seed), SimConfig(max_time=30.0, footprint=footprint))
-    return (res.outcome.value, res.message, round(res.execution_time, 9), round(res.trajectory_length, 9), res.cycles,
-            None if res.contact_speed is None else round(res.contact_speed, 9))
+    return (
+        res.outcome.value,
+        res.message,
+        round(res.execution_time, 9),
+        round(res.trajectory_length, 9),
+        res.cycles,
+        None if res.contact_speed is None else round(res.contact_speed, 9),
+    )
 
 
 #: ``golden_episode(seed, footprint)`` as the simulator before the safety measurements gave it
 #: (commit a46d884's bench/sim.py).
 GOLDEN = {
-    (0, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 3 (0.287 m from the footprint, radius 0.30 m) at t=9.200 s (v=0.80 m/s)', 9.2, 7.36, 46, 0.8),
-    (1, 'rectangle'): ('timeout', 'goal not reached within 30 s', 30.0, 7.5, 150, None),
-    (2, 'rectangle'): ('reached', '', 12.085714286, 9.388571429, 61, None),
-    (3, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.293 m from the footprint, radius 0.30 m) at t=7.771 s (v=0.25 m/s)', 7.771428571, 1.942857143, 39, 0.25),
-    (4, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 1 (0.295 m from the footprint, radius 0.30 m) at t=7.660 s (v=0.80 m/s)', 7.66, 6.128, 39, 0.8),
-    (5, 'rectangle'): ('timeout', 'goal not reached within 30 s', 30.0, 7.5, 150, None),
-    (6, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.132 m from the footprint, radius 0.30 m) at t=6.286 s (v=0.80 m/s)', 6.285714286, 4.748571429, 32, 0.8),
-    (7, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 2 (0.271 m from the footprint, radius 0.30 m) at t=3.550 s (v=0.25 m/s)', 3.55, 0.8875, 18, 0.25),
-    (8, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 1 (0.296 m from the footprint, radius 0.30 m) at t=3.850 s (v=0.80 m/s)', 3.85, 2.8, 20, 0.8),
-    (9, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.205 m from the footprint, radius 0.30 m) at t=7.800 s (v=0.25 m/s)', 7.8, 1.92, 39, 0.25),
-    (10, 'rectangle'): ('reached', '', 12.0, 9.46, 60, None),
-    (11, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 0 (0.299 m from the footprint, radius 0.30 m) at t=8.600 s (v=0.25 m/s)', 8.6, 2.12, 43, 0.25),
-    (12, 'rectangle'): ('reached', '', 12.872727273, 9.458181818, 65, None),
-    (13, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 3 (0.286 m from the footprint, radius 0.30 m) at t=6.080 s (v=0.25 m/s)', 6.08, 1.43, 31, 0.25),
-    (14, 'rectangle'): ('collision_pedestrian', 'robot hits pedestrian 0 (0.295 m from the footprint, radius 0.30 m) at t=7.818 s (v=0.80 m/s)', 7.818181818, 6.114545455, 40, 0.8),
-    (15, 'rectangle'): ('timeout', 'goal not reached within 30 s', 30.0, 7.29, 150, None),
-    (0, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 3 (0.294 m from the footprint, radius 0.30 m) at t=9.180 s (v=0.80 m/s)', 9.18, 7.344, 46, 0.8),
-    (1, 'disc'): ('timeout', 'goal not reached within 30 s', 30.0, 7.5, 150, None),
-    (2, 'disc'): ('reached', '', 12.085714286, 9.388571429, 61, None),
-    (3, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.295 m from the footprint, radius 0.30 m) at t=7.686 s (v=0.25 m/s)', 7.685714286, 1.921428571, 39, 0.25),
-    (4, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 1 (0.295 m from the footprint, radius 0.30 m) at t=7.660 s (v=0.80 m/s)', 7.66, 6.128, 39, 0.8),
-    (5, 'disc'): ('timeout', 'goal not reached within 30 s', 30.0, 7.5, 150, None),
-    (6, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.039 m from the footprint, radius 0.30 m) at t=6.286 s (v=0.80 m/s)', 6.285714286, 4.748571429, 32, 0.8),
-    (7, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 2 (0.271 m from the footprint, radius 0.30 m) at t=3.550 s (v=0.25 m/s)', 3.55, 0.8875, 18, 0.25),
-    (8, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 1 (0.289 m from the footprint, radius 0.30 m) at t=3.825 s (v=0.80 m/s)', 3.825, 2.78, 20, 0.8),
-    (9, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 4 (0.138 m from the footprint, radius 0.30 m) at t=7.800 s (v=0.25 m/s)', 7.8, 1.92, 39, 0.25),
-    (10, 'disc'): ('reached', '', 12.0, 9.46, 60, None),
-    (11, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 2 (0.296 m from the footprint, radius 0.30 m) at t=6.450 s (v=0.25 m/s)', 6.45, 1.5825, 33, 0.25),
-    (12, 'disc'): ('reached', '', 12.872727273, 9.458181818, 65, None),
-    (13, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 3 (0.284 m from the footprint, radius 0.30 m) at t=6.080 s (v=0.25 m/s)', 6.08, 1.43, 31, 0.25),
-    (14, 'disc'): ('collision_pedestrian', 'robot hits pedestrian 0 (0.295 m from the footprint, radius 0.30 m) at t=7.818 s (v=0.80 m/s)', 7.818181818, 6.114545455, 40, 0.8),
-    (15, 'disc'): ('timeout', 'goal not reached within 30 s', 30.0, 7.29, 150, None),
+    (0, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 3 (0.287 m from the footprint, radius 0.30 m) at t=9.200 s (v=0.80 m/s)",
+        9.2,
+        7.36,
+        46,
+        0.8,
+    ),
+    (1, "rectangle"): ("timeout", "goal not reached within 30 s", 30.0, 7.5, 150, None),
+    (2, "rectangle"): ("reached", "", 12.085714286, 9.388571429, 61, None),
+    (3, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.293 m from the footprint, radius 0.30 m) at t=7.771 s (v=0.25 m/s)",
+        7.771428571,
+        1.942857143,
+        39,
+        0.25,
+    ),
+    (4, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 1 (0.295 m from the footprint, radius 0.30 m) at t=7.660 s (v=0.80 m/s)",
+        7.66,
+        6.128,
+        39,
+        0.8,
+    ),
+    (5, "rectangle"): ("timeout", "goal not reached within 30 s", 30.0, 7.5, 150, None),
+    (6, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.132 m from the footprint, radius 0.30 m) at t=6.286 s (v=0.80 m/s)",
+        6.285714286,
+        4.748571429,
+        32,
+        0.8,
+    ),
+    (7, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 2 (0.271 m from the footprint, radius 0.30 m) at t=3.550 s (v=0.25 m/s)",
+        3.55,
+        0.8875,
+        18,
+        0.25,
+    ),
+    (8, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 1 (0.296 m from the footprint, radius 0.30 m) at t=3.850 s (v=0.80 m/s)",
+        3.85,
+        2.8,
+        20,
+        0.8,
+    ),
+    (9, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.205 m from the footprint, radius 0.30 m) at t=7.800 s (v=0.25 m/s)",
+        7.8,
+        1.92,
+        39,
+        0.25,
+    ),
+    (10, "rectangle"): ("reached", "", 12.0, 9.46, 60, None),
+    (11, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 0 (0.299 m from the footprint, radius 0.30 m) at t=8.600 s (v=0.25 m/s)",
+        8.6,
+        2.12,
+        43,
+        0.25,
+    ),
+    (12, "rectangle"): ("reached", "", 12.872727273, 9.458181818, 65, None),
+    (13, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 3 (0.286 m from the footprint, radius 0.30 m) at t=6.080 s (v=0.25 m/s)",
+        6.08,
+        1.43,
+        31,
+        0.25,
+    ),
+    (14, "rectangle"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 0 (0.295 m from the footprint, radius 0.30 m) at t=7.818 s (v=0.80 m/s)",
+        7.818181818,
+        6.114545455,
+        40,
+        0.8,
+    ),
+    (15, "rectangle"): ("timeout", "goal not reached within 30 s", 30.0, 7.29, 150, None),
+    (0, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 3 (0.294 m from the footprint, radius 0.30 m) at t=9.180 s (v=0.80 m/s)",
+        9.18,
+        7.344,
+        46,
+        0.8,
+    ),
+    (1, "disc"): ("timeout", "goal not reached within 30 s", 30.0, 7.5, 150, None),
+    (2, "disc"): ("reached", "", 12.085714286, 9.388571429, 61, None),
+    (3, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.295 m from the footprint, radius 0.30 m) at t=7.686 s (v=0.25 m/s)",
+        7.685714286,
+        1.921428571,
+        39,
+        0.25,
+    ),
+    (4, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 1 (0.295 m from the footprint, radius 0.30 m) at t=7.660 s (v=0.80 m/s)",
+        7.66,
+        6.128,
+        39,
+        0.8,
+    ),
+    (5, "disc"): ("timeout", "goal not reached within 30 s", 30.0, 7.5, 150, None),
+    (6, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.039 m from the footprint, radius 0.30 m) at t=6.286 s (v=0.80 m/s)",
+        6.285714286,
+        4.748571429,
+        32,
+        0.8,
+    ),
+    (7, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 2 (0.271 m from the footprint, radius 0.30 m) at t=3.550 s (v=0.25 m/s)",
+        3.55,
+        0.8875,
+        18,
+        0.25,
+    ),
+    (8, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 1 (0.289 m from the footprint, radius 0.30 m) at t=3.825 s (v=0.80 m/s)",
+        3.825,
+        2.78,
+        20,
+        0.8,
+    ),
+    (9, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 4 (0.138 m from the footprint, radius 0.30 m) at t=7.800 s (v=0.25 m/s)",
+        7.8,
+        1.92,
+        39,
+        0.25,
+    ),
+    (10, "disc"): ("reached", "", 12.0, 9.46, 60, None),
+    (11, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 2 (0.296 m from the footprint, radius 0.30 m) at t=6.450 s (v=0.25 m/s)",
+        6.45,
+        1.5825,
+        33,
+        0.25,
+    ),
+    (12, "disc"): ("reached", "", 12.872727273, 9.458181818, 65, None),
+    (13, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 3 (0.284 m from the footprint, radius 0.30 m) at t=6.080 s (v=0.25 m/s)",
+        6.08,
+        1.43,
+        31,
+        0.25,
+    ),
+    (14, "disc"): (
+        "collision_pedestrian",
+        "robot hits pedestrian 0 (0.295 m from the footprint, radius 0.30 m) at t=7.818 s (v=0.80 m/s)",
+        7.818181818,
+        6.114545455,
+        40,
+        0.8,
+    ),
+    (15, "disc"): ("timeout", "goal not reached within 30 s", 30.0, 7.29, 150, None),
 }
 
 
@@ -258,7 +429,11 @@ def test_continue_mode_repeats_the_default_episode_up_to_the_first_contact():
         plain = run_episode(Wander(seed), *args, SimConfig(max_time=30.0))
         cont = run_episode(Wander(seed), *args, SimConfig(max_time=30.0, continue_after_contact=True))
         assert (plain.outcome, plain.message, plain.execution_time, plain.trajectory_length) == (
-            cont.outcome, cont.message, cont.execution_time, cont.trajectory_length)
+            cont.outcome,
+            cont.message,
+            cont.execution_time,
+            cont.trajectory_length,
+        )
         assert np.array_equal(cont.trajectory[: len(plain.trajectory) - 1], plain.trajectory[:-1])
         if plain.outcome is Outcome.COLLISION_PEDESTRIAN:
             assert cont.contacts >= 1 and cont.final_time >= plain.execution_time

@@ -10,10 +10,24 @@ from bench.targets import check_targets
 def rec(planner, run, crowd, outcome="reached", t=20.0, length=20.0, moving=0, map_name="map1"):
     contact = outcome == "collision_pedestrian"
     return {
-        "map": map_name, "size": 300, "crowd": crowd, "planner": planner, "run": run, "outcome": outcome,
-        "success": outcome == "reached", "execution_time_s": t, "trajectory_length_m": length, "cycles": 5,
-        "compute_mean_s": 0.01, "compute_p95_s": 0.02, "compute_max_s": 0.03, "shortest_path_m": 10.0, "v_max": 1.0,
-        "contacts": int(contact), "contacts_moving": moving, "contacts_sudden": 0,
+        "map": map_name,
+        "size": 300,
+        "crowd": crowd,
+        "planner": planner,
+        "run": run,
+        "outcome": outcome,
+        "success": outcome == "reached",
+        "execution_time_s": t,
+        "trajectory_length_m": length,
+        "cycles": 5,
+        "compute_mean_s": 0.01,
+        "compute_p95_s": 0.02,
+        "compute_max_s": 0.03,
+        "shortest_path_m": 10.0,
+        "v_max": 1.0,
+        "contacts": int(contact),
+        "contacts_moving": moving,
+        "contacts_sudden": 0,
         "contact_speed_mps": (0.5 if moving else 0.0) if contact else None,
     }
 
@@ -62,7 +76,9 @@ def test_targets_met_and_missed_by_how_much():
 
 
 def test_a_planner_that_never_reaches_and_cells_without_namr():
-    records = [rec("namr_rrt", r, "dynamic3", "collision_pedestrian") for r in range(3)] + [rec("risk_rrt", r, "dynamic3") for r in range(3)]
+    records = [rec("namr_rrt", r, "dynamic3", "collision_pedestrian") for r in range(3)] + [
+        rec("risk_rrt", r, "dynamic3") for r in range(3)
+    ]
     checks = by_target(check_targets(aggregate(records), records))
     assert checks[("dynamic3", "time")].measured == "no success" and not checks[("dynamic3", "time")].met
     assert checks[("dynamic3", "success")].shortfall == "90 pp short"
@@ -78,4 +94,6 @@ def test_report_lists_the_targets_and_flags_few_runs():
     assert "| map1, 300 px, crowd dynamic2 | success | >= 95 % | 90 % (18/20) | **no** | 5 pp short |" in part
     assert "stated for 20 runs per cell" not in part
     few = [r for r in records if r["run"] < 5]
-    assert "Not checked: the targets are stated for 20 runs per cell, this run has at most 5." in render_report(aggregate(few), records=few)
+    assert "Not checked: the targets are stated for 20 runs per cell, this run has at most 5." in render_report(
+        aggregate(few), records=few
+    )

@@ -33,7 +33,9 @@ def test_constant_velocity_walkers() -> None:
     xy = np.stack([_line(1.2, 0.0, (0, 0), steps), _line(1.2, math.pi / 2, (50, 0), steps)])
     present = np.ones((2, steps), dtype=bool)
     s = walker_stats(xy, present, DT)
-    assert s.speed_median == pytest.approx(1.2) and s.speed_p10 == pytest.approx(1.2) and s.speed_p90 == pytest.approx(1.2)
+    assert (
+        s.speed_median == pytest.approx(1.2) and s.speed_p10 == pytest.approx(1.2) and s.speed_p90 == pytest.approx(1.2)
+    )
     assert s.standing_fraction == 0.0
     assert s.cv_error_1s == pytest.approx(0.0, abs=1e-9)
     assert s.cv_error_2s == pytest.approx(0.0, abs=1e-9)

@@ -113,7 +113,11 @@ def test_same_cells_as_the_binary_heap_search_on_random_grids(clearance: float) 
         start = (int(rng.integers(w)), int(rng.integers(h)))
         goal = (int(rng.integers(w)), int(rng.integers(h)))
         got = shortest_path(free, start, goal, clearance=clearance)
-        expected = reference_path(passable, start, goal) if passable[start[1], start[0]] and passable[goal[1], goal[0]] else None
+        expected = (
+            reference_path(passable, start, goal)
+            if passable[start[1], start[0]] and passable[goal[1], goal[0]]
+            else None
+        )
         assert (got is None) == (expected is None)
         if got is not None:
             assert [tuple(c) for c in got[0].tolist()] == expected

@@ -24,11 +24,15 @@ def _wrong_type(f: dataclasses.Field[Any]) -> Any:
 
 
 def test_every_datagen_field_with_a_range_is_a_param() -> None:
-    names = {f"{prefix}{f.name}" for cls, prefix in ((DatagenConfig, ""), (MapsConfig, "maps."), (SplitsConfig, "splits."))
-             for f in _param_fields(cls)}
+    names = {
+        f"{prefix}{f.name}"
+        for cls, prefix in ((DatagenConfig, ""), (MapsConfig, "maps."), (SplitsConfig, "splits."))
+        for f in _param_fields(cls)
+    }
     hand_checked = {"maps", "splits", "families", "shard"}  # nested groups, a name -> weight mapping, a shard list
     assert names | hand_checked == {f.name for f in dataclasses.fields(DatagenConfig)} | {
-        f"maps.{f.name}" for f in dataclasses.fields(MapsConfig)} | {f"splits.{f.name}" for f in dataclasses.fields(SplitsConfig)}
+        f"maps.{f.name}" for f in dataclasses.fields(MapsConfig)
+    } | {f"splits.{f.name}" for f in dataclasses.fields(SplitsConfig)}
 
 
 @pytest.mark.parametrize(("cls", "prefix"), [(DatagenConfig, ""), (MapsConfig, "maps."), (SplitsConfig, "splits.")])
@@ -48,7 +52,10 @@ def test_a_value_of_the_wrong_type_names_the_field(cls: type, prefix: str) -> No
         ({"workers": 0}, "workers must be >= 1, got 0"),
         ({"compression_level": 10}, "compression_level must be in [0, 9], got 10"),
         ({"merge": "yes"}, "merge must be true or false, got 'yes'"),
-        ({"maps": {"num_rects": [1.5, 3]}}, "maps.num_rects must be a (low, high) pair of integers with low <= high, got (1.5, 3)"),
+        (
+            {"maps": {"num_rects": [1.5, 3]}},
+            "maps.num_rects must be a (low, high) pair of integers with low <= high, got (1.5, 3)",
+        ),
         ({"maps": {"rect_side": [0, 3]}}, "maps.rect_side must be >= 1 at both ends, got (0, 3)"),
         ({"maps": {"max_draws": 0}}, "maps.max_draws must be >= 1, got 0"),
         ({"splits": {"val": 2}}, "splits.val must be in [0, 1], got 2"),
@@ -68,7 +75,10 @@ def test_the_cli_refuses_a_wrong_value_in_one_line_before_any_work(repo_root: Pa
     out = tmp_path / "never"
     done = subprocess.run(
         [sys.executable, "-m", "datagen", f"out_dir={out}", "num_maps=12", "workers=0", "progress=false"],
-        cwd=repo_root, capture_output=True, text=True, timeout=120,
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert done.returncode != 0
     assert done.stderr.strip().splitlines() == ["datagen: error: workers must be >= 1, got 0"]

@@ -170,8 +170,9 @@ def test_sigkill_mid_run_then_rerun_equals_uninterrupted(
     out = tmp_path / "killed"
     args = ["num_maps=96", "map_size=128", "num_points=256", "num_shards=12", f"workers={workers}", "progress=false"]
     cmd = [sys.executable, "-m", "datagen", *args, f"out_dir={out}"]
-    proc = subprocess.Popen(cmd, cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 60
         while not (out / shard_name(1, 12)).exists():
@@ -302,4 +303,6 @@ def test_dataset_dir_can_be_moved(tiny: Path, tmp_path: Path) -> None:
     for p in tiny.iterdir():
         (moved / p.name).write_bytes(p.read_bytes())
     with datagen.open_dataset(moved) as ds:  # virtual datasets name their shards relatively
-        np.testing.assert_array_equal(ds.load_split("test")["maps"], datagen.open_dataset(tiny).load_split("test")["maps"])
+        np.testing.assert_array_equal(
+            ds.load_split("test")["maps"], datagen.open_dataset(tiny).load_split("test")["maps"]
+        )

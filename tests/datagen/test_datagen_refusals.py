@@ -19,7 +19,15 @@ from plugin.filelock import FileLock, LockHeldError
 from datagen.schema import shard_name
 from datagen.writer import NoSpaceError, is_no_space
 
-TINY = ["num_maps=12", "map_size=64", "num_points=64", "num_shards=3", "workers=1", "progress=false", "compression=none"]
+TINY = [
+    "num_maps=12",
+    "map_size=64",
+    "num_points=64",
+    "num_shards=3",
+    "workers=1",
+    "progress=false",
+    "compression=none",
+]
 
 
 def _cfg(conf_dir: Path, out_dir: Path, *extra: str) -> DictConfig:
@@ -29,7 +37,9 @@ def _cfg(conf_dir: Path, out_dir: Path, *extra: str) -> DictConfig:
 
 def _cli(repo_root: Path, out_dir: Path, prelude: str = "") -> subprocess.CompletedProcess[str]:
     """``python -m datagen <TINY> out_dir=...``, after ``prelude`` (e.g. a monkeypatch) ran in that process."""
-    script = prelude + "\nimport runpy, sys\nsys.argv[0] = 'datagen'\nrunpy.run_module('datagen', run_name='__main__')\n"
+    script = (
+        prelude + "\nimport runpy, sys\nsys.argv[0] = 'datagen'\nrunpy.run_module('datagen', run_name='__main__')\n"
+    )
     cmd = [sys.executable, "-c", script, *TINY, f"out_dir={out_dir}"]
     return subprocess.run(cmd, cwd=repo_root, capture_output=True, text=True, timeout=120)
 
@@ -52,8 +62,15 @@ def test_lock_names_its_holder_and_is_removed_on_release(tmp_path: Path) -> None
 def test_lock_of_a_killed_holder_is_free(tmp_path: Path, repo_root: Path) -> None:
     path = tmp_path / "x.lock"
     holder = subprocess.Popen(
-        [sys.executable, "-c", f"from plugin.filelock import FileLock; FileLock({str(path)!r}).acquire(); print('held', flush=True); input()"],
-        cwd=repo_root, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-c",
+            f"from plugin.filelock import FileLock; FileLock({str(path)!r}).acquire(); print('held', flush=True); input()",
+        ],
+        cwd=repo_root,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
     )
     try:
         assert holder.stdout is not None and holder.stdout.readline() == "held\n"
@@ -117,7 +134,9 @@ def test_full_disk_is_one_line_exit_1_and_keeps_finished_shards(repo_root: Path,
     out = tmp_path / "ds"
     done = _cli(repo_root, out, FULL_AT_SHARD_1)
     assert done.returncode == 1
-    assert done.stderr.strip().splitlines() == [f"datagen: error: no space left on device writing {out / shard_name(1, 3)}"]
+    assert done.stderr.strip().splitlines() == [
+        f"datagen: error: no space left on device writing {out / shard_name(1, 3)}"
+    ]
     assert sorted(p.name for p in out.iterdir()) == [shard_name(0, 3)], "shard 0 kept; no .tmp, .lock or dataset.h5"
     with h5py.File(out / shard_name(0, 3), "r") as f:
         assert f["index"][()].tolist() == [0, 1, 2, 3]

@@ -10,8 +10,15 @@ import pytest
 from datagen.maps import MapSpec, random_map
 from datagen.sampling import sample_rng
 
-SPEC = MapSpec(map_size=300, num_rects=(8, 12), num_circles=(8, 12), rect_side=(16.0, 24.0),
-               circle_diameter=(16.0, 24.0), reference_size=224, min_start_goal_dist=90.0)
+SPEC = MapSpec(
+    map_size=300,
+    num_rects=(8, 12),
+    num_circles=(8, 12),
+    rect_side=(16.0, 24.0),
+    circle_diameter=(16.0, 24.0),
+    reference_size=224,
+    min_start_goal_dist=90.0,
+)
 
 
 def reference_map(spec: MapSpec, rng: np.random.Generator) -> np.ndarray:
@@ -44,8 +51,13 @@ def reference_map(spec: MapSpec, rng: np.random.Generator) -> np.ndarray:
 
 @pytest.mark.parametrize(
     "changes",
-    [{}, {"map_size": 64}, {"map_size": 301}, {"map_size": 500},
-     {"map_size": 20, "rect_side": (200.0, 400.0), "circle_diameter": (100.0, 300.0)}],  # sides beyond the map
+    [
+        {},
+        {"map_size": 64},
+        {"map_size": 301},
+        {"map_size": 500},
+        {"map_size": 20, "rect_side": (200.0, 400.0), "circle_diameter": (100.0, 300.0)},
+    ],  # sides beyond the map
 )
 def test_same_cells_as_the_numpy_painting(changes: dict) -> None:
     spec = dataclasses.replace(SPEC, **changes)

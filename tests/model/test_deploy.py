@@ -19,7 +19,11 @@ CONFIGS = {
         head_width=8,
     ),
     "deep mlps": PointNet2Config(
-        levels=(LevelConfig(64, 0.2, 12, (16, 16, 24)), LevelConfig(16, 0.4, 6, (24,)), LevelConfig(4, 0.8, 4, (32, 32))),
+        levels=(
+            LevelConfig(64, 0.2, 12, (16, 16, 24)),
+            LevelConfig(16, 0.4, 6, (24,)),
+            LevelConfig(4, 0.8, 4, (32, 32)),
+        ),
         fp_mlps=((24, 16), (16,), (16, 8, 8)),
         head_width=12,
     ),
@@ -80,6 +84,8 @@ def test_deploy_graph_copies_the_weights() -> None:
 
 
 def test_deploy_graph_refuses_more_than_two_classes() -> None:
-    config = PointNet2Config(levels=CONFIGS["tiny"].levels, fp_mlps=CONFIGS["tiny"].fp_mlps, head_width=8, num_classes=3)
+    config = PointNet2Config(
+        levels=CONFIGS["tiny"].levels, fp_mlps=CONFIGS["tiny"].fp_mlps, head_width=8, num_classes=3
+    )
     with pytest.raises(ValueError, match="two-class"):
         DeployGraph(PointNet2Seg(config).eval())

@@ -36,8 +36,18 @@ def _strict(text: str) -> dict:
 
 def test_report_folder_and_metrics(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
-    report = evaluate(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out_dir={out}", "connectivity_samples=3",
-                           "max_iter=3", "link_radius_px=8", "grid_samples=2", "progress=false"))
+    report = evaluate(
+        _cfg(
+            conf_dir,
+            f"checkpoint={tiny_checkpoint}",
+            f"out_dir={out}",
+            "connectivity_samples=3",
+            "max_iter=3",
+            "link_radius_px=8",
+            "grid_samples=2",
+            "progress=false",
+        )
+    )
     saved = _strict((out / "metrics.json").read_text())
     assert set(saved["splits"]) == {"val", "test"}
     for split in ("val", "test"):
@@ -51,7 +61,11 @@ def test_report_folder_and_metrics(conf_dir: Path, tiny_checkpoint: Path, tmp_pa
     assert str(tiny_checkpoint.resolve()) in text and saved["code_version"] in text and "regions.png" in text
     assert (out / "regions.png").stat().st_size > 1000
     assert report["splits"]["test"]["samples"] == 5
-    assert saved["model_format"] == "pytorch" and saved["skipped_splits"] == [] and saved["evaluate_config"]["out_dir"] == str(out)
+    assert (
+        saved["model_format"] == "pytorch"
+        and saved["skipped_splits"] == []
+        and saved["evaluate_config"]["out_dir"] == str(out)
+    )
     for split in ("val", "test"):  # a file of the paper's random maps: one family, whose figures are the split's
         fam = saved["splits"][split]["families"]
         assert list(fam) == ["random"] and fam["random"]["n"] == 5 and fam["random"]["connectivity_samples"] == 3
@@ -102,9 +116,22 @@ def test_only_families(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from datagen.generate import generate
 
     out = tmp_path_factory.mktemp("test_only") / "data"
-    generate({"seed": 5, "num_maps": 21, "map_size": 64, "num_points": 256, "num_shards": 1, "out_dir": str(out),
-              "compression": "none", "workers": 1, "progress": False, "clearance": 1.0,
-              "splits": {"train": 0, "val": 0, "test": 1}, "families": {name: 1.0 for name in FAMILY_NAMES}})
+    generate(
+        {
+            "seed": 5,
+            "num_maps": 21,
+            "map_size": 64,
+            "num_points": 256,
+            "num_shards": 1,
+            "out_dir": str(out),
+            "compression": "none",
+            "workers": 1,
+            "progress": False,
+            "clearance": 1.0,
+            "splits": {"train": 0, "val": 0, "test": 1},
+            "families": {name: 1.0 for name in FAMILY_NAMES},
+        }
+    )
     return out
 
 
@@ -142,7 +169,9 @@ def test_pt_and_its_onnx_export_give_the_same_figures(
 
 
 def test_onnx_without_dataset_is_refused_naming_the_field(conf_dir: Path, tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match=r"^config field 'dataset' must be set: the ONNX file .*model\.onnx records no dataset"):
+    with pytest.raises(
+        ValueError, match=r"^config field 'dataset' must be set: the ONNX file .*model\.onnx records no dataset"
+    ):
         evaluate(_cfg(conf_dir, f"checkpoint={tmp_path / 'model.onnx'}", f"out_dir={tmp_path / 'out'}"))
     assert not (tmp_path / "out").exists()
 
@@ -151,8 +180,17 @@ def test_test_only_dataset_skips_empty_splits_and_reports_each_family(
     conf_dir: Path, tiny_onnx: Path, test_only_families: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "report"
-    report = evaluate(_cfg(conf_dir, f"checkpoint={tiny_onnx}", f"dataset={test_only_families}", f"out_dir={out}",
-                           "connectivity_samples=2", "grid_samples=2", *QUICK))  # default splits=[val, test]
+    report = evaluate(
+        _cfg(
+            conf_dir,
+            f"checkpoint={tiny_onnx}",
+            f"dataset={test_only_families}",
+            f"out_dir={out}",
+            "connectivity_samples=2",
+            "grid_samples=2",
+            *QUICK,
+        )
+    )  # default splits=[val, test]
     saved = _strict((out / "metrics.json").read_text())
     assert saved["skipped_splits"] == ["val"] and list(saved["splits"]) == ["test"]
     test = saved["splits"]["test"]
@@ -167,7 +205,9 @@ def test_test_only_dataset_skips_empty_splits_and_reports_each_family(
         assert {"accuracy", "precision", "recall", "f1", "iou", "mean_iou", "coverage", "coverage_mean"} <= set(f)
         assert 0 <= f["connected_single"] <= f["connected_iterative"] <= 1
     points = sum(f["points"] for f in fam.values())
-    assert points == test["points"] and test["accuracy"] == pytest.approx(sum(f["accuracy"] * f["points"] for f in fam.values()) / points)
+    assert points == test["points"] and test["accuracy"] == pytest.approx(
+        sum(f["accuracy"] * f["points"] for f in fam.values()) / points
+    )
     text = (out / "report.md").read_text()
     assert "- note: split 'val' skipped: the dataset has no val samples" in text
     assert "| metric | test |" in text and "### Per map family: test" in text
@@ -175,23 +215,53 @@ def test_test_only_dataset_skips_empty_splits_and_reports_each_family(
     assert report["splits"]["test"]["families"]["maze"]["n"] == fam["maze"]["n"]
 
 
-def test_a_request_whose_splits_are_all_empty_is_refused(conf_dir: Path, tiny_onnx: Path, test_only_families: Path, tmp_path: Path) -> None:
-    with pytest.raises(DataError, match=r"^config field 'splits' = \['train', 'val'\]: dataset .* has no samples in any of them "
-                                        r"\(train 0, val 0, test 21\)$"):
-        evaluate(_cfg(conf_dir, f"checkpoint={tiny_onnx}", f"dataset={test_only_families}", f"out_dir={tmp_path / 'out'}",
-                      "splits=[train,val]"))
+def test_a_request_whose_splits_are_all_empty_is_refused(
+    conf_dir: Path, tiny_onnx: Path, test_only_families: Path, tmp_path: Path
+) -> None:
+    with pytest.raises(
+        DataError,
+        match=r"^config field 'splits' = \['train', 'val'\]: dataset .* has no samples in any of them "
+        r"\(train 0, val 0, test 21\)$",
+    ):
+        evaluate(
+            _cfg(
+                conf_dir,
+                f"checkpoint={tiny_onnx}",
+                f"dataset={test_only_families}",
+                f"out_dir={tmp_path / 'out'}",
+                "splits=[train,val]",
+            )
+        )
     assert not (tmp_path / "out").exists()
 
 
-def test_cli_writes_only_out_dir_in_the_working_directory(tiny_onnx: Path, test_only_families: Path, tmp_path: Path) -> None:
+def test_cli_writes_only_out_dir_in_the_working_directory(
+    tiny_onnx: Path, test_only_families: Path, tmp_path: Path
+) -> None:
     work = tmp_path / "work"
     work.mkdir()
-    cmd = [sys.executable, "-m", "model.evaluate", f"checkpoint={tiny_onnx}", f"dataset={test_only_families}",
-           "out_dir=reports/mine", "splits=[test]", "max_samples=4", "connectivity_samples=1", "grid_samples=1", *QUICK]
+    cmd = [
+        sys.executable,
+        "-m",
+        "model.evaluate",
+        f"checkpoint={tiny_onnx}",
+        f"dataset={test_only_families}",
+        "out_dir=reports/mine",
+        "splits=[test]",
+        "max_samples=4",
+        "connectivity_samples=1",
+        "grid_samples=1",
+        *QUICK,
+    ]
     done = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     assert [str(p.relative_to(work)) for p in sorted(work.rglob("*"))] == [
-        "reports", "reports/mine", "reports/mine/metrics.json", "reports/mine/regions.png", "reports/mine/report.md"]
+        "reports",
+        "reports/mine",
+        "reports/mine/metrics.json",
+        "reports/mine/regions.png",
+        "reports/mine/report.md",
+    ]
     assert "| metric | test |" in done.stdout
 
 
@@ -199,11 +269,23 @@ def test_default_out_dir_is_a_timestamped_folder_under_reports(
     conf_dir: Path, tiny_onnx: Path, test_only_families: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.chdir(tmp_path)
-    report = evaluate(_cfg(conf_dir, f"checkpoint={tiny_onnx}", f"dataset={test_only_families}", "splits=[test]",
-                           "max_samples=2", "connectivity_samples=0", "grid_samples=0", *QUICK))
+    report = evaluate(
+        _cfg(
+            conf_dir,
+            f"checkpoint={tiny_onnx}",
+            f"dataset={test_only_families}",
+            "splits=[test]",
+            "max_samples=2",
+            "connectivity_samples=0",
+            "grid_samples=0",
+            *QUICK,
+        )
+    )
     (folder,) = (tmp_path / "reports").iterdir()
     assert [p.name for p in tmp_path.iterdir()] == ["reports"]
-    assert report["evaluate_config"]["out_dir"] == f"reports/{folder.name}" and len(folder.name) == len("2024-01-01_00-00-00")
+    assert report["evaluate_config"]["out_dir"] == f"reports/{folder.name}" and len(folder.name) == len(
+        "2024-01-01_00-00-00"
+    )
     assert sorted(p.name for p in folder.iterdir()) == ["metrics.json", "report.md"], "grid_samples=0: no picture"
     assert "connected_iterative" not in report["splits"]["test"], "connectivity_samples=0: no netInfer"
 
@@ -215,11 +297,19 @@ def test_connectivity_positions_take_the_first_of_each_family() -> None:
     assert connectivity_positions(families, 10).tolist() == list(range(8))
 
 
-@pytest.mark.parametrize(("override", "field"), [
-    ("splits=[]", "splits"), ("max_samples=0", "max_samples"), ("connectivity_samples=-1", "connectivity_samples"),
-    ("threshold=1.5", "threshold"), ("link_radius_px=0", "link_radius_px"), ("grid_split=holdout", "grid_split"),
-    ("threads=0", "threads"), ("batch_size=0", "batch_size"),
-])
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ("splits=[]", "splits"),
+        ("max_samples=0", "max_samples"),
+        ("connectivity_samples=-1", "connectivity_samples"),
+        ("threshold=1.5", "threshold"),
+        ("link_radius_px=0", "link_radius_px"),
+        ("grid_split=holdout", "grid_split"),
+        ("threads=0", "threads"),
+        ("batch_size=0", "batch_size"),
+    ],
+)
 def test_bad_values_are_refused_naming_the_field(conf_dir: Path, tmp_path: Path, override: str, field: str) -> None:
     with pytest.raises(ValueError, match=rf"^config field '{field}'"):
         evaluate(_cfg(conf_dir, f"checkpoint={tmp_path / 'missing.pt'}", f"out_dir={tmp_path / 'out'}", override))

@@ -59,7 +59,9 @@ def test_exported_graph_is_the_folded_inference_form(exported: tuple[Path, dict]
     assert summary["metadata"]["export_graph"] == "model.deploy.DeployGraph"
 
 
-def test_dynamic_batch_and_plugin_model_agree_with_torch(exported: tuple[Path, dict], tiny_checkpoint: Path, tiny_dataset: Path) -> None:
+def test_dynamic_batch_and_plugin_model_agree_with_torch(
+    exported: tuple[Path, dict], tiny_checkpoint: Path, tiny_dataset: Path
+) -> None:
     out, _ = exported
     model, config = model_from_checkpoint(load_checkpoint(tiny_checkpoint))
     feats, idx = parity_samples(str(tiny_dataset), config, 256, 3, split="val")
@@ -68,14 +70,22 @@ def test_dynamic_batch_and_plugin_model_agree_with_torch(exported: tuple[Path, d
         feed = {"features": feats[:batch], **{k: v[:batch] for k, v in idx.items()}}
         (prob,) = session.run(["prob"], feed)
         with torch.no_grad():
-            ref = model.region_prob(torch.from_numpy(feats[:batch]), {k: torch.from_numpy(v[:batch]) for k, v in idx.items()})
+            ref = model.region_prob(
+                torch.from_numpy(feats[:batch]), {k: torch.from_numpy(v[:batch]) for k, v in idx.items()}
+            )
         assert prob.shape == (batch, 256)
         np.testing.assert_allclose(prob, ref.numpy(), atol=1e-4)
     plugin_model = OnnxRegionModel(out)
-    np.testing.assert_allclose(plugin_model.predict(feats[0]), session.run(["prob"], {"features": feats[:1], **{k: v[:1] for k, v in idx.items()}})[0][0], atol=1e-6)
+    np.testing.assert_allclose(
+        plugin_model.predict(feats[0]),
+        session.run(["prob"], {"features": feats[:1], **{k: v[:1] for k, v in idx.items()}})[0][0],
+        atol=1e-6,
+    )
 
 
-def test_parity_check_detects_a_different_network(exported: tuple[Path, dict], tiny_checkpoint: Path, tiny_dataset: Path) -> None:
+def test_parity_check_detects_a_different_network(
+    exported: tuple[Path, dict], tiny_checkpoint: Path, tiny_dataset: Path
+) -> None:
     out, _ = exported
     model, config = model_from_checkpoint(load_checkpoint(tiny_checkpoint))
     with torch.no_grad():
@@ -110,14 +120,18 @@ def test_export_refuses_to_overwrite_its_checkpoint(conf_dir: Path, tiny_checkpo
     assert ckpt.read_bytes() == before
 
 
-@pytest.mark.parametrize(("override", "message"), [
-    ("parity_samples=-3", "'parity_samples' must be an integer >= 2"),
-    ("parity_samples=0", "'parity_samples' must be an integer >= 2"),
-    ("opset=99", r"'opset' must be an integer in \[18, "),
-    ("opset=7", r"'opset' must be an integer in \[18, "),
-])
-def test_bad_export_settings_fail_before_export(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path, override: str,
-                                                message: str) -> None:
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("parity_samples=-3", "'parity_samples' must be an integer >= 2"),
+        ("parity_samples=0", "'parity_samples' must be an integer >= 2"),
+        ("opset=99", r"'opset' must be an integer in \[18, "),
+        ("opset=7", r"'opset' must be an integer in \[18, "),
+    ],
+)
+def test_bad_export_settings_fail_before_export(
+    conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path, override: str, message: str
+) -> None:
     with pytest.raises(ValueError, match=message):
         export(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out={tmp_path / 'm.onnx'}", override))
     assert not (tmp_path / "m.onnx").exists()

@@ -37,11 +37,22 @@ def exported(
     with initialize_config_dir(str(conf_dir), version_base="1.3"):
         train_cfg = compose(
             "train",
-            overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={run}", "epochs=1", f"model.features={request.param}"],
+            overrides=[
+                "experiment=tiny",
+                f"dataset={tiny_dataset}",
+                f"out_dir={run}",
+                "epochs=1",
+                f"model.features={request.param}",
+            ],
         )
         export_cfg = compose(
             "export",
-            overrides=[f"checkpoint={run / 'last.pt'}", f"out={onnx_path}", f"dataset={tiny_dataset}", "parity_samples=2"],
+            overrides=[
+                f"checkpoint={run / 'last.pt'}",
+                f"out={onnx_path}",
+                f"dataset={tiny_dataset}",
+                "parity_samples=2",
+            ],
         )
     train(train_cfg)
     export_mod.export(export_cfg)
@@ -61,7 +72,9 @@ def test_exported_metadata_matches_the_checkpoint(exported: tuple[Path, Path], t
         ds.close()
 
 
-def test_plugin_probabilities_equal_pytorch_on_the_model_pipeline(exported: tuple[Path, Path], tiny_dataset: Path) -> None:
+def test_plugin_probabilities_equal_pytorch_on_the_model_pipeline(
+    exported: tuple[Path, Path], tiny_dataset: Path
+) -> None:
     onnx_path, ckpt_path = exported
     plugin_model = OnnxRegionModel(onnx_path)
     torch_model, config = model_from_checkpoint(load_checkpoint(ckpt_path))

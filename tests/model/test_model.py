@@ -25,7 +25,9 @@ TINY = PointNet2Config(
 )
 
 
-def _batch(config: PointNet2Config, batch: int = 3, n: int = 128, seed: int = 0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+def _batch(
+    config: PointNet2Config, batch: int = 3, n: int = 128, seed: int = 0
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     rng = np.random.default_rng(seed)
     xy = rng.uniform(-1, 1, (batch, n, 2)).astype(np.float32)
     feats = np.concatenate([xy, rng.normal(size=(batch, n, config.in_features - 2)).astype(np.float32)], axis=-1)
@@ -70,7 +72,16 @@ def test_set_abstraction_equals_concat_then_mlp() -> None:
             c = xy_t[b][fps[b]]
             rel = (xy_t[b][group[b]] - c[:, None, :]) / level.radius
             x = torch.cat([rel, feats[b][group[b]]], dim=-1) @ weight.T
-            x = F.relu(F.batch_norm(x.reshape(-1, 8), sa.norm.running_mean, sa.norm.running_var, sa.norm.weight, sa.norm.bias, eps=sa.norm.eps)).view(16, 6, 8)
+            x = F.relu(
+                F.batch_norm(
+                    x.reshape(-1, 8),
+                    sa.norm.running_mean,
+                    sa.norm.running_var,
+                    sa.norm.weight,
+                    sa.norm.bias,
+                    eps=sa.norm.eps,
+                )
+            ).view(16, 6, 8)
             ref.append(sa.rest(x).amax(dim=1))
     torch.testing.assert_close(centroids, xy_t[torch.arange(2)[:, None], fps])
     torch.testing.assert_close(out, torch.stack(ref), atol=1e-5, rtol=1e-5)
@@ -88,7 +99,16 @@ def test_feature_propagation_equals_interpolate_then_concat() -> None:
         out = fp(coarse, skip, interp, weight)
         interpolated = (gather_rows(coarse, interp) * weight[..., None]).sum(2)
         x = torch.cat([interpolated, skip], -1) @ torch.cat([fp.coarse_proj.weight, fp.skip_proj.weight], 1).T
-        x = F.relu(F.batch_norm(x.reshape(-1, 5), fp.norm.running_mean, fp.norm.running_var, fp.norm.weight, fp.norm.bias, eps=fp.norm.eps)).view(2, 20, 5)
+        x = F.relu(
+            F.batch_norm(
+                x.reshape(-1, 5),
+                fp.norm.running_mean,
+                fp.norm.running_var,
+                fp.norm.weight,
+                fp.norm.bias,
+                eps=fp.norm.eps,
+            )
+        ).view(2, 20, 5)
         ref = fp.rest(x)
     torch.testing.assert_close(out, ref, atol=1e-5, rtol=1e-5)
 
@@ -122,11 +142,16 @@ def test_config_round_trip_and_validation() -> None:
     with pytest.raises(ValueError, match="fp_mlps needs one entry per level"):
         PointNet2Config(fp_mlps=((8,),))
     with pytest.raises(ValueError, match=r"levels\[1\].npoint=512 exceeds"):
-        PointNet2Config.from_dict({**cfg.to_dict(), "levels": [
-            {"npoint": 128, "radius": 0.1, "nsample": 8, "mlp": [8]},
-            {"npoint": 512, "radius": 0.2, "nsample": 8, "mlp": [8]},
-            {"npoint": 16, "radius": 0.4, "nsample": 8, "mlp": [8]},
-        ]})
+        PointNet2Config.from_dict(
+            {
+                **cfg.to_dict(),
+                "levels": [
+                    {"npoint": 128, "radius": 0.1, "nsample": 8, "mlp": [8]},
+                    {"npoint": 512, "radius": 0.2, "nsample": 8, "mlp": [8]},
+                    {"npoint": 16, "radius": 0.4, "nsample": 8, "mlp": [8]},
+                ],
+            }
+        )
     with pytest.raises(ValueError, match="unknown model config fields"):
         PointNet2Config.from_dict({"widths": [1]})
     with pytest.raises(ValueError, match="dropout"):

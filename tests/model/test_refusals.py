@@ -41,7 +41,7 @@ def _one_error_line(done: subprocess.CompletedProcess[str], stage: str) -> str:
     assert done.returncode == 1, done.stderr[-2000:]
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{stage}: error: "), done.stderr[-2000:]
-    return lines[0][len(f"{stage}: error: "):]
+    return lines[0][len(f"{stage}: error: ") :]
 
 
 @pytest.fixture()
@@ -61,7 +61,9 @@ def test_train_refuses_an_earlier_run_in_one_line_before_any_work(
     repo_root: Path, tiny_dataset: Path, earlier_run: Path, tmp_path: Path
 ) -> None:
     before = {name: (earlier_run / name).read_bytes() for name in RUN_FILES}
-    done = _cli(repo_root, tmp_path, "model.train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={earlier_run}")
+    done = _cli(
+        repo_root, tmp_path, "model.train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={earlier_run}"
+    )
     message = _one_error_line(done, "model.train")
     assert message == (
         f"out_dir {earlier_run} holds an earlier run (last.pt, best.pt, metrics.jsonl): continue it with "
@@ -76,7 +78,9 @@ def test_a_second_train_run_on_one_out_dir_is_refused(conf_dir: Path, tiny_datas
     from plugin.filelock import FileLock
 
     with FileLock(tmp_path / LOCK_FILE):  # as a first run holds it while it trains
-        with pytest.raises(OutputExistsError, match=rf"out_dir {tmp_path} is in use: another model.train run \(pid \d+\)"):
+        with pytest.raises(
+            OutputExistsError, match=rf"out_dir {tmp_path} is in use: another model.train run \(pid \d+\)"
+        ):
             train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={tmp_path}"))
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing written, the lock gone with its holder
 
@@ -92,8 +96,18 @@ def test_overwrite_true_replaces_the_earlier_run(
     conf_dir: Path, tiny_dataset: Path, tiny_checkpoint: Path, earlier_run: Path
 ) -> None:
     cache = f"cache_dir={tiny_checkpoint.parent / 'prepared'}"  # the tiny run's prepared clouds: no pre-pass
-    train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={earlier_run}", "epochs=1",
-               "overwrite=true", cache))
+    train(
+        _cfg(
+            conf_dir,
+            "train",
+            "experiment=tiny",
+            f"dataset={tiny_dataset}",
+            f"out_dir={earlier_run}",
+            "epochs=1",
+            "overwrite=true",
+            cache,
+        )
+    )
     lines = [json.loads(line) for line in (earlier_run / "metrics.jsonl").read_text().splitlines()]
     assert [m["epoch"] for m in lines] == [1]
     assert load_checkpoint(earlier_run / "last.pt")["epoch"] == 1
@@ -101,11 +115,16 @@ def test_overwrite_true_replaces_the_earlier_run(
         assert load_checkpoint(earlier_run / "best.pt")["epoch"] == 1
 
 
-@pytest.mark.parametrize(("overrides", "message"), [
-    (["overwrite=true", "resume=true"], "'resume' and 'overwrite' exclude each other"),
-    (["overwrite=yes"], "'overwrite' must be true or false"),
-])
-def test_overwrite_is_validated(conf_dir: Path, tiny_dataset: Path, tmp_path: Path, overrides: list[str], message: str) -> None:
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["overwrite=true", "resume=true"], "'resume' and 'overwrite' exclude each other"),
+        (["overwrite=yes"], "'overwrite' must be true or false"),
+    ],
+)
+def test_overwrite_is_validated(
+    conf_dir: Path, tiny_dataset: Path, tmp_path: Path, overrides: list[str], message: str
+) -> None:
     with pytest.raises(ValueError, match=message):
         train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={tmp_path}", *overrides))
 
@@ -113,43 +132,69 @@ def test_overwrite_is_validated(conf_dir: Path, tiny_dataset: Path, tmp_path: Pa
 # --- one-line errors and unknown keys, for the three stages -------------------------------------
 
 
-def test_unknown_key_on_the_command_line_is_one_line_naming_it(repo_root: Path, tiny_dataset: Path, tmp_path: Path) -> None:
-    done = _cli(repo_root, tmp_path, "model.train", "experiment=tiny", f"dataset={tiny_dataset}",
-                f"out_dir={tmp_path / 'run'}", "+colour=red")
+def test_unknown_key_on_the_command_line_is_one_line_naming_it(
+    repo_root: Path, tiny_dataset: Path, tmp_path: Path
+) -> None:
+    done = _cli(
+        repo_root,
+        tmp_path,
+        "model.train",
+        "experiment=tiny",
+        f"dataset={tiny_dataset}",
+        f"out_dir={tmp_path / 'run'}",
+        "+colour=red",
+    )
     assert _one_error_line(done, "model.train").startswith("unknown config field(s) 'colour'; known: ")
     assert not (tmp_path / "run").exists()
 
 
-def test_a_bad_model_field_on_the_command_line_is_one_line_naming_it(repo_root: Path, tiny_dataset: Path, tmp_path: Path) -> None:
-    done = _cli(repo_root, tmp_path, "model.train", "experiment=tiny", f"dataset={tiny_dataset}",
-                f"out_dir={tmp_path / 'run'}", "model.dropout=1.5")
+def test_a_bad_model_field_on_the_command_line_is_one_line_naming_it(
+    repo_root: Path, tiny_dataset: Path, tmp_path: Path
+) -> None:
+    done = _cli(
+        repo_root,
+        tmp_path,
+        "model.train",
+        "experiment=tiny",
+        f"dataset={tiny_dataset}",
+        f"out_dir={tmp_path / 'run'}",
+        "model.dropout=1.5",
+    )
     assert _one_error_line(done, "model.train") == "model.dropout must be < 1, got 1.5"
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize(("name", "overrides", "unknown"), [
-    ("train", ["experiment=tiny", "dataset=d", "+optimizer.colour=red"], "'optimizer.colour'"),
-    ("evaluate", ["checkpoint=x.pt", "+colour=red"], "'colour'"),
-    ("export", ["checkpoint=x.pt", "out=x.onnx", "+colour=red", "+shape=round"], "'colour', 'shape'"),
-])
+@pytest.mark.parametrize(
+    ("name", "overrides", "unknown"),
+    [
+        ("train", ["experiment=tiny", "dataset=d", "+optimizer.colour=red"], "'optimizer.colour'"),
+        ("evaluate", ["checkpoint=x.pt", "+colour=red"], "'colour'"),
+        ("export", ["checkpoint=x.pt", "out=x.onnx", "+colour=red", "+shape=round"], "'colour', 'shape'"),
+    ],
+)
 def test_unknown_keys_are_named_before_any_work(conf_dir: Path, name: str, overrides: list[str], unknown: str) -> None:
     stage = {"train": train, "evaluate": evaluate, "export": export}[name]
     with pytest.raises(ConfigError, match=rf"^unknown config field\(s\) {unknown}; known: "):
         stage(_cfg(conf_dir, name, *overrides))  # x.pt does not exist: the keys are checked first
 
 
-@pytest.mark.parametrize(("name", "overrides"), [
-    ("train", ["experiment=tiny", "dataset=d"]),
-    ("train", ["experiment=cpu_short", "dataset=d", "model.head_width=16"]),
-    ("evaluate", ["checkpoint=c.pt"]),
-    ("export", ["checkpoint=c.pt", "out=m.onnx"]),
-])
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("train", ["experiment=tiny", "dataset=d"]),
+        ("train", ["experiment=cpu_short", "dataset=d", "model.head_width=16"]),
+        ("evaluate", ["checkpoint=c.pt"]),
+        ("export", ["checkpoint=c.pt", "out=m.onnx"]),
+    ],
+)
 def test_shipped_configs_pass_the_key_check(conf_dir: Path, name: str, overrides: list[str]) -> None:
     check_config_keys(_cfg(conf_dir, name, *overrides), name)
 
 
 def test_unset_mandatory_values_are_named(conf_dir: Path) -> None:
-    with pytest.raises(ConfigError, match=r"^config field\(s\) 'checkpoint', 'out' must be set, e\.g\. checkpoint=\.\.\.$"):
+    with pytest.raises(
+        ConfigError, match=r"^config field\(s\) 'checkpoint', 'out' must be set, e\.g\. checkpoint=\.\.\.$"
+    ):
         export(_cfg(conf_dir, "export"))
 
 
@@ -215,8 +260,17 @@ def test_corrupt_cache_is_rebuilt_with_a_one_line_notice(
     train_file.write_bytes(b"garbage")
     val_file.write_bytes(val_file.read_bytes()[: val_file.stat().st_size // 2])  # truncated
     capsys.readouterr()
-    train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'run'}",
-               "epochs=1", f"cache_dir={cache}"))
+    train(
+        _cfg(
+            conf_dir,
+            "train",
+            "experiment=tiny",
+            f"dataset={tiny_dataset}",
+            f"out_dir={tmp_path / 'run'}",
+            "epochs=1",
+            f"cache_dir={cache}",
+        )
+    )
     notices = [line for line in capsys.readouterr().err.splitlines() if "cache file" in line]
     assert len(notices) == 2 and all(line.endswith("; rebuilding it") for line in notices), notices
     assert str(train_file) in notices[0] and str(val_file) in notices[1]

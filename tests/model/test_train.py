@@ -28,7 +28,14 @@ def _cfg(conf_dir: Path, *overrides: str) -> DictConfig:
 
 
 def _cli(repo_root: Path, *overrides: str) -> list[str]:
-    return [sys.executable, "-m", "model.train", "experiment=tiny", f"hydra.run.dir={repo_root}/outputs/test_train", *overrides]
+    return [
+        sys.executable,
+        "-m",
+        "model.train",
+        "experiment=tiny",
+        f"hydra.run.dir={repo_root}/outputs/test_train",
+        *overrides,
+    ]
 
 
 def _same_weights(a: Path, b: Path) -> None:
@@ -38,7 +45,9 @@ def _same_weights(a: Path, b: Path) -> None:
         assert torch.equal(sa[key], sb[key]), key
 
 
-def test_train_writes_checkpoints_metrics_and_is_deterministic(conf_dir: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+def test_train_writes_checkpoints_metrics_and_is_deterministic(
+    conf_dir: Path, tiny_dataset: Path, tmp_path: Path
+) -> None:
     cfg = _cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'a'}", "epochs=3")
     last = train(cfg)
     lines = [json.loads(line) for line in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]
@@ -61,14 +70,18 @@ def test_train_writes_checkpoints_metrics_and_is_deterministic(conf_dir: Path, t
     _same_weights(tmp_path / "a" / "last.pt", tmp_path / "b" / "last.pt")
 
 
-def test_sigkill_then_resume_matches_uninterrupted_run(repo_root: Path, conf_dir: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+def test_sigkill_then_resume_matches_uninterrupted_run(
+    repo_root: Path, conf_dir: Path, tiny_dataset: Path, tmp_path: Path
+) -> None:
     epochs = 5
     train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'full'}", f"epochs={epochs}"))
     out = tmp_path / "killed"
     cache = f"cache_dir={tmp_path / 'full' / 'prepared'}"  # same prepared clouds as the full run
     proc = subprocess.Popen(
         _cli(repo_root, f"dataset={tiny_dataset}", f"out_dir={out}", f"epochs={epochs}", cache),
-        cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cwd=repo_root,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     metrics = out / "metrics.jsonl"
     deadline = time.monotonic() + 120
@@ -82,7 +95,10 @@ def test_sigkill_then_resume_matches_uninterrupted_run(repo_root: Path, conf_dir
     assert 1 <= stopped < epochs, "the run was not interrupted mid-way"
     done = subprocess.run(
         _cli(repo_root, f"dataset={tiny_dataset}", f"out_dir={out}", f"epochs={epochs}", cache, "resume=true"),
-        cwd=repo_root, capture_output=True, text=True, timeout=300,
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr[-2000:]
     _same_weights(tmp_path / "full" / "last.pt", out / "last.pt")
@@ -94,7 +110,15 @@ def test_sigkill_then_resume_matches_uninterrupted_run(repo_root: Path, conf_dir
 
 def test_ddp_two_cpu_processes(repo_root: Path, tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "ddp"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29517", "-m", "model.train"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        "--master_port=29517",
+        "-m",
+        "model.train",
+    ]
     cmd += _cli(repo_root, f"dataset={tiny_dataset}", f"out_dir={out}", "epochs=2", "batch_size=2")[3:]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     done = subprocess.run(cmd, cwd=repo_root, capture_output=True, text=True, timeout=300, env=env)
@@ -120,21 +144,39 @@ def test_bad_inputs_fail_early_with_a_named_cause(conf_dir: Path, tiny_dataset: 
         train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'none'}", "resume=true"))
     train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'z'}", "epochs=1"))
     with pytest.raises(CheckpointError, match="another model config: head_width"):
-        train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'z'}", "resume=true", "model.head_width=4"))
+        train(
+            _cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'z'}", "resume=true", "model.head_width=4")
+        )
 
 
 def test_missing_split_is_named(conf_dir: Path, tmp_path: Path) -> None:
     from datagen.generate import generate
 
     out = tmp_path / "noval"
-    generate({"num_maps": 10, "map_size": 64, "num_points": 256, "num_shards": 1, "out_dir": str(out),
-              "splits": {"train": 0.9, "val": 0.0, "test": 0.1}, "compression": "none", "workers": 1, "progress": False})
+    generate(
+        {
+            "num_maps": 10,
+            "map_size": 64,
+            "num_points": 256,
+            "num_shards": 1,
+            "out_dir": str(out),
+            "splits": {"train": 0.9, "val": 0.0, "test": 0.1},
+            "compression": "none",
+            "workers": 1,
+            "progress": False,
+        }
+    )
     with pytest.raises(DataError, match="no 'val' split"):
         train(_cfg(conf_dir, f"dataset={out}", f"out_dir={tmp_path / 'r'}", "batch_size=2"))
 
 
-@pytest.mark.parametrize(("attr", "message"), [("format_version", "format_version .*99"), ("feature_schema_version", "feature_schema_version 99")])
-def test_dataset_of_another_version_is_refused(conf_dir: Path, tiny_dataset: Path, tmp_path: Path, attr: str, message: str) -> None:
+@pytest.mark.parametrize(
+    ("attr", "message"),
+    [("format_version", "format_version .*99"), ("feature_schema_version", "feature_schema_version 99")],
+)
+def test_dataset_of_another_version_is_refused(
+    conf_dir: Path, tiny_dataset: Path, tmp_path: Path, attr: str, message: str
+) -> None:
     copy = tmp_path / "data"
     shutil.copytree(tiny_dataset, copy)
     for path in copy.glob("*.h5"):
@@ -159,15 +201,38 @@ def test_init_starts_from_weights_and_patience_stops(conf_dir: Path, tiny_datase
     cache = f"cache_dir={base / 'prepared'}"
     # one epoch at lr ~0 keeps the initial weights (batch-norm running statistics still move)
     tuned = tmp_path / "tuned"
-    train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tuned}", "epochs=1", f"init={base / 'last.pt'}",
-               "optimizer.lr=1e-12", cache))
+    train(
+        _cfg(
+            conf_dir,
+            f"dataset={tiny_dataset}",
+            f"out_dir={tuned}",
+            "epochs=1",
+            f"init={base / 'last.pt'}",
+            "optimizer.lr=1e-12",
+            cache,
+        )
+    )
     a, b = load_checkpoint(base / "last.pt")["model"], load_checkpoint(tuned / "last.pt")["model"]
-    assert all(torch.allclose(a[k].float(), b[k].float(), atol=1e-6) for k in a if "running" not in k and a[k].is_floating_point())
+    assert all(
+        torch.allclose(a[k].float(), b[k].float(), atol=1e-6)
+        for k in a
+        if "running" not in k and a[k].is_floating_point()
+    )
     assert load_checkpoint(tuned / "last.pt")["epoch"] == 1  # a new run: epochs count from 1
     # patience: at lr ~0 the val IoU cannot rise after epoch 1, so the run stops after 1 + patience
     stopped = tmp_path / "stopped"
-    train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={stopped}", "epochs=6", "patience=2",
-               f"init={base / 'last.pt'}", "optimizer.lr=1e-12", cache))
+    train(
+        _cfg(
+            conf_dir,
+            f"dataset={tiny_dataset}",
+            f"out_dir={stopped}",
+            "epochs=6",
+            "patience=2",
+            f"init={base / 'last.pt'}",
+            "optimizer.lr=1e-12",
+            cache,
+        )
+    )
     lines = (stopped / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == 3
     with pytest.raises(ValueError, match="'patience'"):
@@ -189,7 +254,9 @@ def test_a_torn_last_metrics_line_is_dropped_and_a_bad_one_named(tmp_path: Path)
         _truncate_metrics(path, 2)
 
 
-def test_a_failed_checkpoint_write_keeps_the_previous_one_and_leaves_no_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failed_checkpoint_write_keeps_the_previous_one_and_leaves_no_tmp(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import errno
 
     import torch
@@ -203,7 +270,9 @@ def test_a_failed_checkpoint_write_keeps_the_previous_one_and_leaves_no_tmp(tmp_
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(torch, "save", full)
-    with pytest.raises(CheckpointError, match=r"could not write .*last.pt \(no space left on device\); the previous last.pt is kept"):
+    with pytest.raises(
+        CheckpointError, match=r"could not write .*last.pt \(no space left on device\); the previous last.pt is kept"
+    ):
         save_atomic({"epoch": 2}, path)
     monkeypatch.undo()
     assert torch.load(path, weights_only=True) == {"epoch": 1}

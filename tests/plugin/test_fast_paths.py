@@ -84,7 +84,9 @@ class OldChecker:
             ok &= dist[..., s:].min(axis=-1) >= self.braking_clearance
         return ok
 
-    def node_risk(self, xy: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def node_risk(
+        self, xy: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         p_static = static_risk(old_distance_m(self.occ, xy), self.risk.robot_radius, self.risk.config.static_decay)
         if means.shape[0] == 0 or xy.shape[0] == 0:
             return p_static, p_static
@@ -95,13 +97,17 @@ class OldChecker:
 
     def risk_ok(self, risk: np.ndarray, p_static: np.ndarray, parent_static: np.ndarray) -> np.ndarray:
         cfg = self.config
-        return (p_static <= np.maximum(cfg.risk_threshold, parent_static)) & (risk <= np.maximum(cfg.people_risk_threshold, parent_static))
+        return (p_static <= np.maximum(cfg.risk_threshold, parent_static)) & (
+            risk <= np.maximum(cfg.people_risk_threshold, parent_static)
+        )
 
     def _moving_at(self, xy: np.ndarray, k: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
         k = np.minimum(k, means.shape[1] - 1)
         return old_moving(self.risk, xy, np.swapaxes(means[:, k], 0, 1), sigmas[:, k].T)
 
-    def rest_risk(self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
+    def rest_risk(
+        self, poses: np.ndarray, v: np.ndarray, depth: np.ndarray, means: np.ndarray, sigmas: np.ndarray
+    ) -> np.ndarray:
         if means.shape[0] == 0 or poses.shape[0] == 0:
             return np.zeros(poses.shape[0])
         cfg = self.config
@@ -115,7 +121,9 @@ class OldChecker:
             worst = np.maximum(worst, self._moving_at(xy, k, means, sigmas))
         return worst
 
-    def speed_ok(self, xy: np.ndarray, v: np.ndarray, v_parent: np.ndarray, depth: np.ndarray, means: np.ndarray) -> np.ndarray:
+    def speed_ok(
+        self, xy: np.ndarray, v: np.ndarray, v_parent: np.ndarray, depth: np.ndarray, means: np.ndarray
+    ) -> np.ndarray:
         cfg = self.config
         if cfg.slow_gap <= 0 or means.shape[0] == 0 or xy.shape[0] == 0:
             return np.ones(xy.shape[0], dtype=bool)
@@ -195,7 +203,9 @@ CONFIGS = [
 @pytest.mark.parametrize("dense_pairs", [0, 10**9])  # robot x person pairs: only the near ones / all
 @pytest.mark.parametrize("cfg_index", range(len(CONFIGS)))
 @pytest.mark.parametrize("people", [0, 1, 20])
-def test_candidates_match_the_old_checks_bit_for_bit(cfg_index: int, people: int, dense_pairs: int, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_candidates_match_the_old_checks_bit_for_bit(
+    cfg_index: int, people: int, dense_pairs: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setattr(MotionChecker, "DENSE_PAIRS", dense_pairs)
     robot = RobotModel()
     cfg = RiskRRTConfig(**CONFIGS[cfg_index])  # type: ignore[arg-type]
@@ -213,11 +223,15 @@ def test_candidates_match_the_old_checks_bit_for_bit(cfg_index: int, people: int
         if people:  # a third of the parents next to someone's predicted path
             near = np.arange(max(b // 3, 1))
             who = rng.integers(0, min(people, 3), size=near.size)
-            states[near, :2] = means[who, np.minimum(depths[near] + 1, 30)] + rng.uniform(-1.0, 1.0, size=(near.size, 2))
+            states[near, :2] = means[who, np.minimum(depths[near] + 1, 30)] + rng.uniform(
+                -1.0, 1.0, size=(near.size, 2)
+            )
         controls = np.stack([robot.control_set(v, w, cfg.dt) for v, w in parent_controls])
         want = old.candidates(states, depths, static, parent_controls[:, 0], controls, means, sigmas)
         got = new.candidates(states, depths, static, parent_controls[:, 0], controls, means, sigmas)
-        table = new.check_motions(states, depths, static, parent_controls[:, 0], new.motions.gather(parent_controls), means, sigmas)
+        table = new.check_motions(
+            states, depths, static, parent_controls[:, 0], new.motions.gather(parent_controls), means, sigmas
+        )
         for w_arr, g_arr, t_arr in zip(want, got, table):
             assert np.array_equal(w_arr, g_arr) and np.array_equal(w_arr, t_arr)
         accepted += int(want[1].sum())
@@ -245,7 +259,9 @@ def test_node_and_rest_risk_match_the_old_code(people: int, dense_pairs: int, mo
             new.prepare_crowd(means, sigmas)
         for a, b in zip(new.node_risk(xy, depth, means, sigmas), old.node_risk(xy, depth, means, sigmas)):
             assert np.array_equal(a, b)
-        assert np.array_equal(new.rest_risk(poses, v, depth, means, sigmas), old.rest_risk(poses, v, depth, means, sigmas))
+        assert np.array_equal(
+            new.rest_risk(poses, v, depth, means, sigmas), old.rest_risk(poses, v, depth, means, sigmas)
+        )
         assert np.array_equal(new.speed_ok(xy, v, v + 0.2, depth, means), old.speed_ok(xy, v, v + 0.2, depth, means))
 
 
@@ -294,7 +310,9 @@ def test_crowd_prediction_is_the_old_walk() -> None:
         last, velocity = tracker._last, tracker._velocity.copy()
         velocity[np.hypot(velocity[:, 0], velocity[:, 1]) < tracker.config.stop_speed] = 0.0
         ahead = np.maximum(times[None, :] - last[:, :1], 0.0)
-        want = old_walk(tracker._flow, last[:, 1:], velocity, ahead, tracker.config.wall_margin, tracker.config.pedestrian_radius)
+        want = old_walk(
+            tracker._flow, last[:, 1:], velocity, ahead, tracker.config.wall_margin, tracker.config.pedestrian_radius
+        )
         assert np.array_equal(means, want)
 
 

@@ -352,7 +352,7 @@ def test_sweeps_in_small_chunks_give_the_same_fields(monkeypatch: pytest.MonkeyP
         geodesic._cost_cache.clear()
         new = GoalDistance(occ, radius, goal, goal, radius)
         np.testing.assert_array_equal(new.cost_m, old_goal_distance(occ, radius, goal, goal, radius)[1])
-        (field, gained), = geodesic._cost_cache.values()
+        ((field, gained),) = geodesic._cost_cache.values()
         assert gained is not None
         np.testing.assert_array_equal(gained, _swept_inflated(occ, radius, goal))
         cases += 1

@@ -24,7 +24,9 @@ class Scripted:
         self.calls += 1
         region = np.full((50, 2), 0.3)  # a corner far from start and goal
         wps = np.vstack([region[:1], goal_xy[None]]) if self.connected else goal_xy[None].copy()
-        return RegionResult(region, wps, self.connected, 5, from_xy.copy(), goal_xy.copy(), reason="" if self.connected else self.reason)
+        return RegionResult(
+            region, wps, self.connected, 5, from_xy.copy(), goal_xy.copy(), reason="" if self.connected else self.reason
+        )
 
     def request(self, from_xy: np.ndarray, goal_xy: np.ndarray) -> None:
         self._ready = self.infer(from_xy, goal_xy)
@@ -45,7 +47,11 @@ def open_map() -> OccupancyMap:
 def test_a_disconnected_result_means_uniform_samples(cls: type) -> None:
     m = open_map()
     uniform = UniformSampler(m)
-    kw = dict(decay=0.9, floor=0.1, patience=5, delta=0.3, waypoint_radius=0.3) if cls is AdaptiveNeuralGuide else dict(bias=0.9)
+    kw = (
+        dict(decay=0.9, floor=0.1, patience=5, delta=0.3, waypoint_radius=0.3)
+        if cls is AdaptiveNeuralGuide
+        else dict(bias=0.9)
+    )
     for connected in (False, True):
         guide = cls(Scripted(connected), uniform, np.array([3.0, 3.0]), 0.0, **kw)
         assert guide.guide_state is None
@@ -63,7 +69,12 @@ def test_a_disconnected_result_means_uniform_samples(cls: type) -> None:
 @pytest.mark.parametrize("name", ["namr_rrt", "nmr_rrt"])
 def test_planner_reports_the_fallback_in_info(name: str) -> None:
     m = open_map()
-    planner = make_planner(name, m, heuristic=Scripted(False, "start and goal are in different components at the network's input size"), rng=0)
+    planner = make_planner(
+        name,
+        m,
+        heuristic=Scripted(False, "start and goal are in different components at the network's input size"),
+        rng=0,
+    )
     assert planner.reset(np.array([0.5, 1.5, 0.0]), np.array([2.8, 1.5])) is Status.RUNNING
     res = planner.step(0.0, np.array([0.5, 1.5, 0.0]), np.zeros((0, 3)))
     assert res.info.guide == "fallback:start and goal are in different components at the network's input size"

@@ -101,7 +101,9 @@ def build_test_model(
     return path
 
 
-def reference_probs(features: np.ndarray, radius_px: float = 60.0, sharpness: float = 200.0, scale: float = 300.0) -> np.ndarray:
+def reference_probs(
+    features: np.ndarray, radius_px: float = 60.0, sharpness: float = 200.0, scale: float = 300.0
+) -> np.ndarray:
     """What the test graph computes, in numpy."""
     idx = compute_indices(features[:, :2], TEST_LEVELS)
     dist = features[idx["fps_1"], 6][idx["interp_1"]]  # (N, 3)
@@ -176,11 +178,15 @@ def test_truncated_and_foreign_files(tmp_path: Path, model_path: Path) -> None:
         ({"overrides": {"model_config": "{}"}}, "levels"),
         ({"overrides": {"num_points": "many"}}, "malformed"),
         ({"drop_inputs": ("group_2",)}, "graph inputs"),
-        ({"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "topology"})}},
-         r"model_config.features 'topology' is not one of this plugin's feature sets \['geodesic', 'paper'\]"),
+        (
+            {"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "topology"})}},
+            r"model_config.features 'topology' is not one of this plugin's feature sets \['geodesic', 'paper'\]",
+        ),
         # a 9-column graph that claims the 12-column geodesic features
-        ({"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "geodesic"})}},
-         r"input 'features' has 9 features \(axis 2\), but the 'geodesic' feature set is 12"),
+        (
+            {"overrides": {"model_config": json.dumps({"levels": TEST_LEVELS, "features": "geodesic"})}},
+            r"input 'features' has 9 features \(axis 2\), but the 'geodesic' feature set is 12",
+        ),
     ],
 )
 def test_foreign_models_are_rejected(tmp_path: Path, kwargs: dict[str, Any], match: str) -> None:
@@ -209,7 +215,9 @@ def test_resample_keeps_passages_and_walls_as_thick_as_the_scale() -> None:
     # a small cell is free only when some source pixel under it is free
     ys, xs = np.nonzero(small)
     for y, x in zip(ys[::97], xs[::97]):
-        assert free[int(y * scale) : int(np.ceil((y + 1) * scale)), int(x * scale) : int(np.ceil((x + 1) * scale))].any()
+        assert free[
+            int(y * scale) : int(np.ceil((y + 1) * scale)), int(x * scale) : int(np.ceil((x + 1) * scale))
+        ].any()
 
 
 def test_resample_pads_non_square_maps() -> None:
@@ -362,8 +370,11 @@ def test_close_joins_the_worker_and_later_calls_raise(model: OnnxRegionModel) ->
     h.close()
     assert set(threading.enumerate()) - before == set()
     h.close()  # idempotent
-    for call in (lambda: h.request(world(m, (1, 1)), world(m, (2, 2))), h.poll,
-                 lambda: h.infer(world(m, (1, 1)), world(m, (2, 2)))):
+    for call in (
+        lambda: h.request(world(m, (1, 1)), world(m, (2, 2))),
+        h.poll,
+        lambda: h.infer(world(m, (1, 1)), world(m, (2, 2))),
+    ):
         with pytest.raises(RuntimeError, match="closed"):
             call()
 

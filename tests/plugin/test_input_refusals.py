@@ -198,7 +198,9 @@ def test_origin_center_puts_the_image_centre_at_the_world_origin(tmp_path) -> No
     assert m.origin == pytest.approx((-0.3, -0.2))
     assert m.bounds_m == pytest.approx((-0.3, 0.3, -0.2, 0.2))
     (tmp_path / "a.map").write_text("type octile\nheight 3\nwidth 5\nmap\n.....\n.....\n.....\n")
-    assert OccupancyMap.from_movingai(tmp_path / "a.map", resolution=0.2, origin="center").origin == pytest.approx((-0.5, -0.3))
+    assert OccupancyMap.from_movingai(tmp_path / "a.map", resolution=0.2, origin="center").origin == pytest.approx(
+        (-0.5, -0.3)
+    )
     with pytest.raises(ValueError, match="origin must be"):
         OccupancyMap.from_image(tmp_path / "r.png", origin="middle")
 

@@ -11,11 +11,7 @@ from plugin.world.movingai import load_scen, problem_start_goal
 from plugin.world.occupancy import OccupancyMap
 
 MAP = "type octile\nheight 4\nwidth 6\nmap\n......\n.@@...\n......\n......\n"
-SCEN = (
-    "version 1\n"
-    "0\tsmall.map\t6\t4\t0\t0\t5\t3\t5.82842712\n"
-    "1\tsmall.map\t6\t4\t5\t0\t0\t3\t5.82842712\n"
-)
+SCEN = "version 1\n0\tsmall.map\t6\t4\t0\t0\t5\t3\t5.82842712\n1\tsmall.map\t6\t4\t5\t0\t0\t3\t5.82842712\n"
 
 
 @pytest.fixture()
@@ -30,7 +26,15 @@ def test_problems_are_read_with_their_fields(files) -> None:
     problems = load_scen(scen)
     assert len(problems) == 2
     p = problems[1]
-    assert (p.bucket, p.map_name, p.width, p.height, p.start, p.goal, p.line) == (1, "small.map", 6, 4, (5, 0), (0, 3), 3)
+    assert (p.bucket, p.map_name, p.width, p.height, p.start, p.goal, p.line) == (
+        1,
+        "small.map",
+        6,
+        4,
+        (5, 0),
+        (0, 3),
+        3,
+    )
     assert p.optimal_length == pytest.approx(5.82842712)
 
 
@@ -57,7 +61,10 @@ def test_a_scen_for_another_size_is_scaled_to_the_map(tmp_path: Path) -> None:
     [
         ("0\tm.map\t6\t4\t0\t0\t5\t3\t1\n", ":1: expected a 'version 1' line first"),
         ("version 2\n0\tm.map\t6\t4\t0\t0\t5\t3\t1\n", ":1: only version 1 (or 1.0) is supported, got 'version 2'"),
-        ("version 1\n0\tm.map\t6\t4\t0\t0\t5\t3\n", ":2: expected 9 fields (bucket map width height start_x start_y goal_x goal_y optimal_length), got 8"),
+        (
+            "version 1\n0\tm.map\t6\t4\t0\t0\t5\t3\n",
+            ":2: expected 9 fields (bucket map width height start_x start_y goal_x goal_y optimal_length), got 8",
+        ),
         ("version 1\n0\tm.map\t6\t4\t0\t0.5\t5\t3\t1\n", ":2: start_y must be an integer, got '0.5'"),
         ("version 1\n0\tm.map\t6\t4\t0\t0\t6\t3\t1\n", ":2: goal_x 6 is outside the width 6"),
         ("version 1\n0\tm.map\t6\t4\t0\t0\t5\t3\tfar\n", ":2: optimal_length must be a number, got 'far'"),

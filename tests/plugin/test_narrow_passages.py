@@ -75,13 +75,20 @@ def test_open_maps_keep_the_default_limits() -> None:
     assert p.checker.static_threshold == p.config.risk_threshold
     # a narrow problem on the same planner does not leak into the next one
     narrow = make_planner("risk_rrt", wall_with_door(15), rng=0)
-    assert narrow.reset(START, GOAL) is Status.RUNNING and narrow.checker.braking_clearance < narrow.checker.default_braking_clearance
+    assert (
+        narrow.reset(START, GOAL) is Status.RUNNING
+        and narrow.checker.braking_clearance < narrow.checker.default_braking_clearance
+    )
     assert narrow.reset(np.array([1.5, 1.0, 0.0]), np.array([3.0, 3.0])) is Status.RUNNING  # same side of the wall
     assert narrow.checker.braking_clearance == narrow.checker.default_braking_clearance
 
 
 @pytest.mark.parametrize("name", ["risk_rrt", "multi_risk_rrt", "namr_rrt"])
-@pytest.mark.parametrize("start", [(0.36, 0.36, 0.0), (0.36, 0.36, np.pi), (0.36, 2.0, np.pi / 2)], ids=["corner_east", "corner_west", "along_wall"])
+@pytest.mark.parametrize(
+    "start",
+    [(0.36, 0.36, 0.0), (0.36, 0.36, np.pi), (0.36, 2.0, np.pi / 2)],
+    ids=["corner_east", "corner_west", "along_wall"],
+)
 def test_a_start_near_a_wall_leaves_it(name: str, start: tuple[float, float, float]) -> None:
     """0.34 m of conservative clearance from the map's border, above the hard clearance (0.338 m),
     below the braking one (0.378 m): before, the tree stayed at its root every cycle
@@ -98,7 +105,11 @@ def test_a_start_near_a_wall_leaves_it(name: str, start: tuple[float, float, flo
 
 
 @pytest.mark.parametrize("name", ["risk_rrt", "multi_risk_rrt", "namr_rrt"])
-@pytest.mark.parametrize("start", [(0.34, 2.0, np.pi / 2), (0.33, 2.0, -np.pi / 2), (0.33, 0.33, np.pi)], ids=["along_wall", "along_wall_down", "corner_facing_it"])
+@pytest.mark.parametrize(
+    "start",
+    [(0.34, 2.0, np.pi / 2), (0.33, 2.0, -np.pi / 2), (0.33, 0.33, np.pi)],
+    ids=["along_wall", "along_wall_down", "corner_facing_it"],
+)
 def test_a_start_closer_than_the_hard_clearance_backs_away(name: str, start: tuple[float, float, float]) -> None:
     """0.29 m of conservative clearance (0.33-0.34 m to the border): the robot's disc is free, but no
     arc from there keeps the hard clearance, so the tree has no child; the escape

@@ -54,7 +54,9 @@ def test_compute_indices_equals_the_reference_on_random_clouds(seed: int) -> Non
         ]
         assert s1 * m >= pointnet_indices._SPARSE_MIN_PAIRS
         xy = _random_cloud(rng, m, trial % 4)
-        _assert_same(pointnet_indices.compute_indices(xy, levels), old_compute_indices(xy, levels), f"seed {seed} trial {trial}")
+        _assert_same(
+            pointnet_indices.compute_indices(xy, levels), old_compute_indices(xy, levels), f"seed {seed} trial {trial}"
+        )
 
 
 def test_compute_indices_equals_the_reference_on_map_clouds() -> None:
@@ -66,7 +68,9 @@ def test_compute_indices_equals_the_reference_on_map_clouds() -> None:
     for k in range(10):
         pts = sample_points(free, 2048, (5, 5), (290, 290), rng, cells=cells)
         xy = (2.0 * pts / 299.0 - 1.0).astype(np.float32)
-        _assert_same(pointnet_indices.compute_indices(xy, MODEL_LEVELS), old_compute_indices(xy, MODEL_LEVELS), f"map cloud {k}")
+        _assert_same(
+            pointnet_indices.compute_indices(xy, MODEL_LEVELS), old_compute_indices(xy, MODEL_LEVELS), f"map cloud {k}"
+        )
 
 
 @pytest.mark.parametrize("reach", [0.0, 1e-3, 0.05, 0.3, 5.0])

@@ -150,19 +150,21 @@ def disc_predictor(radius_px: float, map_size: int):
 def test_net_infer_iterates_until_connected() -> None:
     free = open_map(300)
     kwargs = dict(num_points=1024, threshold=0.5, link_radius_px=15.0)
-    out = net_infer(disc_predictor(60, 300), free, (20, 150), (280, 150), max_iter=20,
-                    rng=np.random.default_rng(0), **kwargs)
+    out = net_infer(
+        disc_predictor(60, 300), free, (20, 150), (280, 150), max_iter=20, rng=np.random.default_rng(0), **kwargs
+    )
     assert out.connected and 4 <= out.iterations < 20
     assert out.points.shape == (out.iterations * 1024, 2) and out.mask.shape == out.probs.shape
     np.testing.assert_array_equal(out.waypoints[-1], (280, 150))
     chain = np.vstack([[20, 150], out.waypoints])
     assert np.all(np.hypot(*np.diff(chain, axis=0).T) <= 15.0)
     # every later cloud starts where BFS stopped, closer to the goal each time
-    origins = out.points[:: 1024]
+    origins = out.points[::1024]
     assert np.all(np.diff(np.hypot(*(origins - [280, 150]).T)) < 0)
 
-    short = net_infer(disc_predictor(60, 300), free, (20, 150), (280, 150), max_iter=2,
-                      rng=np.random.default_rng(0), **kwargs)
+    short = net_infer(
+        disc_predictor(60, 300), free, (20, 150), (280, 150), max_iter=2, rng=np.random.default_rng(0), **kwargs
+    )
     assert not short.connected and short.iterations == 2
     np.testing.assert_array_equal(short.waypoints, [[280, 150]])
 

@@ -68,7 +68,11 @@ def test_adaptive_bias_decays_after_patience_with_floor_and_resets() -> None:
     assert b.record_growth(True) == 0.2 and b.stall == 0  # progress stops decay, keeps the value
     b.reset()
     assert b.bias == 1.0 and b.resets == 1
-    for bad in (dict(decay=0.0, floor=0.1, patience=1), dict(decay=0.5, floor=1.5, patience=1), dict(decay=0.5, floor=0.1, patience=-1)):
+    for bad in (
+        dict(decay=0.0, floor=0.1, patience=1),
+        dict(decay=0.5, floor=1.5, patience=1),
+        dict(decay=0.5, floor=0.1, patience=-1),
+    ):
         with pytest.raises(ValueError):
             AdaptiveBias(**bad)
 
@@ -105,7 +109,9 @@ def _guide(adaptive: bool, **kwargs: float) -> tuple[Any, _ScriptedHeuristic]:
     uniform, goal = UniformSampler(_wall_map()), np.array([4.0, 0.0])
     g: NeuralGuide
     if adaptive:
-        g = AdaptiveNeuralGuide(h, uniform, goal, jitter=0.0, decay=0.5, floor=0.1, patience=1, delta=0.3, waypoint_radius=0.2, **kwargs)
+        g = AdaptiveNeuralGuide(
+            h, uniform, goal, jitter=0.0, decay=0.5, floor=0.1, patience=1, delta=0.3, waypoint_radius=0.2, **kwargs
+        )
     else:
         g = NeuralGuide(h, uniform, goal, jitter=0.0, bias=0.5)
     g.start(np.array([0.0, 0.0]))

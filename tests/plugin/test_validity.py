@@ -33,7 +33,9 @@ def test_rest_risk_is_high_when_the_stop_ends_in_a_person_and_low_when_slow_enou
     assert risk[0] > 0.85
     # 0.1 m/s stops after 3 mm: 0.997 m centre gap, 0.38 m beyond contact with sigma 0.1 -> tiny
     assert risk[1] < 1e-2
-    assert chk.rest_risk(pose, np.array([1.0, 0.1]), np.array([1, 1]), np.zeros((0, 31, 2)), np.zeros((0, 31))).tolist() == [0.0, 0.0]
+    assert chk.rest_risk(
+        pose, np.array([1.0, 0.1]), np.array([1, 1]), np.zeros((0, 31, 2)), np.zeros((0, 31))
+    ).tolist() == [0.0, 0.0]
 
 
 def test_rest_risk_looks_at_the_robot_at_rest_rest_hold_seconds_later() -> None:
@@ -55,7 +57,9 @@ def test_speed_limit_near_people_unless_braking() -> None:
     xy = np.array([[1.2, 2.5]] * 4)  # 0.8 m centre distance: surface gap 0.18 m -> limit 0.43 m/s
     v = np.array([1.0, 0.4, 0.7, 0.8])
     v_parent = np.array([1.0, 0.4, 1.0, 1.0])  # the third brakes at a_max (1.5 m/s^2 x 0.2 s)
-    np.testing.assert_array_equal(chk.speed_ok(xy, v, v_parent, np.ones(4, dtype=np.int64), means), [False, True, True, False])
+    np.testing.assert_array_equal(
+        chk.speed_ok(xy, v, v_parent, np.ones(4, dtype=np.int64), means), [False, True, True, False]
+    )
     far = np.array([[0.5, 2.5]])  # 1.5 m: gap 0.88 m -> limit 0.92 m/s
     assert chk.speed_ok(far, np.array([0.9]), np.array([0.9]), np.ones(1, dtype=np.int64), means).all()
     off = _checker(slow_gap=0.0)

@@ -14,14 +14,24 @@ from plugin.world.robot import RobotModel
 ROBOT = RobotModel()
 SIM = SimConfig(dt=0.2, goal_tolerance=0.25, max_time=30.0)
 # a 10 m x 2 m corridor (0.05 m cells): one person fits beside the robot, barely
-CORRIDOR = OccupancyMap(np.pad(np.ones((40, 200), dtype=bool), ((1, 1), (0, 0)), constant_values=False), resolution=0.05)
+CORRIDOR = OccupancyMap(
+    np.pad(np.ones((40, 200), dtype=bool), ((1, 1), (0, 0)), constant_values=False), resolution=0.05
+)
 START, GOAL = np.array([0.6, 1.05, 0.0]), np.array([9.4, 1.05])
 
 
 def _plan(crowd: TrajectoryCrowd, max_time: float = 30.0):
     return foresight_plan(
-        CORRIDOR, ROBOT, crowd, START, GOAL, dt=SIM.dt, goal_tolerance=SIM.goal_tolerance, max_time=max_time,
-        pedestrian_radius=SIM.pedestrian_radius, settings=BeamSettings(beam=300, per_place=20),
+        CORRIDOR,
+        ROBOT,
+        crowd,
+        START,
+        GOAL,
+        dt=SIM.dt,
+        goal_tolerance=SIM.goal_tolerance,
+        max_time=max_time,
+        pedestrian_radius=SIM.pedestrian_radius,
+        settings=BeamSettings(beam=300, per_place=20),
     )
 
 
@@ -45,17 +55,30 @@ def test_foresight_reports_no_way_past_a_person_standing_on_the_goal() -> None:
 
 def test_predicting_beam_planner_keeps_the_robot_limits_and_reaches_the_goal_alone() -> None:
     planner = PredictingBeamPlanner(
-        CORRIDOR, ROBOT, CrowdConfig(), SIM.dt, SIM.goal_tolerance, horizon=2.0, settings=BeamSettings(beam=50, substeps=2, per_place=10)
+        CORRIDOR,
+        ROBOT,
+        CrowdConfig(),
+        SIM.dt,
+        SIM.goal_tolerance,
+        horizon=2.0,
+        settings=BeamSettings(beam=50, substeps=2, per_place=10),
     )
     empty = TrajectoryCrowd([0], [(np.array([0.0, 1.0]), np.array([[20.0, 20.0], [20.0, 20.0]]))])
-    result = run_episode(planner, CORRIDOR, ROBOT, empty, START, GOAL, SIM)  # the simulator refuses commands off the limits
+    result = run_episode(
+        planner, CORRIDOR, ROBOT, empty, START, GOAL, SIM
+    )  # the simulator refuses commands off the limits
     assert result.outcome is Outcome.REACHED and result.execution_time < 12.0
 
 
 def test_oracle_tracker_predicts_the_true_future_and_the_last_sighting_after_a_person_leaves() -> None:
     # person 0 walks along x at 1 m/s for 5 s; person 1 stands, then leaves the crowd at t = 2 s
-    crowd = TrajectoryCrowd([0, 1], [(np.array([0.0, 5.0]), np.array([[1.0, 1.0], [6.0, 1.0]])),
-                                     (np.array([0.0, 2.0]), np.array([[3.0, 1.5], [3.0, 1.5]]))])
+    crowd = TrajectoryCrowd(
+        [0, 1],
+        [
+            (np.array([0.0, 5.0]), np.array([[1.0, 1.0], [6.0, 1.0]])),
+            (np.array([0.0, 2.0]), np.array([[3.0, 1.5], [3.0, 1.5]])),
+        ],
+    )
     tracker = OracleTracker(CrowdConfig(), CORRIDOR, crowd, sigma=0.1)
     tracker.update(1.0, crowd.positions(1.0))
     means, sigmas = tracker.predict(np.array([1.5, 3.0]))
@@ -69,8 +92,25 @@ def test_main_composes_the_shipped_config_and_reports_a_run(tmp_path, capsys) ->
     from studies.foresight import main
 
     out = tmp_path / "runs.jsonl"
-    assert main(["--mode", "tree-truth", "--planner", "risk_rrt", "--maps", "map1", "--crowds", "static",
-                 "--runs", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "--mode",
+                "tree-truth",
+                "--planner",
+                "risk_rrt",
+                "--maps",
+                "map1",
+                "--crowds",
+                "static",
+                "--runs",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     lines = out.read_text().splitlines()
     assert len(lines) == 1 and '"success"' in lines[0]
     assert "| map1 | static |" in capsys.readouterr().out

@@ -7,8 +7,13 @@ from pathlib import Path
 
 import pytest
 
-MODULES = ["studies.bench_datagen", "studies.bench_netinfer", "studies.bench_planner_cycle", "studies.family_maps",
-           "studies.world_maps"]
+MODULES = [
+    "studies.bench_datagen",
+    "studies.bench_netinfer",
+    "studies.bench_planner_cycle",
+    "studies.family_maps",
+    "studies.world_maps",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

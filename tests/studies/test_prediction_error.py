@@ -31,7 +31,9 @@ def test_straight_walker_is_extrapolated_exactly(variant: str) -> None:
     tracker = _KinematicTracker(CrowdConfig(), variant)
     _observe(tracker, lambda t: (1.0 + 1.2 * t, 2.0 - 0.5 * t), 3.0)
     for ahead in (1.0, 2.0):
-        assert np.allclose(_predict(tracker, 3.0, ahead), [1.0 + 1.2 * (3.0 + ahead), 2.0 - 0.5 * (3.0 + ahead)], atol=1e-6)
+        assert np.allclose(
+            _predict(tracker, 3.0, ahead), [1.0 + 1.2 * (3.0 + ahead), 2.0 - 0.5 * (3.0 + ahead)], atol=1e-6
+        )
 
 
 def test_damped_walker_falls_short_along_the_same_line() -> None:
