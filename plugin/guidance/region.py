@@ -87,6 +87,14 @@ class GridRegion:
         return self.points[self.mask]
 
 
+def _ends_on_grid(
+    ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, width: int, height: int
+) -> np.ndarray:
+    """Whether both ends ``(ax, ay)`` and ``(bx, by)`` (cell units) lie on a ``width`` x ``height`` grid."""
+    on_a = (ax >= -0.5) & (ax < width - 0.5) & (ay >= -0.5) & (ay < height - 0.5)
+    return on_a & (bx >= -0.5) & (bx < width - 0.5) & (by >= -0.5) & (by < height - 0.5)
+
+
 def segments_free(
     free: np.ndarray,
     a: np.ndarray,
@@ -118,16 +126,7 @@ def segments_free(
     ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
     dx, dy = b[:, 0] - ax, b[:, 1] - ay
     bx, by = ax + dx, ay + dy
-    out: np.ndarray = (
-        (ax >= -0.5)
-        & (ax < width - 0.5)
-        & (ay >= -0.5)
-        & (ay < height - 0.5)
-        & (bx >= -0.5)
-        & (bx < width - 0.5)
-        & (by >= -0.5)
-        & (by < height - 0.5)
-    )
+    out: np.ndarray = _ends_on_grid(ax, ay, bx, by, width, height)
     length = np.sqrt(dx * dx + dy * dy)
     todo = np.flatnonzero(out)
     half = 0.5 * step
@@ -187,17 +186,8 @@ def segment_groups_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: fl
     ax, ay = a[..., 0], a[..., 1]
     dx, dy = b[..., 0] - ax, b[..., 1] - ay  # as segments_free: the far end is a + (b - a)
     bx, by = ax + dx, ay + dy
-    inside = (
-        (ax >= -0.5)
-        & (ax < width - 0.5)
-        & (ay >= -0.5)
-        & (ay < height - 0.5)
-        & (bx >= -0.5)
-        & (bx < width - 0.5)
-        & (by >= -0.5)
-        & (by < height - 0.5)
-    )
-    out: np.ndarray = inside.all(axis=1)
+    inside = _ends_on_grid(ax, ay, bx, by, width, height)
+    out: np.ndarray = np.asarray(inside.all(axis=1))
     todo = np.flatnonzero(out)
     if todo.size == 0:
         return out
