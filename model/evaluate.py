@@ -48,6 +48,7 @@ from plugin.guidance.features import clearance_map
 from plugin.guidance.onnx_model import OnnxRegionModel
 from plugin.guidance.pointnet_indices import compute_indices
 from plugin.guidance.region import Predictor, net_infer
+from plugin.params import param, settings_from_config, validate
 
 #: Rows of the per-split table of report.md (keys of ``metrics.json["splits"][split]``).
 SPLIT_KEYS = (
@@ -428,31 +429,37 @@ def _fmt(value: Any) -> str:
     return f"{value:.4f}" if isinstance(value, float) else str(value)
 
 
-def _check_fields(cfg: DictConfig) -> None:
-    """Refuse bad values before any file is opened (each message names its field)."""
+@dataclass(frozen=True)
+class EvaluateSettings:
+    """The scalar settings of ``conf/evaluate.yaml`` (errors name the key: ``batch_size must be >= 1``)."""
+
+    grid_split: str = param("test", choices=SPLITS, doc="split drawn in regions.png")
+    batch_size: int = param(64, 1, None, "clouds per network pass")
+    max_iter: int = param(5, 1, None, "inferences of iterative re-inference")
+    grid_samples: int = param(6, 0, None, "maps in regions.png")
+    workers: int = param(0, 0, None, "processes of the feature + index pre-pass")
+    max_samples: int | None = param(None, 1, None, "rows per split (null: all)", kind=int)
+    connectivity_samples: int | None = param(200, 0, None, "netInfer samples per map family (null: all)", optional=True)
+    threads: int | None = param(1, 1, None, "CPU threads of the network (null: the library's default)", optional=True)
+    coverage_radius_px: float = param(10.0, above=0.0, doc="A* path coverage radius, px")
+    link_radius_px: float = param(20.0, above=0.0, doc="BFS link radius, px")
+    threshold: float | None = param(None, 0.0, 1.0, "region threshold (null: the file's)")
+
+    def __post_init__(self) -> None:
+        validate(self, "")
+
+
+def _check_fields(cfg: DictConfig) -> EvaluateSettings:
+    """Refuse bad values before any file is opened: the scalar ones are :func:`param` fields of
+    :class:`EvaluateSettings`; each one-line message names its key."""
     check_config_keys(cfg, "evaluate")
     splits = cfg.splits
     if isinstance(splits, str) or not splits:
-        raise ValueError(
-            f"config field 'splits' must name at least one split of {SPLITS}, e.g. splits=[test], got {splits!r}"
-        )
+        raise ValueError(f"splits must name at least one split of {SPLITS}, e.g. splits=[test], got {splits!r}")
     for split in splits:
         if split not in SPLITS:
-            raise ValueError(f"config field 'splits': split must be one of {SPLITS}, got {split!r}")
-    if cfg.grid_split not in SPLITS:
-        raise ValueError(f"config field 'grid_split' must be one of {SPLITS}, got {cfg.grid_split!r}")
-    lowest = {"batch_size": 1, "max_iter": 1, "grid_samples": 0, "workers": 0}
-    for name, low in lowest.items():
-        if int(cfg[name]) < low:
-            raise ValueError(f"config field '{name}' is out of range: {cfg[name]} (must be >= {low})")
-    for name, low in (("max_samples", 1), ("connectivity_samples", 0), ("threads", 1)):
-        if cfg[name] is not None and int(cfg[name]) < low:
-            raise ValueError(f"config field '{name}' is out of range: {cfg[name]} (must be null or >= {low})")
-    for name in ("coverage_radius_px", "link_radius_px"):
-        if not float(cfg[name]) > 0:
-            raise ValueError(f"config field '{name}' must be > 0, got {cfg[name]}")
-    if cfg.threshold is not None and not 0.0 <= float(cfg.threshold) <= 1.0:
-        raise ValueError(f"config field 'threshold' must be null or in [0, 1], got {cfg.threshold}")
+            raise ValueError(f"splits: each split must be one of {SPLITS}, got {split!r}")
+    return settings_from_config(EvaluateSettings, OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:

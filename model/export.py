@@ -20,6 +20,7 @@ import os
 import tempfile
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ import numpy as np
 import onnx
 import onnxruntime as ort
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torch import Tensor, nn
 
 from datagen.cli import CONF_DIR, check_config_keys, run_stage, writable_dir
@@ -38,6 +39,7 @@ from model.deploy import DeployGraph
 from model.pointnet2 import PointNet2Config, PointNet2Seg
 from plugin.filelock import FileLock, LockHeldError
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
+from plugin.params import param, settings_from_config, validate
 
 #: Largest |p_onnx - p_torch| the parity check accepts.
 PARITY_ATOL = 1e-4
@@ -62,6 +64,29 @@ class ProbGraph(nn.Module):
 
 #: Oldest ONNX opset accepted: the one the shipped networks were exported and tested with.
 MIN_OPSET = 18
+
+
+@dataclass(frozen=True)
+class ExportSettings:
+    """The scalar settings of ``conf/export.yaml`` (errors name the key: ``opset must be >= 18``);
+    the upper bound of ``opset`` (the installed onnx's newest) is checked by :func:`_check_settings`."""
+
+    parity_samples: int = param(16, 2, None, "clouds compared between onnxruntime and PyTorch")
+    threshold: float | None = param(None, above=0.0, below=1.0, doc="region threshold (null: the checkpoint's)")
+    opset: int = param(MIN_OPSET, MIN_OPSET, None, "ONNX opset of the export")
+
+    def __post_init__(self) -> None:
+        validate(self, "")
+
+
+def _check_settings(cfg: DictConfig) -> ExportSettings:
+    """The keys (:func:`datagen.cli.check_config_keys`) and scalar values of ``cfg``, before any work."""
+    check_config_keys(cfg, "export")
+    settings = settings_from_config(ExportSettings, OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
+    newest = onnx.defs.onnx_opset_version()
+    if settings.opset > newest:
+        raise ValueError(f"opset must be <= {newest} (the newest of this onnx), got {settings.opset!r}")
+    return settings
 
 
 def parity_samples(
@@ -124,6 +149,7 @@ def export(cfg: DictConfig) -> dict[str, Any]:
     Raises:
         ValueError: another export holds the lock (its pid named), and as :func:`export_unlocked`.
     """
+    _check_settings(cfg)
     out = Path(str(cfg.get("out") or ""))
     if not str(out) or str(out) == ".":
         return export_unlocked(cfg)  # the config check names the missing field
@@ -155,7 +181,7 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
         ValueError: a bad config field (named; unknown fields too), e.g. ``out`` a directory;
         ParityError: the exported graph disagrees with PyTorch (``out`` is left as it was).
     """
-    check_config_keys(cfg, "export")
+    settings = _check_settings(cfg)
     out = Path(cfg.out)
     if out.is_symlink():  # checkpoints/*.onnx link to plugin/models: write the shipped file, keep the link
         out = out.resolve()
@@ -166,14 +192,6 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
             f"config field 'out' = {str(out)!r} is a directory; give the .onnx file to write, e.g. out={out / 'model.onnx'}"
         )
     writable_dir(out.parent, "out")
-    samples = cfg.parity_samples
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
-        raise ValueError(f"config field 'parity_samples' must be an integer >= 2 (clouds compared), got {samples!r}")
-    opset, newest = cfg.opset, onnx.defs.onnx_opset_version()
-    if isinstance(opset, bool) or not isinstance(opset, int) or not MIN_OPSET <= opset <= newest:
-        raise ValueError(
-            f"config field 'opset' must be an integer in [{MIN_OPSET}, {newest}] (this onnx), got {opset!r}"
-        )
     for noisy in ("onnx_ir", "onnxscript", "torch.onnx", "torch.export"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     ckpt = load_checkpoint(cfg.checkpoint)
@@ -181,7 +199,7 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
     info = checkpoint_json(ckpt, "dataset")
     threshold = float(ckpt["threshold"] if cfg.get("threshold") is None else cfg.threshold)
     if not 0.0 < threshold < 1.0:
-        raise ValueError(f"config field 'threshold' must be in (0, 1), got {threshold}")
+        raise ValueError(f"threshold must be in (0, 1), got {threshold} (the checkpoint's)")
     dataset = cfg.get("dataset") or info["path"]
     features, indices = parity_samples(dataset, config, int(info["num_points"]), int(cfg.parity_samples))
     if features.shape[0] < 2:
@@ -209,10 +227,8 @@ def export_unlocked(cfg: DictConfig) -> dict[str, Any]:
         raise RuntimeError("torch.onnx.export returned no program")
     proto = program.model_proto
     written = next((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), None)
-    if written != opset:
-        raise ValueError(
-            f"config field 'opset' = {opset}: the exporter wrote opset {written}; choose an opset it supports"
-        )
+    if written != settings.opset:
+        raise ValueError(f"opset = {settings.opset}: the exporter wrote opset {written}; choose an opset it supports")
     best = checkpoint_json(ckpt, "best_metrics") or checkpoint_json(ckpt, "metrics")
     metadata = {
         "feature_schema_version": str(FEATURE_SCHEMA_VERSION),

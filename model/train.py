@@ -54,6 +54,7 @@ from model.data import (
 from model.pointnet2 import PointNet2Config, PointNet2Seg, count_parameters
 from plugin.filelock import FileLock, LockHeldError
 from plugin.guidance.features import FEATURE_SCHEMA_VERSION
+from plugin.params import param, settings_from_config, validate
 
 SPLITS = ("train", "val")
 #: Files of a run in ``out_dir``; any of them there means an earlier run.
@@ -99,50 +100,68 @@ def _setup_env(device: str) -> Env:
     return Env(rank=rank, world=world, local_rank=local_rank, device=dev)
 
 
-def _check_cfg(cfg: DictConfig) -> None:
-    """Fail before any work on values that cannot train (the message names the field)."""
+@dataclass(frozen=True)
+class TrainSettings:
+    """The scalar top-level settings of ``conf/train.yaml`` (errors name the bare key: ``epochs must be >= 1``)."""
+
+    epochs: int = param(150, 1, None, "training epochs")
+    batch_size: int = param(64, 1, None, "clouds per optimizer step per process")
+    threshold: float = param(0.5, above=0.0, below=1.0, doc="region probability threshold of the validation metrics")
+    max_train_samples: int | None = param(None, 1, None, "use only the first n training clouds (null: all)", kind=int)
+    max_val_samples: int | None = param(None, 1, None, "use only the first n validation clouds (null: all)", kind=int)
+    patience: int | None = param(None, 1, None, "epochs without a val IoU rise before stopping (null: all)", kind=int)
+    overwrite: bool = param(False, doc="replace an earlier run in out_dir")
+
+    def __post_init__(self) -> None:
+        validate(self, "")
+
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """``optimizer.*`` of ``conf/train.yaml``."""
+
+    name: str = param("sgd", choices=("sgd", "adamw"), doc="optimizer")
+    lr: float = param(0.001, above=0.0, doc="learning rate")
+    momentum: float = param(0.0, 0.0, None, "SGD momentum", below=1.0)
+    weight_decay: float = param(0.0, 0.0, None, "weight decay")
+
+    def __post_init__(self) -> None:
+        validate(self, "optimizer")
+
+
+@dataclass(frozen=True)
+class SchedulerSettings:
+    """``scheduler.*`` of ``conf/train.yaml`` (``warmup_epochs < epochs`` is checked by :func:`_check_cfg`)."""
+
+    name: str = param("constant", choices=("constant", "cosine", "step"), doc="learning-rate schedule")
+    warmup_epochs: int = param(0, 0, None, "linear warm-up epochs")
+
+    def __post_init__(self) -> None:
+        validate(self, "scheduler")
+
+
+def _check_cfg(cfg: DictConfig) -> TrainSettings:
+    """Fail before any work on values that cannot train: each scalar setting is a :func:`param` field
+    of :class:`TrainSettings`, :class:`OptimizerSettings` or :class:`SchedulerSettings`, and the
+    one-line message names it by its key (``optimizer.lr must be > 0, got -1.0``)."""
     if cfg.dataset in (None, "", "???"):
-        raise ValueError("config field 'dataset' is required (path of a datagen output)")
-    positive_int = {"epochs": cfg.epochs, "batch_size": cfg.batch_size}
-    for name, value in positive_int.items():
-        if not isinstance(value, int) or value < 1:
-            raise ValueError(f"config field '{name}' must be an integer >= 1, got {value!r}")
-    opt = cfg.optimizer
-    if opt.name not in ("sgd", "adamw"):
-        raise ValueError(f"config field 'optimizer.name' must be 'sgd' or 'adamw', got {opt.name!r}")
-    if not opt.lr > 0:
-        raise ValueError(f"config field 'optimizer.lr' must be > 0, got {opt.lr}")
-    if not 0 <= opt.momentum < 1:
-        raise ValueError(f"config field 'optimizer.momentum' must be in [0, 1), got {opt.momentum}")
-    if opt.weight_decay < 0:
-        raise ValueError(f"config field 'optimizer.weight_decay' must be >= 0, got {opt.weight_decay}")
-    sch = cfg.scheduler
-    if sch.name not in ("constant", "cosine", "step"):
-        raise ValueError(f"config field 'scheduler.name' must be constant, cosine or step, got {sch.name!r}")
-    if not (sch.warmup_epochs == 0 or 0 < sch.warmup_epochs < cfg.epochs):
-        raise ValueError(f"config field 'scheduler.warmup_epochs' must be in [0, epochs), got {sch.warmup_epochs}")
+        raise ValueError("dataset is required (path of a datagen output)")
+    plain = _plain_cfg(cfg)
+    settings = settings_from_config(TrainSettings, plain)
+    settings_from_config(OptimizerSettings, plain["optimizer"])
+    sch = settings_from_config(SchedulerSettings, plain["scheduler"])
+    if not (sch.warmup_epochs == 0 or sch.warmup_epochs < settings.epochs):
+        raise ValueError(f"scheduler.warmup_epochs must be in [0, epochs={settings.epochs}), got {sch.warmup_epochs}")
     weights = cfg.loss.class_weights
     if weights is not None and weights != "balanced":
         if len(weights) != 2 or any(float(w) <= 0 for w in weights):
-            raise ValueError(
-                f"config field 'loss.class_weights' must be null, 'balanced' or two positive numbers, got {weights}"
-            )
-    if not 0.0 < cfg.threshold < 1.0:
-        raise ValueError(f"config field 'threshold' must be in (0, 1), got {cfg.threshold}")
-    for name in ("max_train_samples", "max_val_samples"):
-        value = cfg.get(name)
-        if value is not None and (not isinstance(value, int) or value < 1):
-            raise ValueError(f"config field '{name}' must be null or an integer >= 1, got {value!r}")
-    if not isinstance(cfg.overwrite, bool):
-        raise ValueError(f"config field 'overwrite' must be true or false, got {cfg.overwrite!r}")
-    if cfg.overwrite and cfg.resume not in (None, False, "false", ""):
+            raise ValueError(f"loss.class_weights must be null, 'balanced' or two positive numbers, got {weights}")
+    if settings.overwrite and cfg.resume not in (None, False, "false", ""):
         raise ValueError("config fields 'resume' and 'overwrite' exclude each other: continue the run or replace it")
-    patience = cfg.get("patience")
-    if patience is not None and (isinstance(patience, bool) or not isinstance(patience, int) or patience < 1):
-        raise ValueError(f"config field 'patience' must be null or an integer >= 1, got {patience!r}")
     init = cfg.get("init")
     if init not in (None, "") and not Path(str(init)).is_file():
-        raise ValueError(f"config field 'init' = {init!r}: no such checkpoint file")
+        raise ValueError(f"init = {init!r}: no such checkpoint file")
+    return settings
 
 
 def _refuse_earlier_run(cfg: DictConfig, out_dir: Path, resume_path: Path | None) -> None:

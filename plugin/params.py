@@ -5,7 +5,8 @@ dataclass calls :func:`validate` in ``__post_init__``, so a value of the wrong t
 range fails at construction with ``ClassName.field`` in a one-line message. :func:`config_from_mapping`
 builds a dataclass from a mapping (a loaded YAML file), naming unknown keys. Used by the planner
 configs, the robot, the crowd predictor and the risk model, the benchmark's settings, the datagen
-config and the network's architecture (``model.pointnet2.PointNet2Config``).
+config, the network's architecture (``model.pointnet2.PointNet2Config``) and the scalar settings
+of ``model.train``, ``model.evaluate`` and ``model.export`` (:func:`settings_from_config`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import field
 from typing import Any, ClassVar, Protocol, TypeVar
 
-__all__ = ["as_pairs", "config_from_mapping", "describe", "param", "validate"]
+__all__ = ["as_pairs", "config_from_mapping", "describe", "param", "settings_from_config", "validate"]
 
 INF = math.inf
 
@@ -189,3 +190,18 @@ def config_from_mapping(cls: type[C], values: Mapping[str, Any], where: str | No
         ):
             kwargs[f.name] = float(kwargs[f.name])
     return cls(**kwargs)
+
+
+def settings_from_config(cls: type[C], values: Mapping[str, Any]) -> C:
+    """Build the dataclass ``cls`` from the keys of ``values`` it declares; the others are left alone
+    (a stage's Hydra config holds more than one settings class; its key check names unknown keys).
+
+    Args:
+        cls: the settings dataclass (it validates itself in ``__post_init__``).
+        values: a plain mapping (``OmegaConf.to_container(cfg, resolve=True)``); a missing field keeps its default.
+
+    Raises:
+        ValueError: a bad value, named by the class's ``validate`` call.
+    """
+    names = {f.name for f in dataclasses.fields(cls)}
+    return config_from_mapping(cls, {key: value for key, value in values.items() if key in names})

@@ -308,8 +308,12 @@ def test_connectivity_positions_take_the_first_of_each_family() -> None:
         ("grid_split=holdout", "grid_split"),
         ("threads=0", "threads"),
         ("batch_size=0", "batch_size"),
+        ("batch_size=2.5", "batch_size"),
+        ("coverage_radius_px=-1", "coverage_radius_px"),
+        ("workers=-1", "workers"),
     ],
 )
 def test_bad_values_are_refused_naming_the_field(conf_dir: Path, tmp_path: Path, override: str, field: str) -> None:
-    with pytest.raises(ValueError, match=rf"^config field '{field}'"):
+    with pytest.raises(ValueError, match=rf"^{field} must "):
         evaluate(_cfg(conf_dir, f"checkpoint={tmp_path / 'missing.pt'}", f"out_dir={tmp_path / 'out'}", override))
+    assert not (tmp_path / "out").exists()

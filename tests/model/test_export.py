@@ -123,10 +123,12 @@ def test_export_refuses_to_overwrite_its_checkpoint(conf_dir: Path, tiny_checkpo
 @pytest.mark.parametrize(
     ("override", "message"),
     [
-        ("parity_samples=-3", "'parity_samples' must be an integer >= 2"),
-        ("parity_samples=0", "'parity_samples' must be an integer >= 2"),
-        ("opset=99", r"'opset' must be an integer in \[18, "),
-        ("opset=7", r"'opset' must be an integer in \[18, "),
+        ("parity_samples=-3", "^parity_samples must be >= 2, got -3$"),
+        ("parity_samples=0", "^parity_samples must be >= 2, got 0$"),
+        ("parity_samples=2.5", "^parity_samples must be an integer, got 2.5$"),
+        ("opset=99", r"^opset must be <= \d+ \(the newest of this onnx\), got 99$"),
+        ("opset=7", "^opset must be >= 18, got 7$"),
+        ("threshold=1.0", r"^threshold must be < 1, got 1\.0$"),
     ],
 )
 def test_bad_export_settings_fail_before_export(
@@ -134,7 +136,7 @@ def test_bad_export_settings_fail_before_export(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         export(_cfg(conf_dir, f"checkpoint={tiny_checkpoint}", f"out={tmp_path / 'm.onnx'}", override))
-    assert not (tmp_path / "m.onnx").exists()
+    assert list(tmp_path.iterdir()) == []  # nothing written: no .onnx, no .tmp, no lock
 
 
 def test_export_through_a_link_writes_the_linked_file(conf_dir: Path, tiny_checkpoint: Path, tmp_path: Path) -> None:

@@ -119,7 +119,7 @@ def test_overwrite_true_replaces_the_earlier_run(
     ("overrides", "message"),
     [
         (["overwrite=true", "resume=true"], "'resume' and 'overwrite' exclude each other"),
-        (["overwrite=yes"], "'overwrite' must be true or false"),
+        (["overwrite=yes"], "^overwrite must be true or false, got 'yes'$"),
     ],
 )
 def test_overwrite_is_validated(
@@ -127,6 +127,31 @@ def test_overwrite_is_validated(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         train(_cfg(conf_dir, "train", "experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={tmp_path}", *overrides))
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("optimizer.lr=-1", "optimizer.lr must be > 0, got -1.0"),
+        ("optimizer.name=adam", "optimizer.name must be one of ['sgd', 'adamw'], got 'adam'"),
+        ("optimizer.momentum=1.0", "optimizer.momentum must be < 1, got 1.0"),
+        ("epochs=0", "epochs must be >= 1, got 0"),
+        ("batch_size=2.5", "batch_size must be an integer, got 2.5"),
+        ("threshold=1.0", "threshold must be < 1, got 1.0"),
+        ("patience=0", "patience must be >= 1, got 0"),
+        ("scheduler.name=linear", "scheduler.name must be one of ['constant', 'cosine', 'step'], got 'linear'"),
+        ("scheduler.warmup_epochs=5", "scheduler.warmup_epochs must be in [0, epochs=2), got 5"),
+    ],
+)
+def test_a_bad_train_setting_is_one_line_naming_it_before_any_output(
+    conf_dir: Path, tiny_dataset: Path, tmp_path: Path, override: str, message: str
+) -> None:
+    out_dir = tmp_path / "run"
+    overrides = ("experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={out_dir}", "epochs=2", override)
+    with pytest.raises(ValueError) as err:
+        train(_cfg(conf_dir, "train", *overrides))
+    assert str(err.value) == message
+    assert not out_dir.exists()
 
 
 # --- one-line errors and unknown keys, for the three stages -------------------------------------

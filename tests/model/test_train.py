@@ -235,9 +235,9 @@ def test_init_starts_from_weights_and_patience_stops(conf_dir: Path, tiny_datase
     )
     lines = (stopped / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == 3
-    with pytest.raises(ValueError, match="'patience'"):
+    with pytest.raises(ValueError, match="^patience must be >= 1, got 0$"):
         train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'x'}", "patience=0"))
-    with pytest.raises(ValueError, match="'init'"):
+    with pytest.raises(ValueError, match="^init = "):
         train(_cfg(conf_dir, f"dataset={tiny_dataset}", f"out_dir={tmp_path / 'y'}", f"init={tmp_path / 'none.pt'}"))
 
 
