@@ -19,7 +19,6 @@ A reference operation (a numpy add of 150 floats) is timed at the start for that
 from __future__ import annotations
 
 import argparse
-import time
 from collections import defaultdict
 from typing import Any
 
@@ -32,15 +31,7 @@ from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CycleRecord
 from namr_conf import CONF_DIR
-
-
-def reference_us() -> float:
-    """Microseconds of a numpy add of 150 floats now (about 0.7 us on an idle core of this machine)."""
-    a = np.ones((25, 6))
-    t0 = time.perf_counter()
-    for _ in range(2000):
-        a + 1.0
-    return (time.perf_counter() - t0) / 2000 * 1e6
+from studies.bench_planner_cycle import reference_us
 
 
 def collect(factory: EpisodeFactory, job: Job) -> list[dict[str, Any]]:
