@@ -20,7 +20,7 @@ from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, 
 from plugin.planners import PLANNER_NAMES
 from plugin.params import param, validate
 from plugin.planners.config import config_from_mapping
-from bench.recorded import RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
+from bench.recorded import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
 from bench.crowds import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, crowd_spec_class
 from bench.filemaps import map_file_format
 from bench.scenarios import SCENARIO_MAPS
@@ -476,6 +476,10 @@ def _check_recorded_crowd(field_of: str, spec: Mapping[str, Any]) -> None:
     for key in ("rotate", "mirror"):
         if not isinstance(spec.get(key), bool):
             raise ValueError(f"{field_of}.{key} must be true or false, got {spec.get(key)!r}")
+    if spec.get("obstacles") not in OBSTACLE_RULES:
+        raise ValueError(
+            f"{field_of}.obstacles must be one of {', '.join(OBSTACLE_RULES)}, got {spec.get('obstacles')!r}"
+        )
     data_dir = spec.get("data_dir")
     if data_dir is not None and not (isinstance(data_dir, str) and data_dir):
         raise ValueError(f"{field_of}.data_dir must be a folder's path or null ($NAMR_ETHUCY_DIR), got {data_dir!r}")

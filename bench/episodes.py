@@ -333,6 +333,7 @@ class EpisodeFactory:
             rotate=bool(spec["rotate"]),
             mirror=bool(spec["mirror"]),
             attempts=int(spec["attempts"]),
+            obstacles=str(spec["obstacles"]),
         )
 
     def bound(self, map_name: str, size: int, run: int = 0) -> float | None:

@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.detours import Detours
+
 if TYPE_CHECKING:
     from plugin.world.occupancy import OccupancyMap
 
@@ -452,7 +454,10 @@ RECORDED_DEFAULTS: dict[str, object] = {
     "rotate": True,
     "mirror": True,
     "attempts": 16,
+    "obstacles": "detour",
 }
+#: What a recorded walker does where their recorded path crosses an obstacle (:mod:`bench.detours`).
+OBSTACLE_RULES = ("detour", "cut")
 
 
 def recorded_data_dir(
@@ -661,9 +666,11 @@ def _place_window(
     keep_clear_m: float,
     radius: float,
     max_scale: float,
+    detours: Detours | None = None,
 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], dict, set[int]]:
-    """One window of ``rec`` placed on the map and cut where invalid: ``[(walker, t, xy)]``, info and
-    the walkers with a stretch left out."""
+    """One window of ``rec`` placed on the map, walked round obstacles where ``detours`` can
+    (:mod:`bench.detours`) and cut where still invalid: ``[(walker, t, xy)]``, info and the walkers
+    with a stretch left out."""
     A = _transform(k, mirror)
     corners = np.array([[x, y] for x in rec.extent[:, 0] for y in rec.extent[:, 1]]) @ A.T
     lo, hi = corners.min(axis=0), corners.max(axis=0)
@@ -673,7 +680,7 @@ def _place_window(
     scale = float(min(max_scale, *(room / size)))
     offset = box[0] + u * np.maximum(room - scale * size, 0.0) - scale * lo
     pieces: list[tuple[int, np.ndarray, np.ndarray]] = []
-    walkers = cut = gone = stretches = at_ends = 0
+    walkers = cut = gone = stretches = at_ends = walked_round = not_round = 0
     cut_ids: set[int] = set()
     for pid, (t, xy) in zip(rec.crowd.ids, rec.crowd.tracks()):
         clipped = _clip_track(t, xy, start, start + window)
@@ -683,6 +690,15 @@ def _place_window(
         walkers += 1
         wt = wt - start
         placed = (scale * wxy) @ A.T + offset
+        if detours is not None:
+            wt, placed, n_round, n_failed = detours.reroute(wt, placed)
+            walked_round += n_round
+            not_round += n_failed
+            if n_round:  # the detours delay the rest of the track: keep the window's span
+                clipped = _clip_track(wt, placed, 0.0, window)
+                if clipped is None:
+                    continue
+                wt, placed = clipped
         valid, n_bad = _valid_pieces(wt, placed, occ, radius)
         kept = []
         for pt, pxy in valid:
@@ -710,6 +726,8 @@ def _place_window(
         "walkers_left_out": int(gone),
         "stretches_left_out": int(stretches),
         "dropped_start_goal": int(at_ends),
+        "detours": int(walked_round),
+        "detours_failed": int(not_round),
         "mean_in_view": mean,
     }
     return pieces, info, cut_ids
@@ -730,6 +748,7 @@ def place_recorded_crowd(
     rotate: bool = True,
     mirror: bool = True,
     attempts: int = 16,
+    obstacles: str = "detour",
 ) -> PlacedRecording:
     """A recorded crowd of about ``people`` people in view on ``occ``, drawn from ``seed``.
 
@@ -757,6 +776,9 @@ def place_recorded_crowd(
     Returns:
         A :class:`PlacedRecording` (``info`` says what was drawn and how much was left out).
     """
+    if obstacles not in OBSTACLE_RULES:
+        raise ValueError(f"obstacles must be one of {', '.join(OBSTACLE_RULES)}, got {obstacles!r}")
+    detours = Detours(occ, radius) if obstacles == "detour" else None
     rng = np.random.default_rng(int(seed))
     clear = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
     windows = [rec.window_starts(window_s, window_step_s) for rec in recordings.recordings]
@@ -775,7 +797,7 @@ def place_recorded_crowd(
         flip = bool(rng.random() < 0.5) if mirror else False
         u = rng.random(2)
         placed = _place_window(
-            recordings.recordings[i], start, window, k, flip, u, occ, clear, keep_clear_m, radius, max_scale
+            recordings.recordings[i], start, window, k, flip, u, occ, clear, keep_clear_m, radius, max_scale, detours
         )
         if best is None or placed[1]["mean_in_view"] > best[1]["mean_in_view"] or placed[1]["mean_in_view"] >= people:
             best = placed

@@ -32,7 +32,7 @@ def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
     return out
 
 
-class _CoarseRouter:
+class CoarseRouter:
     """Collision-free routes for a disc of ``clearance`` metres: 8-connected BFS on a coarse grid.
 
     Nodes are points ``spacing`` metres apart whose ``clearance`` disc is free; a diagonal move
@@ -80,11 +80,31 @@ class _CoarseRouter:
         self._fields[target] = dist
         return dist
 
-    def route(self, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-        """``(K, 2)`` metres from node ``start`` to node ``goal`` (``(row, col)``), ends included."""
-        dist = self.hops_to(goal)
-        if dist[start] < 0:
-            raise ValueError(f"node {goal} is not reachable from node {start}")
+    def local_route(self, start: tuple[int, int], goal: tuple[int, int], max_hops: int) -> np.ndarray | None:
+        """``(K, 2)`` node centres (metres) of a fewest-hops route from node ``start`` to node ``goal``
+        (ends included, not shortened), or None when ``goal`` is more than ``max_hops`` hops away or
+        unreachable. The wavefront grows from ``goal`` and stops as soon as it reaches ``start``
+        (no memo: for many short, different routes)."""
+        if not (self.ok[start] and self.ok[goal]):
+            return None
+        dist = np.full(self.ok.shape, -1, dtype=np.int32)
+        dist[goal] = 0
+        front = np.zeros(self.ok.shape, dtype=bool)
+        front[goal] = True
+        hop = 0
+        while dist[start] < 0:
+            hop += 1
+            if hop > max_hops or not front.any():
+                return None
+            grow = np.zeros_like(front)
+            for dr, dc, allowed in self._moves:
+                grow |= _shift(front, dr, dc) & allowed
+            front = grow & (dist < 0)
+            dist[front] = hop
+        return np.array([self.nodes[rc] for rc in self._descend(dist, start)])
+
+    def _descend(self, dist: np.ndarray, start: tuple[int, int]) -> list[tuple[int, int]]:
+        """Node cells from ``start`` down the hop counts ``dist`` to its zero (straight moves first)."""
         cells = [start]
         r, c = start
         rows, cols = dist.shape
@@ -98,9 +118,16 @@ class _CoarseRouter:
                 r, c = nr, nc
                 break
             cells.append((r, c))
-        return self._shorten(np.array([self.nodes[rc] for rc in cells]))
+        return cells
 
-    def _shorten(self, pts: np.ndarray) -> np.ndarray:
+    def route(self, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+        """``(K, 2)`` metres from node ``start`` to node ``goal`` (``(row, col)``), ends included."""
+        dist = self.hops_to(goal)
+        if dist[start] < 0:
+            raise ValueError(f"node {goal} is not reachable from node {start}")
+        return self.shorten(np.array([self.nodes[rc] for rc in self._descend(dist, start)]))
+
+    def shorten(self, pts: np.ndarray) -> np.ndarray:
         """Greedy line-of-sight shortcut: from each kept point jump to the farthest visible one.
 
         Segments are sampled every ``spacing / 2`` against the route clearance; between samples the
@@ -147,7 +174,7 @@ class RouteNetwork:
         keep_clear: np.ndarray | None = None,
         keep_out: float = 0.0,
     ) -> None:
-        self.router = _CoarseRouter(occ, clearance, spacing)
+        self.router = CoarseRouter(occ, clearance, spacing)
         clear = np.zeros((0, 2)) if keep_clear is None else np.asarray(keep_clear, np.float64).reshape(-1, 2)
         ok = self.router.ok
         # the route graph's components are the 4-connected components of the passable nodes

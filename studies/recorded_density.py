@@ -22,7 +22,7 @@ import numpy as np
 
 from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
-from bench.recorded import RECORDED_CROWDS
+from bench.recorded import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS
 
 
 def in_view(crowd: object, t1: float) -> float:
@@ -38,20 +38,31 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--size", type=int, default=300)
     ap.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     ap.add_argument("--crowds", nargs="+", default=list(RECORDED_CROWDS))
+    ap.add_argument("--obstacles", choices=OBSTACLE_RULES, default=RECORDED_DEFAULTS["obstacles"])
     args = ap.parse_args(argv)
     cfg = bench_config_from_mapping(
-        {"maps": args.maps, "crowds": args.crowds, "runs": args.runs, "seed": args.seed, "sizes": [args.size]}
+        {
+            "maps": args.maps,
+            "crowds": args.crowds,
+            "runs": args.runs,
+            "seed": args.seed,
+            "sizes": [args.size],
+            "crowd_configs": {
+                name: {"kind": "recorded", "people": RECORDED_CROWDS[name], "obstacles": args.obstacles}
+                for name in args.crowds
+            },
+        }
     )
     factory = EpisodeFactory(cfg)
     tic = time.perf_counter()
     print(
-        f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px; folder {factory.recordings(args.crowds[0]).folder}"
+        f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px, obstacles: {args.obstacles}; folder {factory.recordings(args.crowds[0]).folder}"
     )
     print()
     print(
-        "| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | dropped at start/goal / run |"
+        "| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | walked round / run (not) | dropped at start/goal / run |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for map_name in args.maps:
         for crowd_name in args.crowds:
             window, first, files, infos = [], [], Counter(), []
@@ -71,7 +82,8 @@ def main(argv: list[str] | None = None) -> None:
                 f"| {map_name} | {crowd_name} | {cfg.crowd_spec(crowd_name)['people']:g} | {np.mean(window):.1f} "
                 f"[{min(window):.1f}, {max(window):.1f}] | {np.mean(first):.1f} | {drawn} | "
                 f"{sum(bool(i['short']) for i in infos)} | {per_run('walkers_kept')} ({per_run('walkers_kept_cut')}) | {per_run('walkers_cut')} | {per_run('walkers_left_out')} | "
-                f"{per_run('stretches_left_out')} | {per_run('dropped_start_goal')} |"
+                f"{per_run('stretches_left_out')} | {per_run('detours')} ({per_run('detours_failed')}) | "
+                f"{per_run('dropped_start_goal')} |"
             )
     print()
     print(f"({time.perf_counter() - tic:.0f} s)")

@@ -21,3 +21,4 @@ keep_clear_m: 1.0       # a stretch present at t = 0 within this many metres of 
 rotate: true            # the seed rotates the scene by 0, 90, 180 or 270 degrees
 mirror: true            # the seed mirrors the scene (x -> -x) half of the time
 attempts: 16            # seed draws of (file, window, rotation, mirror, place) tried for one with >= people in view
+obstacles: detour       # detour: a walker whose path crosses an obstacle walks round it (bench.detours); cut: left out there

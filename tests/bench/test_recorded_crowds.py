@@ -20,6 +20,7 @@ from bench.recorded import (
     RECORDED_CROWDS,
     RECORDED_DEFAULTS,
     RecordingSet,
+    PlacedRecording,
     place_recorded_crowd,
 )
 from plugin.world.occupancy import OccupancyMap
@@ -127,9 +128,9 @@ def test_the_same_run_gives_the_same_crowd_and_runs_differ(data_dir: Path) -> No
     assert other_seed.info != a.crowd(Job("map2", 300, "recorded2", 0, "risk_rrt")).info
 
 
-def test_a_walker_through_an_obstacle_is_left_out_for_that_stretch(tmp_path: Path) -> None:
-    # walker 1 crosses a block; walker 2 stands on the robot's start at t = 0; walkers 3 and 4 stand at
-    # the corners of the walked area, which is the map's free box exactly (so the placement is fixed)
+def _crossing_scene(tmp_path: Path, obstacles: str) -> tuple[PlacedRecording, OccupancyMap]:
+    """Walker 1 crosses a block; walker 2 stands on the robot's start at t = 0; walkers 3 and 4 stand
+    at the corners of the walked area, which is the map's free box exactly (so the placement is fixed)."""
     rows = []
     for k in range(36):  # 0.4 s steps, 1 m/s from x = 1 to x = 14 at y = 7
         f = 10 * k
@@ -152,7 +153,33 @@ def test_a_walker_through_an_obstacle_is_left_out_for_that_stretch(tmp_path: Pat
         rotate=False,
         mirror=False,
         attempts=1,
+        obstacles=obstacles,
     )
+    return crowd, occ
+
+
+def test_a_walker_through_an_obstacle_walks_round_it(tmp_path: Path) -> None:
+    crowd, occ = _crossing_scene(tmp_path, "detour")
+    info = crowd.info
+    assert info["detours"] == 1 and info["detours_failed"] == 0
+    assert info["walkers_cut"] == 2 and info["walkers_left_out"] == 2  # the two at the map's edge only
+    tracks = crowd.tracks()
+    assert len(tracks) == 1 and crowd.ids.size == 1  # the crossing walker, one person all the way
+    t, xy = tracks[0]
+    assert t[0] == 0.0 and xy[0, 0] == pytest.approx(1.0)
+    steps = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+    assert steps.max() <= 1.0 + 1e-6  # never faster than their recorded 1 m/s
+    below = 7.0 - xy[:, 1].min()  # the block spans y 5.5..9.5: its near end is 1.5 m below the walker
+    assert 1.5 + 0.3 <= below <= 1.5 + 1.0 and xy[:, 1].max() <= 7.0 + 1e-9  # round that end, close to it
+    after = t[xy[:, 0] > 8.5 + 0.3]
+    assert after.size and after[0] > (8.8 - 1.0) / 1.0  # later than the straight walk: the detour takes time
+    for tt in np.arange(0.0, 13.0, 0.05):  # nobody inside the block (with a person's radius) at any time
+        people = crowd.positions(float(tt))
+        assert occ.is_free_m(people[:, 1:], 0.3 - 1e-6).all()
+
+
+def test_a_walker_through_an_obstacle_is_left_out_for_that_stretch(tmp_path: Path) -> None:
+    crowd, occ = _crossing_scene(tmp_path, "cut")
     info = crowd.info
     assert info["offset"] == [0.0, 0.0] and info["scale"] == 1.0
     assert info["walkers"] == 4
