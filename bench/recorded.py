@@ -762,9 +762,11 @@ def place_recorded_crowd(
        ``min(max_scale, fit)`` (``fit``: the largest factor that puts it inside the bounding box of
        the map's free cells; ``max_scale = 1`` keeps real speeds) and put inside that box (where the
        box has room to spare, at a seed-drawn place).
-    3. Left out: a walker is present only where their disc of ``radius`` keeps clear of obstacles and
-       stays on the map (knots and segments checked); the track is split there, each stretch a person
-       of its own id. A stretch present at t = 0 within ``keep_clear_m`` of a point of
+    3. Obstacles: a walker's disc of ``radius`` must keep clear of obstacles and stay on the map
+       (knots and segments checked). With ``obstacles="detour"`` a blocked inner stretch is walked
+       round (:class:`bench.detours.Detours`: the shortest way round at the walker's own speed, the
+       rest of the track later by the time it adds); what is still blocked (``"cut"``: every blocked
+       stretch) is left out: the track is split there, each stretch a person of its own id. A stretch present at t = 0 within ``keep_clear_m`` of a point of
        ``keep_clear`` (the robot's start and goal) is left out too.
     4. Density: the window is accepted when its mean number of people in view (after 3.) is at
        least ``people``; then whole walkers are removed in a seed-drawn order until the mean is the
@@ -775,6 +777,9 @@ def place_recorded_crowd(
 
     Returns:
         A :class:`PlacedRecording` (``info`` says what was drawn and how much was left out).
+
+    Raises:
+        ValueError: ``obstacles`` is not one of :data:`OBSTACLE_RULES`.
     """
     if obstacles not in OBSTACLE_RULES:
         raise ValueError(f"obstacles must be one of {', '.join(OBSTACLE_RULES)}, got {obstacles!r}")
