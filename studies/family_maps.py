@@ -32,9 +32,10 @@ RESOLUTION = 0.054
 MODEL = Path(__file__).resolve().parents[1] / "checkpoints" / "namr_pointnet2_geodesic.onnx"
 
 
-def family_problem(family: str, k: int) -> tuple[OccupancyMap, np.ndarray, np.ndarray]:
-    """Map ``k`` of ``family``, its start pose ``(3,)`` and goal ``(2,)`` (metres, radians)."""
-    free = draw_map(family, DatagenConfig().map_spec(), np.random.default_rng(k + 10))
+def family_problem(family: str, k: int, size: int = 300) -> tuple[OccupancyMap, np.ndarray, np.ndarray]:
+    """Map ``k`` of ``family`` at ``size`` px (0.054 m/px), its start pose ``(3,)`` and goal ``(2,)``
+    (metres, radians)."""
+    free = draw_map(family, DatagenConfig(map_size=int(size)).map_spec(), np.random.default_rng(k + 10))
     occ = OccupancyMap(free, RESOLUTION)
     field = occ.distance_field_m
     w = free.shape[1]

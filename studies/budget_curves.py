@@ -1,0 +1,154 @@
+"""Compute-budget curves of the closed loop: success, time and length against growth iterations per cycle.
+
+    python -m studies.budget_curves --out DIR [--budgets 10 25 50 150] [--sizes 300 500 700]
+        [--runs 4] [--families rooms offices maze] [--family-sizes 300 600] [--family-maps 2]
+        [--planners risk_rrt ...] [--workers 1] [--report-only]
+
+For each budget ``B`` every planner runs with ``iterations_per_cycle = B`` (``budget: iterations``,
+the benchmark's default; everything else at its default) on static maps, through
+``bench.run_benchmark`` (so the records are the benchmark's, resumable: an interrupted study
+picks up where it stopped):
+
+* the paper's Map-1/2/3 at ``--sizes`` with the benchmark's default network, into ``DIR/b<B>/paper``;
+* ``--family-maps`` maps of each data-stage family (``studies.family_maps.family_problem``: map
+  ``k`` drawn from seed ``k + 10``, start and goal the most open cells of its left and right fifths)
+  at ``--family-sizes``, written as PNG files into ``DIR/maps`` and run as the benchmark's file maps
+  with the geodesic network (the one ``docs/benchmark.md`` gives for maps of one's own), into
+  ``DIR/b<B>/families``.
+
+Then prints one markdown table: per map (and size) and planner, for each budget, the successes,
+the median time to the goal and the median length over the shortest path (len/opt) of the
+successful runs. ``--report-only`` prints the table of what is already in ``DIR``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from bench.runner import run_benchmark
+from plugin.planners import PLANNER_NAMES
+from studies.family_maps import RESOLUTION, family_problem
+
+_QUIET = {"bars": False, "trajectories": False, "snapshots": False}
+
+
+def family_map_configs(out: Path, families: list[str], sizes: list[int], count: int) -> dict[str, dict[str, Any]]:
+    """Write the family maps as PNG files under ``out / "maps"`` and return their file-map configs
+    (``{name: {kind: file, path, resolution, start, goal}}``), one per family, map and size."""
+    folder = out / "maps"
+    folder.mkdir(parents=True, exist_ok=True)
+    configs: dict[str, dict[str, Any]] = {}
+    for family in families:
+        for size in sizes:
+            for k in range(count):
+                occ, start, goal = family_problem(family, k, size)
+                path = folder / f"{family}{k}_{size}.png"
+                if not path.exists():
+                    cv2.imwrite(str(path), occ.free.astype("uint8") * 255)
+                configs[f"{family}{k}_{size}"] = {
+                    "kind": "file",
+                    "path": str(path),
+                    "resolution": RESOLUTION,
+                    "start": [float(v) for v in start],
+                    "goal": [float(v) for v in goal],
+                }
+    return configs
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run (or resume) every budget's two sweeps."""
+    out = Path(args.out)
+    families = family_map_configs(out, args.families, args.family_sizes, args.family_maps) if args.families else {}
+    for budget in args.budgets:
+        common = {
+            "planners": args.planners,
+            "crowds": ["static"],
+            "runs": args.runs,
+            "workers": args.workers,
+            "budget": "iterations",
+            "pictures": dict(_QUIET),
+            "planner_configs": {p: {"iterations_per_cycle": int(budget)} for p in args.planners},
+        }
+        run_benchmark(
+            {
+                **common,
+                "maps": ["map1", "map2", "map3"],
+                "sizes": args.sizes,
+                "out_dir": str(out / f"b{budget}" / "paper"),
+            }
+        )
+        if families:
+            run_benchmark(
+                {
+                    **common,
+                    "maps": list(families),
+                    "map_configs": families,
+                    "sizes": [300],  # a file map runs at its own size
+                    "heuristic": {"kind": "onnx", "model_path": "shipped:namr_pointnet2_geodesic.onnx"},
+                    "out_dir": str(out / f"b{budget}" / "families"),
+                }
+            )
+
+
+def table(out: Path, budgets: list[int], planners: list[str]) -> str:
+    """The markdown table of the records under ``out`` (see the module docstring)."""
+    cells: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for budget in budgets:
+        for part in ("paper", "families"):
+            path = out / f"b{budget}" / part / "results.jsonl"
+            if not path.exists():
+                continue
+            for line in path.read_text().splitlines():
+                r = json.loads(line)
+                label = r["map"] if part == "families" else f"{r['map']} {r['size']}"
+                if part == "families":  # rooms0_600 -> rooms 600: the maps of a family and size together
+                    name, size = r["map"].rsplit("_", 1)
+                    label = f"{name.rstrip('0123456789')} {size}"
+                cells[(label, r["planner"])][budget].append(r)
+    head = "| map | planner | " + " | ".join(f"{b} it: success / time (s) / len/opt" for b in budgets) + " |"
+    lines = [head, "|---|---|" + "---|" * len(budgets)]
+    order = {p: i for i, p in enumerate(planners)}
+    for (label, planner), per in sorted(cells.items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 99))):
+        row = [label, planner]
+        for budget in budgets:
+            rs = per.get(budget, [])
+            ok = [r for r in rs if r["success"]]
+            if not rs:
+                row.append("-")
+                continue
+            time_s = statistics.median(r["final_time_s"] for r in ok) if ok else float("nan")
+            ratio = [r["trajectory_length_m"] / r["shortest_path_m"] for r in ok if r.get("shortest_path_m")]
+            rel = f"{statistics.median(ratio):.2f}" if ratio else "-"
+            row.append(f"{len(ok)}/{len(rs)} / {time_s:.1f} / {rel}")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--budgets", type=int, nargs="+", default=[10, 25, 50, 150])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[300, 500, 700])
+    ap.add_argument("--runs", type=int, default=4)
+    ap.add_argument("--families", nargs="*", default=["rooms", "offices", "maze"])
+    ap.add_argument("--family-sizes", type=int, nargs="+", default=[300, 600])
+    ap.add_argument("--family-maps", type=int, default=2)
+    ap.add_argument("--planners", nargs="+", default=list(PLANNER_NAMES))
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args(argv)
+    if not args.report_only:
+        run(args)
+    print(table(Path(args.out), args.budgets, args.planners))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
