@@ -1,0 +1,49 @@
+"""studies.budget_curves: the family maps are real image files the benchmark reads, and the table
+counts what the records say."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from plugin.world.occupancy import OccupancyMap
+from studies.budget_curves import family_map_configs, table
+from studies.family_maps import RESOLUTION, family_problem
+
+
+def test_family_maps_are_written_as_images_the_benchmark_can_read(tmp_path: Path) -> None:
+    configs = family_map_configs(tmp_path, ["maze"], [300], 1)
+    assert list(configs) == ["maze0_300"]
+    spec = configs["maze0_300"]
+    occ = OccupancyMap.from_image(spec["path"], resolution=RESOLUTION)
+    want, start, goal = family_problem("maze", 0, 300)
+    np.testing.assert_array_equal(occ.free, want.free)
+    assert spec["start"] == [float(v) for v in start] and spec["goal"] == [float(v) for v in goal]
+
+
+def test_the_table_counts_successes_and_medians_per_budget(tmp_path: Path) -> None:
+    def write(budget: int, part: str, rows: list[dict]) -> None:
+        path = tmp_path / f"b{budget}" / part / "results.jsonl"
+        path.parent.mkdir(parents=True)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+    def rec(m: str, size: int, ok: bool, t: float, length: float) -> dict:
+        return {
+            "map": m,
+            "size": size,
+            "planner": "risk_rrt",
+            "success": ok,
+            "final_time_s": t,
+            "trajectory_length_m": length,
+            "shortest_path_m": 10.0,
+        }
+
+    write(10, "paper", [rec("map1", 300, True, 20.0, 12.0), rec("map1", 300, False, 720.0, 3.0)])
+    write(150, "paper", [rec("map1", 300, True, 18.0, 11.0), rec("map1", 300, True, 22.0, 13.0)])
+    write(150, "families", [rec("rooms0_600", 300, True, 30.0, 15.0), rec("rooms1_600", 300, True, 40.0, 17.0)])
+    text = table(tmp_path, [10, 150], ["risk_rrt"])
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in text.splitlines()[2:]}
+    assert rows["map1 300"].endswith("| 1/2 / 20.0 / 1.20 | 2/2 / 20.0 / 1.20 |")
+    assert rows["rooms 600"].endswith("| - | 2/2 / 35.0 / 1.60 |")
