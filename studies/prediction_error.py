@@ -141,11 +141,19 @@ def errors(
         tracker = _KinematicTracker(config, model)
     else:
         tracker = CrowdTracker(config, sc.map)
+    return replay_errors(tracker, people, 0.0, int(round(duration / DT)))
+
+
+def replay_errors(
+    tracker: CrowdTracker, people: TrajectoryCrowd, t_start: float, steps: int
+) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+    """Per look-ahead of :data:`HORIZONS`: ``(errors (E,) m, sigmas (E,) m)`` of ``tracker``
+    observing ``people`` every :data:`DT` s from ``t_start`` for ``steps`` steps and predicting from
+    every whole second after a 5 s warm-up (people gone by then are skipped)."""
     out: dict[float, tuple[list[float], list[float]]] = {h: ([], []) for h in HORIZONS}
-    steps = int(round(duration / DT))
     every = int(round(1.0 / DT))
     for k in range(steps + 1):
-        t = k * DT
+        t = t_start + k * DT
         tracker.update(t, people.positions(t))
         if k * DT < 5.0 or k % every or len(tracker) == 0:
             continue

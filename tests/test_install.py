@@ -79,7 +79,11 @@ def test_wheel_carries_configs_networks_commands_and_license(wheel: Path) -> Non
     names = set(zipfile.ZipFile(wheel).namelist())
     conf = {p.relative_to(ROOT / "namr_conf").as_posix() for p in (ROOT / "namr_conf").rglob("*.yaml")}
     assert conf and {f"namr_conf/{c}" for c in conf} <= names
-    assert {"plugin/models/namr_pointnet2.onnx", "plugin/models/namr_pointnet2_geodesic.onnx"} <= names
+    assert {
+        "plugin/models/namr_pointnet2.onnx",
+        "plugin/models/namr_pointnet2_geodesic.onnx",
+        "plugin/models/walker_model.npz",
+    } <= names
     dist = f"namr_rrt-{plugin.__version__}.dist-info"
     assert f"{dist}/licenses/LICENSE" in names
     entry = zipfile.ZipFile(wheel).read(f"{dist}/entry_points.txt").decode()

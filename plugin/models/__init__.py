@@ -3,6 +3,8 @@
 * :data:`PAPER_MODEL` (``namr_pointnet2.onnx``): the paper's 9-feature PointNet++.
 * :data:`MAP_AWARE_MODEL` (``namr_pointnet2_geodesic.onnx``): the map-aware network (12 features
   with geodesic distance to start and goal); the better one on maps of one's own.
+* ``walker_model.npz``: the learned crowd predictor's weights (``model: learned``,
+  :mod:`plugin.world.learned`; fitted by ``python -m studies.walker_model``, docs/prediction.md).
 
 ``checkpoints/*.onnx`` in the repository are links to these files; their model card is
 ``checkpoints/README.md``. Only the standard library is imported here.

@@ -10,6 +10,11 @@ seconds. The predictor uses only what a robot has: these observations and the st
   wall or a corridor's end follows the free space; a person whose way is blocked stands.
   People slower than ``stop_speed`` are predicted standing.
 * ``model: constant_velocity``: ``mean = p + v t`` (the paper's Risk-RRT predictor).
+* ``model: learned``: a model fitted to recorded walkers (:mod:`plugin.world.learned`, the
+  shipped ``plugin/models/walker_model.npz``) maps each person's last 3.2 s, resampled from the
+  tracker's history, to their displacement up to 4.8 s ahead (interpolated between its horizons,
+  constant velocity beyond); people tracked for less than its shortest input (0.8 s) are predicted
+  at constant velocity. No map.
 
 Either way the prediction is an isotropic Gaussian with ``sigma = sigma0 + sigma_growth t +
 sigma_accel t^2`` for a look-ahead of ``t`` seconds (the quadratic term covers turns, starts and
@@ -18,12 +23,14 @@ stops, whose error grows faster than linearly); ``docs/prediction.md`` calibrate
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from plugin.params import param, validate
+from plugin.world.learned import WalkerModel, load_walker_model, predict_tracks
 from plugin.world.occupancy import OccupancyMap
 
 
@@ -68,6 +75,12 @@ def check_pedestrians(pedestrians: np.ndarray, name: str = "pedestrians") -> np.
     return arr
 
 
+@functools.lru_cache(maxsize=1)
+def _shipped_walker() -> WalkerModel:
+    """The shipped walker model, read once per process."""
+    return load_walker_model()
+
+
 @dataclass(frozen=True)
 class CrowdConfig:
     """Parameters of :class:`CrowdTracker`.
@@ -81,7 +94,7 @@ class CrowdConfig:
         history: most observations kept per pedestrian, >= 2.
         forget_after: a pedestrian unseen for longer than this is dropped, s.
         max_speed: velocity estimates are clipped to this speed (outlier guard), m/s.
-        model: ``map_aware`` or ``constant_velocity`` (see the module docstring).
+        model: ``map_aware``, ``constant_velocity`` or ``learned`` (see the module docstring).
         sigma_accel: quadratic growth of the standard deviation, m/s^2.
         wall_margin: the map-aware predictor turns a person along an obstacle this close, m.
         stop_speed: estimated speeds below this are predicted standing, m/s.
@@ -91,10 +104,10 @@ class CrowdConfig:
     sigma0: float = param(0.1, hi=100.0, above=0.0, doc="prediction std at zero look-ahead, m")
     sigma_growth: float = param(0.2, 0.0, None, "growth of the prediction std per second of look-ahead, m/s")
     window: float = param(0.8, 0.0, None, "velocity = least-squares slope over this many seconds, s")
-    history: int = param(10, 2, 10_000, "most observations kept per pedestrian")
+    history: int = param(10, 2, 10_000, "most observations kept per pedestrian (learned: at least its past span)")
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
-    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "constant_velocity"))
+    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "constant_velocity", "learned"))
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
     stop_speed: float = param(0.1, 0.0, None, "estimated speeds below this are predicted standing, m/s")
@@ -113,13 +126,23 @@ class CrowdTracker:
         config: see :class:`CrowdConfig`.
         occupancy_map: the static map, for ``model: map_aware`` (without it the prediction is
             constant-velocity).
+        walker_model: for ``model: learned``, the model to use (default: the shipped weights,
+            :func:`plugin.world.learned.load_walker_model`).
     """
 
-    def __init__(self, config: CrowdConfig | None = None, occupancy_map: OccupancyMap | None = None) -> None:
+    def __init__(
+        self,
+        config: CrowdConfig | None = None,
+        occupancy_map: OccupancyMap | None = None,
+        walker_model: WalkerModel | None = None,
+    ) -> None:
         self.config = config or CrowdConfig()
         self._flow = (
             _FreeSpace(occupancy_map) if occupancy_map is not None and self.config.model == "map_aware" else None
         )
+        self._walker: WalkerModel | None = None
+        if self.config.model == "learned":
+            self._walker = walker_model if walker_model is not None else _shipped_walker()
         self.reset()
 
     def reset(self) -> None:
@@ -158,7 +181,11 @@ class CrowdTracker:
             elif track[-1, 0] == t:
                 track = np.concatenate([track[:-1], row])  # same instant: replace
             else:
-                track = np.concatenate([track, row])[-cfg.history :]
+                track = np.concatenate([track, row])
+                keep = cfg.history
+                if self._walker is not None:  # keep the model's past span (and one sighting before it)
+                    keep = max(keep, int(np.count_nonzero(track[:, 0] > t - self._walker.past_span - 1e-9)) + 1)
+                track = track[-keep:]
             self._tracks[key] = track
         self._tracks = {k: v for k, v in self._tracks.items() if t - v[-1, 0] <= cfg.forget_after}
         self._now = t
@@ -227,6 +254,9 @@ class CrowdTracker:
         vel[np.hypot(vel[:, 0], vel[:, 1]) < cfg.stop_speed] = 0.0
         if self._flow is None or ts.size == 0:
             means = self._last[:, None, 1:] + vel[:, None, :] * ahead[..., None]
+            if self._walker is not None and ts.size and self._ids.size:
+                learned, covered = predict_tracks(self._walker, [self._tracks[int(k)] for k in self._ids], ahead)
+                means[covered] = learned[covered]
         else:
             means = self._flow.walk(self._last[:, 1:], vel, ahead, cfg.wall_margin, cfg.pedestrian_radius)
         sigmas = cfg.sigma0 + cfg.sigma_growth * ahead + cfg.sigma_accel * ahead**2

@@ -64,6 +64,11 @@ SCRIPT = textwrap.dedent(
                 out = planner.step(0.1 * k, np.array([a[0], a[1], 0.0]), np.zeros((0, 3)))
                 steps.append(out.status.value)
             report["planner"] = [status.value, *steps]
+    from plugin.world.crowd import CrowdConfig, CrowdTracker
+    tracker = CrowdTracker(CrowdConfig(model="learned"))
+    for k in range(20):
+        tracker.update(0.2 * k, np.array([[1, 0.2 * k, 0.0]]))
+    report["learned"] = list(tracker.predict(4.0 + 0.2 * np.arange(31))[0].shape)
     report["attempts"] = attempts
     report["loaded"] = sorted(m for m in sys.modules if m.split(".")[0] in FORBIDDEN)
     print("REPORT " + json.dumps(report))
@@ -85,6 +90,7 @@ def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path) -> None:
     report = json.loads(line[len("REPORT ") :])
     assert report["attempts"] == [] and report["loaded"] == []
     assert report["region_points"] > 0 and report["connected"]
+    assert report["learned"] == [1, 31, 2]  # the learned crowd predictor is numpy only
     if "planner" in report:  # reset + 3 steps of namr_rrt driven by the ONNX heuristic
         assert report["planner"][0] == Status.RUNNING.value
         assert set(report["planner"][1:]) <= {s.value for s in Status}
