@@ -19,8 +19,9 @@ the distance to where the person then is (people gone by then are skipped).
   are stopped at that map's edge.
 
 ``--timing``: ``predict`` at the NAMR-RRT planner's 31 look-ahead times (``now + 0.2 n``,
-``n = 0 .. 30``) for ``--people`` walkers tracked for 4 s at 0.2 s, the learned model against
-constant velocity in the same process, median over ``--calls`` calls each (interleaved).
+``n = 0 .. 30``) for ``--people`` walkers tracked for 4 s at 0.2 s, the learned model (with a
+map, as the planners run it) against constant velocity and map-aware in the same process,
+median over ``--calls`` calls each (interleaved).
 """
 
 from __future__ import annotations
@@ -99,14 +100,19 @@ def error_table(
 
 
 def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -> dict[str, float]:
-    """Median ``predict`` time, µs, of the learned and the constant-velocity tracker (same input)."""
+    """Median ``predict`` time, µs, of the three predictors on the same observations (the map: 300 px,
+    16.2 m square, a 3.2 m block in its middle; constant velocity does not use it)."""
     rng = np.random.default_rng(seed)
-    start = rng.uniform(0.0, 15.0, (people, 2))
+    start = rng.uniform(0.5, 15.5, (people, 2))
     heading = rng.uniform(-np.pi, np.pi, people)
     speed = rng.uniform(0.5, 1.5, people)
+    free = np.ones((300, 300), dtype=bool)
+    free[120:180, 120:180] = False
+    occ = OccupancyMap(free, MAP_RESOLUTION)
     trackers = {
         "constant_velocity": CrowdTracker(CrowdConfig(model="constant_velocity")),
-        "learned": CrowdTracker(CrowdConfig(model="learned"), walker_model=walker),
+        "map_aware": CrowdTracker(CrowdConfig(model="map_aware"), occ),
+        "learned": CrowdTracker(CrowdConfig(model="learned"), occ, walker_model=walker),
     }
     now = 0.0
     for k in range(21):  # 4 s at 0.2 s
@@ -125,6 +131,7 @@ def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -
             spent[name].append(time.perf_counter() - t0)
     out = {f"{k}_us": 1e6 * float(np.median(v)) for k, v in spent.items()}
     out["ratio"] = out["learned_us"] / out["constant_velocity_us"]
+    out["ratio_map_aware"] = out["learned_us"] / out["map_aware_us"]
     return out
 
 
@@ -145,7 +152,8 @@ def main(argv: list[str] | None = None) -> int:
         res = timing(args.people, args.calls, walker)
         print(
             f"predict, {args.people} people, 31 times: constant_velocity {res['constant_velocity_us']:.0f} us, "
-            f"learned {res['learned_us']:.0f} us (x{res['ratio']:.1f})"
+            f"map_aware {res['map_aware_us']:.0f} us, learned {res['learned_us']:.0f} us "
+            f"(x{res['ratio']:.1f} constant velocity, x{res['ratio_map_aware']:.2f} map_aware)"
         )
         if args.json:
             Path(args.json).write_text(json.dumps(res, indent=1))

@@ -3,18 +3,21 @@
 Observations are ``(M, 3)`` float arrays ``[id, x_m, y_m]`` in world metres at a time ``now`` in
 seconds. The predictor uses only what a robot has: these observations and the static map.
 
-* ``model: map_aware`` (default, needs the map): each person walks on at the estimated velocity,
+* ``model: learned`` (default since issue 23; docs/prediction.md): a model fitted to recorded
+  walkers (:mod:`plugin.world.learned`, the shipped ``plugin/models/walker_model.npz``) maps each
+  person's last 3.2 s, resampled from the tracker's history, to their displacement up to 4.8 s
+  ahead (interpolated between its horizons, constant velocity beyond); people tracked for less
+  than its shortest input (0.8 s) are predicted at constant velocity (people slower than
+  ``stop_speed`` standing). With a map, a predicted path stops where it would come within half
+  a person's radius of an obstacle or leave the map: the person is predicted standing there
+  (no turn along the wall, which is ``map_aware``'s; that walk costs more than the 1 ms budget).
+* ``model: map_aware`` (needs the map): each person walks on at the estimated velocity,
   but people do not walk through walls or shelves: where the predicted position comes within
   ``wall_margin`` of an obstacle, the velocity component into the obstacle (along the distance
   field's gradient) is removed and the walking speed kept along it, so a person heading for a
   wall or a corridor's end follows the free space; a person whose way is blocked stands.
   People slower than ``stop_speed`` are predicted standing.
 * ``model: constant_velocity``: ``mean = p + v t`` (the paper's Risk-RRT predictor).
-* ``model: learned``: a model fitted to recorded walkers (:mod:`plugin.world.learned`, the
-  shipped ``plugin/models/walker_model.npz``) maps each person's last 3.2 s, resampled from the
-  tracker's history, to their displacement up to 4.8 s ahead (interpolated between its horizons,
-  constant velocity beyond); people tracked for less than its shortest input (0.8 s) are predicted
-  at constant velocity. No map.
 
 Either way the prediction is an isotropic Gaussian with ``sigma = sigma0 + sigma_growth t +
 sigma_accel t^2`` for a look-ahead of ``t`` seconds (the quadratic term covers turns, starts and
@@ -94,7 +97,7 @@ class CrowdConfig:
         history: most observations kept per pedestrian, >= 2.
         forget_after: a pedestrian unseen for longer than this is dropped, s.
         max_speed: velocity estimates are clipped to this speed (outlier guard), m/s.
-        model: ``map_aware``, ``constant_velocity`` or ``learned`` (see the module docstring).
+        model: ``learned``, ``map_aware`` or ``constant_velocity`` (see the module docstring).
         sigma_accel: quadratic growth of the standard deviation, m/s^2.
         wall_margin: the map-aware predictor turns a person along an obstacle this close, m.
         stop_speed: estimated speeds below this are predicted standing, m/s.
@@ -107,7 +110,7 @@ class CrowdConfig:
     history: int = param(10, 2, 10_000, "most observations kept per pedestrian (learned: at least its past span)")
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
-    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "constant_velocity", "learned"))
+    model: str = param("learned", doc="prediction model", choices=("learned", "map_aware", "constant_velocity"))
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
     stop_speed: float = param(0.1, 0.0, None, "estimated speeds below this are predicted standing, m/s")
@@ -138,7 +141,9 @@ class CrowdTracker:
     ) -> None:
         self.config = config or CrowdConfig()
         self._flow = (
-            _FreeSpace(occupancy_map) if occupancy_map is not None and self.config.model == "map_aware" else None
+            _FreeSpace(occupancy_map)
+            if occupancy_map is not None and self.config.model in ("map_aware", "learned")
+            else None
         )
         self._walker: WalkerModel | None = None
         if self.config.model == "learned":
@@ -252,11 +257,14 @@ class CrowdTracker:
         ahead = np.maximum(ts[None, :] - self._last[:, :1], 0.0)  # (M, T)
         vel = self._velocity.copy()
         vel[np.hypot(vel[:, 0], vel[:, 1]) < cfg.stop_speed] = 0.0
-        if self._flow is None or ts.size == 0:
+        if self._walker is not None and ts.size and self._ids.size:
+            means, covered = predict_tracks(self._walker, [self._tracks[int(k)] for k in self._ids], ahead)
+            rest = ~covered
+            means[rest] = self._last[rest, None, 1:] + vel[rest, None, :] * ahead[rest, :, None]
+            if self._flow is not None:  # nobody walks into an obstacle or off the map: they stand there
+                means = self._flow.stop_at_obstacles(means, cfg.wall_margin, cfg.pedestrian_radius)
+        elif self._flow is None or ts.size == 0:
             means = self._last[:, None, 1:] + vel[:, None, :] * ahead[..., None]
-            if self._walker is not None and ts.size and self._ids.size:
-                learned, covered = predict_tracks(self._walker, [self._tracks[int(k)] for k in self._ids], ahead)
-                means[covered] = learned[covered]
         else:
             means = self._flow.walk(self._last[:, 1:], vel, ahead, cfg.wall_margin, cfg.pedestrian_radius)
         sigmas = cfg.sigma0 + cfg.sigma_growth * ahead + cfg.sigma_accel * ahead**2
@@ -301,6 +309,22 @@ class _FreeSpace:
         col = np.minimum(np.maximum(col + 1.0, 0.0), self._w + 1.0)
         row = np.minimum(np.maximum(row + 1.0, 0.0), self._h + 1.0)
         return (row * (self._w + 2) + col).astype(np.int64)
+
+    def stop_at_obstacles(self, means: np.ndarray, margin: float, radius: float) -> np.ndarray:
+        """``means`` ``(M, T, 2)`` m (paths ascending in time) held, from the first position within
+        ``radius / 2`` of an obstacle or off the map on (the cells where :meth:`walk` stops a
+        person), at the position before it (``margin`` only selects :meth:`_code`'s cached grid)."""
+        m, t = means.shape[:2]
+        if m == 0 or t == 0:
+            return means
+        flat = means.reshape(-1, 2)
+        blocked = (self._code(margin, radius)[self._padded_cells(flat[:, 0], flat[:, 1])] >= 2).reshape(m, t)
+        if not blocked.any():
+            return means
+        first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), t)
+        hold = means[np.arange(m), np.maximum(first - 1, 0)]  # (M, 2)
+        after = np.arange(t)[None, :] >= np.maximum(first, 1)[:, None]  # a blocked start is kept
+        return np.where(after[..., None], hold[:, None, :], means)
 
     def _gradient(self, row: np.ndarray, col: np.ndarray) -> np.ndarray:
         """``(K, 2)`` unit world-frame gradient of the distance field at cells ``(row, col)``

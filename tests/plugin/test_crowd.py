@@ -139,7 +139,10 @@ def _walker(tr: CrowdTracker, start: tuple[float, float], vel: tuple[float, floa
 def test_map_aware_prediction_follows_the_wall_instead_of_walking_through_it() -> None:
     occ = _room()
     vel = (1.0, 0.6)  # toward the wall at x = 3 m, and up along it
-    aware, cv = CrowdTracker(CrowdConfig(), occ), CrowdTracker(CrowdConfig(model="constant_velocity"), occ)
+    aware, cv = (
+        CrowdTracker(CrowdConfig(model="map_aware"), occ),
+        CrowdTracker(CrowdConfig(model="constant_velocity"), occ),
+    )
     for tr in (aware, cv):
         _walker(tr, (1.0, 1.0), vel)
     times = 1.0 + np.arange(0.0, 3.01, 0.2)
@@ -154,12 +157,12 @@ def test_map_aware_prediction_follows_the_wall_instead_of_walking_through_it() -
 
 def test_map_aware_equals_constant_velocity_in_open_space_and_slow_people_stand() -> None:
     occ = _room()
-    aware, cv = CrowdTracker(CrowdConfig(), occ), CrowdTracker(CrowdConfig(model="constant_velocity"))
+    aware, cv = CrowdTracker(CrowdConfig(model="map_aware"), occ), CrowdTracker(CrowdConfig(model="constant_velocity"))
     for tr in (aware, cv):
         _walker(tr, (0.5, 1.0), (0.0, 0.8))  # along the wall, 2.5 m from it
     times = 1.0 + np.arange(0.0, 2.01, 0.5)
     np.testing.assert_allclose(aware.predict(times)[0], cv.predict(times)[0], atol=1e-9)
-    slow = CrowdTracker(CrowdConfig(stop_speed=0.1), occ)
+    slow = CrowdTracker(CrowdConfig(model="map_aware", stop_speed=0.1), occ)
     _walker(slow, (0.5, 1.0), (0.05, 0.0))
     means, _ = slow.predict(times)
     np.testing.assert_allclose(means[0], np.repeat(slow.positions, times.size, axis=0), atol=1e-12)

@@ -297,7 +297,7 @@ def test_distance_m_matches_the_old_bilinear_lookup() -> None:
 def test_crowd_prediction_is_the_old_walk() -> None:
     occ = _map(2)
     rng = np.random.default_rng(5)
-    tracker = CrowdTracker(CrowdConfig(), occ)
+    tracker = CrowdTracker(CrowdConfig(model="map_aware"), occ)
     ids = np.arange(12)
     pos = rng.uniform([-0.5, 0.5], [5.0, 4.0], size=(12, 2))
     vel = rng.uniform(-1.0, 1.0, size=(12, 2))

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from plugin.world.crowd import CrowdConfig, CrowdTracker
+from plugin.world.occupancy import OccupancyMap
 from plugin.world.learned import (
     FORMAT,
     SHIPPED_WEIGHTS,
@@ -126,3 +127,23 @@ def test_bad_weights_file_is_refused(tmp_path: Path) -> None:
     np.savez(cut, **arrays)
     with pytest.raises(ValueError, match="8 steps"):
         load_walker_model(cut)
+
+
+def test_with_a_map_a_learned_path_stops_at_the_wall() -> None:
+    free = np.ones((200, 100), dtype=bool)
+    free[:, 60:] = False  # a wall at x = 3 m (resolution 0.05 m)
+    occ = OccupancyMap(free, resolution=0.05)
+    learned = CrowdTracker(CrowdConfig(model="learned"), occ)
+    blind = CrowdTracker(CrowdConfig(model="learned"))
+    for tr in (learned, blind):
+        for k in range(16):  # 3 s towards the wall, and one far from it walking along y
+            t = 0.2 * k
+            tr.update(t, np.array([[1, -1.0 + 1.0 * t, 1.0 + 0.6 * t], [2, 0.5, 1.0 + 0.8 * t]]))
+    times = 3.0 + np.arange(0.0, 3.01, 0.2)
+    m_learned, m_blind = learned.predict(times)[0], blind.predict(times)[0]
+    assert not occ.is_free_m(m_blind[0, -1]).item()  # without the map: through the wall
+    assert occ.distance_m(m_learned[0]).min() >= 0.15  # with it: stops half a person radius off it
+    hit = int(np.argmax(occ.distance_m(m_blind[0]) < 0.15))
+    np.testing.assert_allclose(m_learned[0, :hit], m_blind[0, :hit])  # the learned path up to there
+    np.testing.assert_allclose(m_learned[0, hit:], np.repeat(m_blind[0, hit - 1 : hit], times.size - hit, axis=0))
+    np.testing.assert_allclose(m_learned[1], m_blind[1])  # in the open the learned path is kept
