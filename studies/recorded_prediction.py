@@ -14,9 +14,9 @@ the distance to where the person then is (people gone by then are skipped).
 * ``--val`` scenes: their validation split only (the last 20 % in time,
   :func:`studies.walker_model.split_time`), the tracker starting empty at the split.
 * ``--heldout`` scenes: the whole recording (never used for fitting or choices).
-* ``map_aware`` has no map on an open recording: it gets an all-free map covering the scene's
-  positions plus 3 m on every side (0.054 m cells), so it is constant velocity except that people
-  are stopped at that map's edge.
+* An open recording has no map: ``map_aware`` and ``learned`` get an all-free map covering the
+  scene's positions plus 3 m on every side (0.054 m cells), so ``map_aware`` is constant velocity
+  except that both stop people at that map's edge.
 
 ``--timing``: ``predict`` at the NAMR-RRT planner's 31 look-ahead times (``now + 0.2 n``,
 ``n = 0 .. 30``) for ``--people`` walkers tracked for 4 s at 0.2 s, the learned model (with a
@@ -57,7 +57,7 @@ def errors(
     crowd: TrajectoryCrowd, t_start: float, model: str, walker: WalkerModel | None
 ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
     """Per look-ahead: ``(errors (E,) m, sigmas (E,) m)`` over the replay from ``t_start``."""
-    occ = open_map(crowd) if model == "map_aware" else None
+    occ = open_map(crowd) if model in ("map_aware", "learned") else None
     tracker = CrowdTracker(CrowdConfig(model=model), occ, walker_model=walker)
     steps = int(np.floor((crowd.time_span[1] - t_start) / DT + 1e-9))
     return replay_errors(tracker, crowd, t_start, steps)
