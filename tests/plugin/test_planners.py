@@ -9,6 +9,7 @@ import pytest
 
 from plugin import make_planner
 from plugin.interfaces import Status, StepResult
+from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
 from plugin.planners import PLANNER_NAMES, TreePlanner
 from plugin.world.geodesic import connected
@@ -39,9 +40,18 @@ def random_map(seed: int, size: int = 64, n_rect: int = 4) -> tuple[OccupancyMap
             return m, np.array([s[0], s[1], rng.uniform(-np.pi, np.pi)]), g
 
 
-def build(name: str, m: OccupancyMap, seed: int = 0, robot: RobotModel = ROBOT, **config: object) -> TreePlanner:
+def build(
+    name: str,
+    m: OccupancyMap,
+    seed: int = 0,
+    robot: RobotModel = ROBOT,
+    crowd_config: CrowdConfig | None = None,
+    **config: object,
+) -> TreePlanner:
     heuristic = ShortestPathHeuristic(m, robot.radius) if name in ("nmr_rrt", "namr_rrt") else None
-    return make_planner(name, m, robot=robot, heuristic=heuristic, config=config or None, rng=seed)
+    return make_planner(
+        name, m, robot=robot, heuristic=heuristic, config=config or None, crowd_config=crowd_config, rng=seed
+    )
 
 
 def closed_loop(
@@ -246,17 +256,20 @@ def test_avoids_a_person_walking_head_on() -> None:
     selection's near-term risk and branch-length rule and the evasive fallback the simulated robot
     (exact footprint) never touches them; the old settings (risk almost free in the selection,
     braking fallback) run into them in this very episode. The robot is the slow turner these rules
-    were made for (1 rad/s, 1 m/s^2, 2 rad/s^2); the default one also escapes with the old ones."""
+    were made for (1 rad/s, 1 m/s^2, 2 rad/s^2); the default one also escapes with the old ones.
+    Written with the map-aware predictor (the default then), which it keeps; with today's default
+    (learned) the new settings reach the goal too."""
     slow = RobotModel(w_max=1.0, a_max=1.0, alpha_max=2.0)
     m = OccupancyMap(np.ones((120, 200), dtype=bool))
     start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
     crowd = TrajectoryCrowd([0], [(np.array([0.0, 9.0 / 1.4]), np.array([[9.8, 3.2], [0.8, 3.2]]))])
     old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1}
     outcomes = {}
-    for label, cfg in (("old", old), ("new", {})):
-        p = build("risk_rrt", m, seed=0, robot=slow, **cfg)
+    aware = CrowdConfig(model="map_aware")
+    for label, cfg, pred in (("old", old, aware), ("new", {}, aware), ("new, learned", {}, None)):
+        p = build("risk_rrt", m, seed=0, robot=slow, crowd_config=pred, **cfg)
         outcomes[label] = run_episode(p, m, slow, crowd, start, goal, SimConfig(max_time=30.0)).outcome
-    assert outcomes == {"old": Outcome.COLLISION_PEDESTRIAN, "new": Outcome.REACHED}
+    assert outcomes == {"old": Outcome.COLLISION_PEDESTRIAN, "new": Outcome.REACHED, "new, learned": Outcome.REACHED}
 
 
 def test_time_budget_grows_for_the_given_wall_clock() -> None:
