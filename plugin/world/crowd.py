@@ -3,7 +3,15 @@
 Observations are ``(M, 3)`` float arrays ``[id, x_m, y_m]`` in world metres at a time ``now`` in
 seconds. The predictor uses only what a robot has: these observations and the static map.
 
-* ``model: map_aware`` (default, needs the map): each person walks on at the estimated velocity,
+* ``model: learned`` (default since issue 23; docs/prediction.md): a model fitted to recorded
+  walkers (:mod:`plugin.world.learned`, the shipped ``plugin/models/walker_model.npz``) maps each
+  person's last 3.2 s, resampled from the tracker's history, to their displacement up to 4.8 s
+  ahead (interpolated between its horizons, constant velocity beyond); people tracked for less
+  than its shortest input (0.8 s) are predicted at constant velocity (people slower than
+  ``stop_speed`` standing). With a map, a predicted path stops where it would come within half
+  a person's radius of an obstacle or leave the map: the person is predicted standing there
+  (no turn along the wall, which is ``map_aware``'s; that walk costs more than the 1 ms budget).
+* ``model: map_aware`` (needs the map): each person walks on at the estimated velocity,
   but people do not walk through walls or shelves: where the predicted position comes within
   ``wall_margin`` of an obstacle, the velocity component into the obstacle (along the distance
   field's gradient) is removed and the walking speed kept along it, so a person heading for a
@@ -18,12 +26,14 @@ stops, whose error grows faster than linearly); ``docs/prediction.md`` calibrate
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from plugin.params import param, validate
+from plugin.world.learned import WalkerModel, load_walker_model, predict_tracks
 from plugin.world.occupancy import OccupancyMap
 
 
@@ -68,6 +78,12 @@ def check_pedestrians(pedestrians: np.ndarray, name: str = "pedestrians") -> np.
     return arr
 
 
+@functools.lru_cache(maxsize=1)
+def _shipped_walker() -> WalkerModel:
+    """The shipped walker model, read once per process."""
+    return load_walker_model()
+
+
 @dataclass(frozen=True)
 class CrowdConfig:
     """Parameters of :class:`CrowdTracker`.
@@ -81,7 +97,7 @@ class CrowdConfig:
         history: most observations kept per pedestrian, >= 2.
         forget_after: a pedestrian unseen for longer than this is dropped, s.
         max_speed: velocity estimates are clipped to this speed (outlier guard), m/s.
-        model: ``map_aware`` or ``constant_velocity`` (see the module docstring).
+        model: ``learned``, ``map_aware`` or ``constant_velocity`` (see the module docstring).
         sigma_accel: quadratic growth of the standard deviation, m/s^2.
         wall_margin: the map-aware predictor turns a person along an obstacle this close, m.
         stop_speed: estimated speeds below this are predicted standing, m/s.
@@ -91,10 +107,10 @@ class CrowdConfig:
     sigma0: float = param(0.1, hi=100.0, above=0.0, doc="prediction std at zero look-ahead, m")
     sigma_growth: float = param(0.2, 0.0, None, "growth of the prediction std per second of look-ahead, m/s")
     window: float = param(0.8, 0.0, None, "velocity = least-squares slope over this many seconds, s")
-    history: int = param(10, 2, 10_000, "most observations kept per pedestrian")
+    history: int = param(10, 2, 10_000, "most observations kept per pedestrian (learned: at least its past span)")
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
-    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "constant_velocity"))
+    model: str = param("learned", doc="prediction model", choices=("learned", "map_aware", "constant_velocity"))
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
     stop_speed: float = param(0.1, 0.0, None, "estimated speeds below this are predicted standing, m/s")
@@ -113,13 +129,25 @@ class CrowdTracker:
         config: see :class:`CrowdConfig`.
         occupancy_map: the static map, for ``model: map_aware`` (without it the prediction is
             constant-velocity).
+        walker_model: for ``model: learned``, the model to use (default: the shipped weights,
+            :func:`plugin.world.learned.load_walker_model`).
     """
 
-    def __init__(self, config: CrowdConfig | None = None, occupancy_map: OccupancyMap | None = None) -> None:
+    def __init__(
+        self,
+        config: CrowdConfig | None = None,
+        occupancy_map: OccupancyMap | None = None,
+        walker_model: WalkerModel | None = None,
+    ) -> None:
         self.config = config or CrowdConfig()
         self._flow = (
-            _FreeSpace(occupancy_map) if occupancy_map is not None and self.config.model == "map_aware" else None
+            _FreeSpace(occupancy_map)
+            if occupancy_map is not None and self.config.model in ("map_aware", "learned")
+            else None
         )
+        self._walker: WalkerModel | None = None
+        if self.config.model == "learned":
+            self._walker = walker_model if walker_model is not None else _shipped_walker()
         self.reset()
 
     def reset(self) -> None:
@@ -158,7 +186,11 @@ class CrowdTracker:
             elif track[-1, 0] == t:
                 track = np.concatenate([track[:-1], row])  # same instant: replace
             else:
-                track = np.concatenate([track, row])[-cfg.history :]
+                track = np.concatenate([track, row])
+                keep = cfg.history
+                if self._walker is not None:  # keep the model's past span (and one sighting before it)
+                    keep = max(keep, int(np.count_nonzero(track[:, 0] > t - self._walker.past_span - 1e-9)) + 1)
+                track = track[-keep:]
             self._tracks[key] = track
         self._tracks = {k: v for k, v in self._tracks.items() if t - v[-1, 0] <= cfg.forget_after}
         self._now = t
@@ -225,7 +257,13 @@ class CrowdTracker:
         ahead = np.maximum(ts[None, :] - self._last[:, :1], 0.0)  # (M, T)
         vel = self._velocity.copy()
         vel[np.hypot(vel[:, 0], vel[:, 1]) < cfg.stop_speed] = 0.0
-        if self._flow is None or ts.size == 0:
+        if self._walker is not None and ts.size and self._ids.size:
+            means, covered = predict_tracks(self._walker, [self._tracks[int(k)] for k in self._ids], ahead)
+            rest = ~covered
+            means[rest] = self._last[rest, None, 1:] + vel[rest, None, :] * ahead[rest, :, None]
+            if self._flow is not None:  # nobody walks into an obstacle or off the map: they stand there
+                means = self._flow.stop_at_obstacles(means, cfg.wall_margin, cfg.pedestrian_radius)
+        elif self._flow is None or ts.size == 0:
             means = self._last[:, None, 1:] + vel[:, None, :] * ahead[..., None]
         else:
             means = self._flow.walk(self._last[:, 1:], vel, ahead, cfg.wall_margin, cfg.pedestrian_radius)
@@ -271,6 +309,22 @@ class _FreeSpace:
         col = np.minimum(np.maximum(col + 1.0, 0.0), self._w + 1.0)
         row = np.minimum(np.maximum(row + 1.0, 0.0), self._h + 1.0)
         return (row * (self._w + 2) + col).astype(np.int64)
+
+    def stop_at_obstacles(self, means: np.ndarray, margin: float, radius: float) -> np.ndarray:
+        """``means`` ``(M, T, 2)`` m (paths ascending in time) held, from the first position within
+        ``radius / 2`` of an obstacle or off the map on (the cells where :meth:`walk` stops a
+        person), at the position before it (``margin`` only selects :meth:`_code`'s cached grid)."""
+        m, t = means.shape[:2]
+        if m == 0 or t == 0:
+            return means
+        flat = means.reshape(-1, 2)
+        blocked = (self._code(margin, radius)[self._padded_cells(flat[:, 0], flat[:, 1])] >= 2).reshape(m, t)
+        if not blocked.any():
+            return means
+        first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), t)
+        hold = means[np.arange(m), np.maximum(first - 1, 0)]  # (M, 2)
+        after = np.arange(t)[None, :] >= np.maximum(first, 1)[:, None]  # a blocked start is kept
+        return np.where(after[..., None], hold[:, None, :], means)
 
     def _gradient(self, row: np.ndarray, col: np.ndarray) -> np.ndarray:
         """``(K, 2)`` unit world-frame gradient of the distance field at cells ``(row, col)``
