@@ -19,7 +19,7 @@ horizons (``horizons``, s: 0.4, 0.8, ... 4.8 s for the shipped file):
   the person's frame, rotated back to the world; a linear map of the standardised features plus,
   optionally, a one-hidden-layer tanh network on the same features.
 
-Training (``python -m model.walkers``) builds its inputs with the same :func:`walker_features`.
+Training (``python -m studies.walker_model``) builds its inputs with the same :func:`walker_features`.
 :func:`predict_tracks` is what :class:`plugin.world.crowd.CrowdTracker` calls for ``model: learned``.
 The file is a ``.npz`` of float64 arrays plus a JSON ``info`` string (format, training data and
 validation figures); :data:`FORMAT` names the layout.
@@ -103,7 +103,7 @@ class WalkerModel:
 
 
 def load_walker_model(path: str | Path = SHIPPED_WEIGHTS) -> WalkerModel:
-    """Read a weights file written by ``model.walkers`` (:data:`FORMAT`).
+    """Read a weights file written by ``studies.walker_model`` (:data:`FORMAT`).
 
     Raises:
         FileNotFoundError: no such file.
