@@ -3,7 +3,7 @@
 Observations are ``(M, 3)`` float arrays ``[id, x_m, y_m]`` in world metres at a time ``now`` in
 seconds. The predictor uses only what a robot has: these observations and the static map.
 
-* ``model: learned`` (default since issue 23; docs/prediction.md): a model fitted to recorded
+* ``model: learned`` (issue 23; docs/prediction.md): a model fitted to recorded
   walkers (:mod:`plugin.world.learned`, the shipped ``plugin/models/walker_model.npz``) maps each
   person's last 3.2 s, resampled from the tracker's history, to their displacement up to 4.8 s
   ahead (interpolated between its horizons, constant velocity beyond); people tracked for less
@@ -11,7 +11,7 @@ seconds. The predictor uses only what a robot has: these observations and the st
   ``stop_speed`` standing). With a map, a predicted path stops where it would come within half
   a person's radius of an obstacle or leave the map: the person is predicted standing there
   (no turn along the wall, which is ``map_aware``'s; that walk costs more than the 1 ms budget).
-* ``model: map_aware`` (needs the map): each person walks on at the estimated velocity,
+* ``model: map_aware`` (default; needs the map): each person walks on at the estimated velocity,
   but people do not walk through walls or shelves: where the predicted position comes within
   ``wall_margin`` of an obstacle, the velocity component into the obstacle (along the distance
   field's gradient) is removed and the walking speed kept along it, so a person heading for a
@@ -110,7 +110,7 @@ class CrowdConfig:
     history: int = param(10, 2, 10_000, "most observations kept per pedestrian (learned: at least its past span)")
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
-    model: str = param("learned", doc="prediction model", choices=("learned", "map_aware", "constant_velocity"))
+    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "learned", "constant_velocity"))
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
     stop_speed: float = param(0.1, 0.0, None, "estimated speeds below this are predicted standing, m/s")
