@@ -20,7 +20,8 @@ from plugin.guidance.heuristic import DEFAULT_LINK_RADIUS_PX, DEFAULT_MAX_ITER, 
 from plugin.planners import PLANNER_NAMES
 from plugin.params import param, validate
 from plugin.planners.config import config_from_mapping
-from bench.recorded import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS, axis_matrix
+from bench.placement import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS
+from bench.recorded import axis_matrix
 from bench.crowds import CROWD_MODELS, CROWD_SIZES, DEFAULT_CROWDS, crowd_spec_class
 from bench.filemaps import map_file_format
 from bench.scenarios import SCENARIO_MAPS
@@ -302,8 +303,8 @@ class BenchConfig:
 
     def crowd_spec(self, name: str) -> dict[str, Any]:
         """The crowd settings of crowd ``name`` (a built-in one when it has no entry; ``recorded1/2/3``
-        and ``kind: recorded`` entries with every setting of :data:`bench.recorded.RECORDED_DEFAULTS`
-        filled in, ``people`` from :data:`bench.recorded.RECORDED_CROWDS` by name)."""
+        and ``kind: recorded`` entries with every setting of :data:`bench.placement.RECORDED_DEFAULTS`
+        filled in, ``people`` from :data:`bench.placement.RECORDED_CROWDS` by name)."""
         entry = self.crowd_configs.get(name, {})
         if entry.get("kind", "recorded" if name in RECORDED_CROWDS else "builtin") == "recorded":
             spec: dict[str, Any] = {"kind": "recorded", **RECORDED_DEFAULTS}

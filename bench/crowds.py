@@ -6,7 +6,7 @@ force model of :mod:`bench.pedestrians` (people avoid each other and the walls, 
 crowds of :mod:`bench.replay` that were ``dynamic1/2/3`` before the social force model
 (bit-identical for the same seed); ``recorded1`` / ``recorded2`` / ``recorded3`` (about 6 / 12 / 20
 people in view), windows of real recordings (:data:`RECORDED_CROWD_SIZES`,
-:func:`bench.recorded.place_recorded_crowd`; the data are read from ``$NAMR_ETHUCY_DIR``, not
+:func:`bench.placement.place_recorded_crowd`; the data are read from ``$NAMR_ETHUCY_DIR``, not
 shipped). The synthetic ones walk between the same anchor points of free space along
 collision-free routes (:mod:`bench.routes`).
 
@@ -21,7 +21,8 @@ from dataclasses import fields
 import numpy as np
 
 from bench.pedestrians import ReactiveCrowd, SocialForceSpec, social_force_crowd
-from bench.recorded import RECORDED_CROWDS, TrajectoryCrowd
+from bench.placement import RECORDED_CROWDS
+from bench.recorded import TrajectoryCrowd
 from bench.replay import CrowdSpec, synthetic_crowd
 from bench.routes import RouteNetwork, route_network
 from bench.scenarios import Scenario, normalise_name
@@ -41,7 +42,7 @@ CROWD_MODELS = {
     "replay2": "replay",
     "replay3": "replay",
 }
-#: Recorded crowds (``kind: recorded``, :func:`bench.recorded.place_recorded_crowd`) and their target
+#: Recorded crowds (``kind: recorded``, :func:`bench.placement.place_recorded_crowd`) and their target
 #: mean number of people in view: windows of the ETH/UCY files in ``$NAMR_ETHUCY_DIR`` (not shipped,
 #: so not in :data:`DEFAULT_CROWDS`; docs/crowds.md, "Recorded crowds").
 RECORDED_CROWD_SIZES = dict(RECORDED_CROWDS)

@@ -32,7 +32,8 @@ from bench.filemaps import file_scenario, load_map_file
 from bench.scenarios import Scenario, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
-from bench.recorded import RecordedCrowd, RecordingSet, place_recorded_crowd, recorded_crowd, recorded_data_dir
+from bench.placement import RecordingSet, place_recorded_crowd, recorded_data_dir
+from bench.recorded import RecordedCrowd, recorded_crowd
 from plugin.world.movingai import ScenProblem, load_scen, problem_start_goal
 
 __all__ = ["EpisodeFactory", "Job", "derive_seed", "shortest_path_length"]
@@ -313,7 +314,7 @@ class EpisodeFactory:
         return self._recordings[name]
 
     def recorded_crowd(self, job: Job) -> Any:
-        """Run ``job.run``'s recorded crowd (:func:`bench.recorded.place_recorded_crowd`): drawn from
+        """Run ``job.run``'s recorded crowd (:func:`bench.placement.place_recorded_crowd`): drawn from
         the run's crowd seed, so the same for every planner of the run; its ``info`` says which
         file, window, rotation and mirror were drawn and how many walkers and stretches were left out."""
         spec = self.cfg.crowd_spec(job.crowd)

@@ -22,7 +22,7 @@ import numpy as np
 
 from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
-from bench.recorded import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS
+from bench.placement import OBSTACLE_RULES, RECORDED_CROWDS, RECORDED_DEFAULTS
 
 
 def in_view(crowd: object, t1: float) -> float:

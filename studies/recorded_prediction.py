@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.recorded import TrajectoryCrowd, recorded_data_dir
+from bench.placement import recorded_data_dir
+from bench.recorded import TrajectoryCrowd
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 from plugin.world.learned import SHIPPED_WEIGHTS, WalkerModel, load_walker_model
 from plugin.world.occupancy import OccupancyMap

@@ -5,7 +5,7 @@
 
 ``DATA_DIR`` is a folder of ETH/UCY files (``frame id x y``; default ``$NAMR_ETHUCY_DIR``); the
 training scenes are named by file stem, and their time is scaled as the benchmark does
-(:data:`bench.recorded.DEFAULT_TIME_SCALES`: ``biwi_eth`` by 10/6). Nothing read from the files is
+(:data:`bench.placement.DEFAULT_TIME_SCALES`: ``biwi_eth`` by 10/6). Nothing read from the files is
 written anywhere but the fitted weights.
 
 * **Split.** Each recording's first 80 % in time is the training split, the last 20 % the
@@ -34,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.recorded import DEFAULT_TIME_SCALES, SECONDS_PER_FRAME, TrajectoryCrowd, load_eth_ucy, recorded_data_dir
+from bench.placement import DEFAULT_TIME_SCALES, recorded_data_dir
+from bench.recorded import SECONDS_PER_FRAME, TrajectoryCrowd, load_eth_ucy
 from plugin.world.learned import (
     FORMAT,
     NEIGHBOUR_FEATURES,

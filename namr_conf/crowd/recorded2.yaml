@@ -1,9 +1,9 @@
 # Recorded-2: about 12 real pedestrians in view on average: a window of one ETH/UCY recording (or a
-# subset of its walkers) placed on the map (bench.recorded.place_recorded_crowd; docs/crowds.md,
+# subset of its walkers) placed on the map (bench.placement.place_recorded_crowd; docs/crowds.md,
 # "Recorded crowds"). The recordings are not shipped: every ETH/UCY-format *.txt file (tab- or
 # space-separated 'frame id x y', metres) of the folder named by $NAMR_ETHUCY_DIR (or data_dir) is used.
 #   NAMR_ETHUCY_DIR=/data/ethucy python -m bench 'crowds=[recorded1,recorded2,recorded3]'
-# (the names need no entry; these are the defaults, bench.recorded.RECORDED_DEFAULTS). To change a
+# (the names need no entry; these are the defaults, bench.placement.RECORDED_DEFAULTS). To change a
 # setting: python -m bench +crowd@crowd_configs.recorded2=recorded2 crowd_configs.recorded2.window_s=60 ...
 # Run i of a cell has the same crowd for every planner (drawn from the run's crowd seed).
 kind: recorded

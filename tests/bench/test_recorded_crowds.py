@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 from bench import run_benchmark
 from bench.config import BenchSetupError, bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
-from bench.recorded import (
+from bench.placement import (
     DATA_DIR_ENV,
     RECORDED_CROWDS,
     RECORDED_DEFAULTS,

@@ -1,0 +1,449 @@
+"""Recorded crowds on a map: ``recorded1`` / ``recorded2`` / ``recorded3``.
+
+Windows of the ETH/UCY recordings of a folder, placed on the benchmark's map with about 6 / 12 / 20
+people in view on average (docs/crowds.md, "Recorded crowds"): :class:`RecordingSet` reads the
+folder, :func:`place_recorded_crowd` draws one run's crowd from its seed (window, rotation,
+mirror, place), walks each walker round the map's obstacles (:mod:`bench.detours`) or leaves them
+out there, and thins it to the target density. The data are not shipped: the folder is named by
+``$NAMR_ETHUCY_DIR`` (or a crowd's ``data_dir``). The tracks and the file reader are
+:mod:`bench.recorded`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.detours import Detours
+from bench.recorded import SECONDS_PER_FRAME, TrajectoryCrowd, clip_track, frame_step_s, load_eth_ucy
+from plugin.world.occupancy import OccupancyMap
+
+RECORDED_CROWDS = {"recorded1": 6, "recorded2": 12, "recorded3": 20}
+#: The environment variable naming the folder of ETH/UCY ``*.txt`` files.
+DATA_DIR_ENV = "NAMR_ETHUCY_DIR"
+#: Per-file (by stem) factor on the recording's time: ``biwi_eth`` was resampled from 6-frame to
+#: 10-frame steps, so its people move 10/6 too fast at 0.4 s per step (the data folder's README).
+DEFAULT_TIME_SCALES = {"biwi_eth": 10.0 / 6.0}
+#: Settings of a recorded crowd (``conf/crowd/recorded1.yaml`` documents each) and their defaults.
+RECORDED_DEFAULTS: dict[str, object] = {
+    "people": None,  # target mean people in view (default: RECORDED_CROWDS[name])
+    "data_dir": None,  # folder of ETH/UCY *.txt files; None = $NAMR_ETHUCY_DIR
+    "time_scales": dict(DEFAULT_TIME_SCALES),
+    "seconds_per_frame": SECONDS_PER_FRAME,
+    "window_s": 120.0,
+    "window_step_s": 2.0,
+    "duration": 730.0,
+    "extent_quantile": 0.01,
+    "max_scale": 1.0,
+    "keep_clear_m": 1.0,
+    "rotate": True,
+    "mirror": True,
+    "attempts": 16,
+    "obstacles": "detour",
+}
+#: What a recorded walker does where their recorded path crosses an obstacle (:mod:`bench.detours`).
+OBSTACLE_RULES = ("detour", "cut")
+
+
+def recorded_data_dir(
+    data_dir: str | os.PathLike[str] | None = None, what: str = "recorded crowd", key: str = "the crowd's data_dir"
+) -> Path:
+    """The folder of ETH/UCY files: ``data_dir`` when given, else ``$NAMR_ETHUCY_DIR``.
+
+    Raises:
+        FileNotFoundError: neither is set, or the folder does not exist (one line, naming both).
+    """
+    if data_dir is not None and str(data_dir) != "":
+        folder, source = Path(data_dir).expanduser(), key
+    else:
+        env = os.environ.get(DATA_DIR_ENV, "")
+        if not env:
+            raise FileNotFoundError(
+                f"{what}: the folder of ETH/UCY *.txt recordings is named by the environment variable "
+                f"{DATA_DIR_ENV}, which is not set (or set {key})"
+            )
+        folder, source = Path(env).expanduser(), f"${DATA_DIR_ENV}"
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{what}: the folder {folder} ({source}) of ETH/UCY *.txt recordings does not exist")
+    return folder
+
+
+class Recording:
+    """One ETH/UCY file in its own coordinates (time from its first frame, scaled per file).
+
+    Attributes:
+        name: the file's name.
+        crowd: the whole recording (:func:`load_eth_ucy`).
+        extent: ``(2, 2)`` ``[[x_lo, y_lo], [x_hi, y_hi]]`` metres: the ``q`` and ``1 - q``
+            quantiles of every observed position per axis (the scene's walked area).
+        step: the recording's frame step, s.
+        grid: ``(T,)`` times every frame step from 0 to the end of the recording.
+        counts: ``(T,)`` people present at each grid time.
+    """
+
+    def __init__(self, path: Path, seconds_per_frame: float, quantile: float) -> None:
+        self.name = path.name
+        self.path = Path(path)
+        self.crowd = load_eth_ucy(path, seconds_per_frame=seconds_per_frame)
+        pts = np.concatenate([xy for _, xy in self.crowd.tracks()])
+        self.extent = np.quantile(pts, [quantile, 1.0 - quantile], axis=0)
+        self.step = frame_step_s(self.crowd)
+        end = self.crowd.time_span[1]
+        self.grid = np.arange(0.0, end + 1e-9, self.step)
+        self.counts = self.crowd.positions_at(self.grid)[1].sum(axis=0).astype(np.float64)
+
+    @property
+    def span(self) -> float:
+        """Seconds from the first to the last frame."""
+        return float(self.crowd.time_span[1])
+
+    def window_starts(self, window_s: float, step_s: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Candidate window starts every ``step_s`` and the mean raw count of each window.
+
+        Returns ``(starts (S,), mean_count (S,), window)``, ``window = min(window_s, span)``.
+        """
+        window = min(float(window_s), self.span) if self.span > 0 else float(window_s)
+        starts = np.arange(0.0, max(self.span - window, 0.0) + 1e-9, step_s)
+        csum = np.concatenate([[0.0], np.cumsum(self.counts)])
+        lo = np.searchsorted(self.grid, starts - 1e-9)
+        hi = np.searchsorted(self.grid, starts + window + 1e-9)
+        means = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+        return starts, means, window
+
+
+class RecordingSet:
+    """Every usable ETH/UCY ``*.txt`` file of a folder (sorted by name).
+
+    Args:
+        folder: the folder (:func:`recorded_data_dir`).
+        time_scales: per file stem, a factor on time (``seconds_per_frame * factor``).
+        seconds_per_frame: seconds per frame id.
+        quantile: the walked area's quantile (:class:`Recording`).
+        what: how errors name the crowd.
+
+    Attributes:
+        recordings: the usable files.
+        skipped: ``"name: reason"`` for each ``*.txt`` file that could not be read.
+
+    Raises:
+        FileNotFoundError: the folder holds no usable ``*.txt`` file (one line, naming it).
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        time_scales: dict[str, float] | None = None,
+        seconds_per_frame: float = SECONDS_PER_FRAME,
+        quantile: float = 0.01,
+        what: str = "recorded crowd",
+    ) -> None:
+        self.folder = Path(folder)
+        scales = dict(DEFAULT_TIME_SCALES if time_scales is None else time_scales)
+        self.recordings: list[Recording] = []
+        self.skipped: list[str] = []
+        files = sorted(p for p in self.folder.glob("*.txt") if p.is_file())
+        for path in files:
+            try:
+                rec = Recording(path, seconds_per_frame * float(scales.get(path.stem, 1.0)), quantile)
+            except ValueError as exc:
+                self.skipped.append(f"{path.name}: {str(exc).splitlines()[0]}")
+                continue
+            if rec.span <= 0:
+                self.skipped.append(f"{path.name}: a single frame")
+                continue
+            self.recordings.append(rec)
+        if not self.recordings:
+            why = f"{len(files)} *.txt file(s), none readable ({self.skipped[0]})" if files else "no *.txt file"
+            raise FileNotFoundError(
+                f"{what}: the folder {self.folder} holds no usable ETH/UCY *.txt recording ({why}); "
+                f"set {DATA_DIR_ENV} (or the crowd's data_dir) to a folder of 'frame id x y' files"
+            )
+
+
+class PlacedRecording(TrajectoryCrowd):
+    """A :class:`TrajectoryCrowd` made from a window of a recording, with how it was made.
+
+    Attributes:
+        info: JSON-ready facts of the run's crowd: ``file``, ``window_start_s``, ``window_s``,
+            ``rotation_deg``, ``mirror``, ``scale``, ``offset``, ``target``, ``mean_in_view``,
+            ``walkers`` (in the window), ``walkers_cut`` (with at least one stretch left out),
+            ``walkers_left_out`` (left out entirely: obstacles or map edge), ``stretches_left_out``
+            (maximal runs of invalid knots or segments), ``dropped_start_goal`` (stretches on the
+            start or goal at t = 0), ``thinned`` (walkers removed to reach the target),
+            ``walkers_kept``, ``walkers_kept_cut`` (kept walkers with a stretch left out: they
+            vanish at an obstacle and come back as another id), ``stretches_kept`` (the people of
+            one repetition of the window), ``attempts``, ``short`` (no draw reached the target).
+            The counts before ``thinned`` are over every walker of the window.
+    """
+
+    def __init__(
+        self, ids: Sequence[int] | np.ndarray, tracks: Sequence[tuple[np.ndarray, np.ndarray]], info: dict[str, Any]
+    ) -> None:
+        super().__init__(ids, tracks)
+        self.info = info
+
+
+def free_bbox(occ: OccupancyMap) -> np.ndarray:
+    """``(2, 2)`` ``[[x_lo, y_lo], [x_hi, y_hi]]`` metres: the bounding box of the map's free cells."""
+    free = occ.free
+    rows, cols = np.nonzero(free)
+    if rows.size == 0:
+        raise ValueError("the map has no free cell for a recorded crowd")
+    res = float(occ.resolution)
+    lo = occ.grid_to_world(np.array([[cols.min(), rows.max()]], dtype=np.float64))[0] - res / 2
+    hi = occ.grid_to_world(np.array([[cols.max(), rows.min()]], dtype=np.float64))[0] + res / 2
+    return np.array([lo, hi])
+
+
+def _transform(k: int, mirror: bool) -> np.ndarray:
+    """``(2, 2)``: mirror x (optional), then rotate by ``k * 90`` degrees counter-clockwise."""
+    flip = np.diag([-1.0, 1.0]) if mirror else np.eye(2)
+    c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][k % 4]
+    return np.array([[c, -s], [s, c]], dtype=np.float64) @ flip
+
+
+def _valid_pieces(
+    t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], int]:
+    """The stretches of a track whose knots and segments keep ``radius`` from obstacles and the
+    map's edge, and the number of stretches left out (maximal runs of invalid knots or segments)."""
+    knot_ok = np.asarray(occ.is_free_m(xy, radius), dtype=np.bool_).reshape(-1)
+    if t.size > 1:
+        seg_ok = np.asarray(occ.segment_free_m(xy[:-1], xy[1:], radius), dtype=np.bool_).reshape(-1)
+        seg_ok = seg_ok & knot_ok[:-1] & knot_ok[1:]
+    else:
+        seg_ok = np.zeros(0, dtype=bool)
+    pieces: list[tuple[np.ndarray, np.ndarray]] = []
+    left_out = 0
+    start = None  # first knot of the current valid piece
+    bad = False  # inside an invalid run
+    for j in range(t.size):
+        if not knot_ok[j]:
+            if start is not None:
+                pieces.append((t[start:j], xy[start:j]))
+                start = None
+            if not bad:
+                left_out += 1
+                bad = True
+            continue
+        if start is None:
+            start = j
+        elif not seg_ok[j - 1]:  # both knots valid but the segment between them is not
+            pieces.append((t[start:j], xy[start:j]))
+            left_out += 0 if bad else 1
+            start = j
+        bad = False
+    if start is not None:
+        pieces.append((t[start:], xy[start:]))
+    pieces = [(pt, pxy) for pt, pxy in pieces if pt[-1] - pt[0] > 1e-9]  # a single instant: nobody to see
+    return pieces, left_out
+
+
+def _place_window(
+    rec: Recording,
+    start: float,
+    window: float,
+    k: int,
+    mirror: bool,
+    u: np.ndarray,
+    occ: OccupancyMap,
+    keep_clear: np.ndarray,
+    keep_clear_m: float,
+    radius: float,
+    max_scale: float,
+    detours: Detours | None = None,
+) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], dict, set[int]]:
+    """One window of ``rec`` placed on the map, walked round obstacles where ``detours`` can
+    (:mod:`bench.detours`) and cut where still invalid: ``[(walker, t, xy)]``, info and the walkers
+    with a stretch left out."""
+    A = _transform(k, mirror)
+    corners = np.array([[x, y] for x in rec.extent[:, 0] for y in rec.extent[:, 1]]) @ A.T
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    box = free_bbox(occ)
+    size = np.maximum(hi - lo, 1e-6)
+    room = box[1] - box[0]
+    scale = float(min(max_scale, *(room / size)))
+    offset = box[0] + u * np.maximum(room - scale * size, 0.0) - scale * lo
+    pieces: list[tuple[int, np.ndarray, np.ndarray]] = []
+    walkers = cut = gone = stretches = at_ends = walked_round = not_round = 0
+    cut_ids: set[int] = set()
+    for pid, (t, xy) in zip(rec.crowd.ids, rec.crowd.tracks()):
+        clipped = clip_track(t, xy, start, start + window)
+        if clipped is None:
+            continue
+        wt, wxy = clipped
+        walkers += 1
+        wt = wt - start
+        placed = (scale * wxy) @ A.T + offset
+        if detours is not None:
+            wt, placed, n_round, n_failed = detours.reroute(wt, placed)
+            walked_round += n_round
+            not_round += n_failed
+            if n_round:  # the detours delay the rest of the track: keep the window's span
+                clipped = clip_track(wt, placed, 0.0, window)
+                if clipped is None:
+                    continue
+                wt, placed = clipped
+        valid, n_bad = _valid_pieces(wt, placed, occ, radius)
+        kept = []
+        for pt, pxy in valid:
+            if pt[0] <= 1e-9 and keep_clear.size and (np.hypot(*(keep_clear - pxy[0]).T) < keep_clear_m).any():
+                at_ends += 1  # standing on the start or the goal at t = 0: this stretch is left out
+                continue
+            kept.append((pt, pxy))
+        stretches += n_bad
+        cut += n_bad > 0
+        if n_bad:
+            cut_ids.add(int(pid))
+        gone += n_bad > 0 and not valid
+        pieces.extend((int(pid), pt, pxy) for pt, pxy in kept)
+    mean = sum(float(pt[-1] - pt[0]) for _, pt, _ in pieces) / window
+    info = {
+        "file": rec.name,
+        "window_start_s": round(float(start), 3),
+        "window_s": round(float(window), 3),
+        "rotation_deg": 90 * (k % 4),
+        "mirror": bool(mirror),
+        "scale": round(scale, 4),
+        "offset": [round(float(v), 3) for v in offset],
+        "walkers": walkers,
+        "walkers_cut": int(cut),
+        "walkers_left_out": int(gone),
+        "stretches_left_out": int(stretches),
+        "dropped_start_goal": int(at_ends),
+        "detours": int(walked_round),
+        "detours_failed": int(not_round),
+        "mean_in_view": mean,
+    }
+    return pieces, info, cut_ids
+
+
+def place_recorded_crowd(
+    recordings: RecordingSet,
+    occ: OccupancyMap,
+    people: float,
+    seed: int,
+    keep_clear: np.ndarray | Sequence[Sequence[float]] = (),
+    radius: float = 0.3,
+    window_s: float = 120.0,
+    window_step_s: float = 2.0,
+    duration: float = 730.0,
+    max_scale: float = 1.0,
+    keep_clear_m: float = 1.0,
+    rotate: bool = True,
+    mirror: bool = True,
+    attempts: int = 16,
+    obstacles: str = "detour",
+) -> PlacedRecording:
+    """A recorded crowd of about ``people`` people in view on ``occ``, drawn from ``seed``.
+
+    The rule (docs/crowds.md, "Recorded crowds"):
+
+    1. Candidate windows: every ``window_step_s`` of every recording, ``min(window_s, span)`` long,
+       whose mean raw count of people is at least ``people``. The seed picks a recording with such
+       windows (each equally likely), one of its windows, a rotation by ``0/90/180/270`` degrees
+       (``rotate``), a mirror (``mirror``) and where the scene goes.
+    2. Placement: the scene's walked area (:attr:`Recording.extent`), rotated, is scaled by
+       ``min(max_scale, fit)`` (``fit``: the largest factor that puts it inside the bounding box of
+       the map's free cells; ``max_scale = 1`` keeps real speeds) and put inside that box (where the
+       box has room to spare, at a seed-drawn place).
+    3. Obstacles: a walker's disc of ``radius`` must keep clear of obstacles and stay on the map
+       (knots and segments checked). With ``obstacles="detour"`` a blocked inner stretch is walked
+       round (:class:`bench.detours.Detours`: the shortest way round at the walker's own speed, the
+       rest of the track later by the time it adds); what is still blocked (``"cut"``: every blocked
+       stretch) is left out: the track is split there, each stretch a person of its own id. A stretch present at t = 0 within ``keep_clear_m`` of a point of
+       ``keep_clear`` (the robot's start and goal) is left out too.
+    4. Density: the window is accepted when its mean number of people in view (after 3.) is at
+       least ``people``; then whole walkers are removed in a seed-drawn order until the mean is the
+       closest to ``people``. Up to ``attempts`` draws; if none is dense enough the densest is used
+       as it is (``info["short"]``).
+    5. The window repeats every ``window + frame step`` up to ``duration`` s, each repetition with
+       its own ids (nobody is interpolated across the seam).
+
+    Returns:
+        A :class:`PlacedRecording` (``info`` says what was drawn and how much was left out).
+
+    Raises:
+        ValueError: ``obstacles`` is not one of :data:`OBSTACLE_RULES`.
+    """
+    if obstacles not in OBSTACLE_RULES:
+        raise ValueError(f"obstacles must be one of {', '.join(OBSTACLE_RULES)}, got {obstacles!r}")
+    detours = Detours(occ, radius) if obstacles == "detour" else None
+    rng = np.random.default_rng(int(seed))
+    clear = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
+    windows = [rec.window_starts(window_s, window_step_s) for rec in recordings.recordings]
+    dense = [np.flatnonzero(means >= people) for _, means, _ in windows]
+    usable = [i for i, d in enumerate(dense) if d.size]
+    if not usable:  # nobody reaches the target: the densest window of each recording
+        usable = list(range(len(windows)))
+        dense = [np.array([int(np.argmax(w[1]))]) for w in windows]
+    best: tuple[list, dict, set[int]] | None = None
+    tries = 0
+    for tries in range(1, max(int(attempts), 1) + 1):
+        i = usable[int(rng.integers(len(usable)))]
+        starts, _, window = windows[i]
+        start = float(starts[dense[i][int(rng.integers(dense[i].size))]])
+        k = int(rng.integers(4)) if rotate else 0
+        flip = bool(rng.random() < 0.5) if mirror else False
+        u = rng.random(2)
+        placed = _place_window(
+            recordings.recordings[i], start, window, k, flip, u, occ, clear, keep_clear_m, radius, max_scale, detours
+        )
+        if best is None or placed[1]["mean_in_view"] > best[1]["mean_in_view"] or placed[1]["mean_in_view"] >= people:
+            best = placed
+        if placed[1]["mean_in_view"] >= people:
+            break
+    assert best is not None
+    pieces, info, cut_ids = best
+    window = float(info["window_s"])
+    short = info["mean_in_view"] < people
+    thinned = 0
+    if not short:  # remove whole walkers (seed-drawn order) until the mean is closest to the target
+        walkers = sorted({w for w, _, _ in pieces})
+        share = {w: 0.0 for w in walkers}
+        for w, pt, _ in pieces:
+            share[w] += float(pt[-1] - pt[0]) / window
+        order = [walkers[j] for j in rng.permutation(len(walkers))]
+        total = 0.0
+        keep: list[int] = []
+        for w in order:
+            if total >= people:
+                break
+            if total + share[w] - people > people - total and keep:  # adding overshoots more than stopping
+                break
+            keep.append(w)
+            total += share[w]
+        kept = set(keep)
+        thinned = len(walkers) - len(kept)
+        pieces = [p for p in pieces if p[0] in kept]
+        info["mean_in_view"] = total
+    step = recordings.recordings[[r.name for r in recordings.recordings].index(info["file"])].step
+    period = window + step
+    n = len(pieces)
+    stride = int(10 ** len(str(max(n, 1))))
+    ids: list[int] = []
+    tracks: list[tuple[np.ndarray, np.ndarray]] = []
+    for rep in range(int(math.ceil(duration / period)) + 1):
+        for j, (_, pt, pxy) in enumerate(pieces):
+            piece = clip_track(pt + rep * period, pxy, 0.0, duration)
+            if piece is not None and piece[0][-1] - piece[0][0] > 1e-9:
+                ids.append(j + rep * stride)
+                tracks.append(piece)
+    info.update(
+        {
+            "target": float(people),
+            "mean_in_view": round(float(info["mean_in_view"]), 3),
+            "walkers_kept": len({w for w, _, _ in pieces}),
+            "walkers_kept_cut": len({w for w, _, _ in pieces} & cut_ids),
+            "stretches_kept": n,
+            "thinned": int(thinned),
+            "attempts": tries,
+            "short": bool(short),
+        }
+    )
+    return PlacedRecording(ids, tracks, info)
