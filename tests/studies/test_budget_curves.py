@@ -47,3 +47,16 @@ def test_the_table_counts_successes_and_medians_per_budget(tmp_path: Path) -> No
     rows = {line.split(" | ")[0].lstrip("| "): line for line in text.splitlines()[2:]}
     assert rows["map1 300"].endswith("| 1/2 / 20.0 / 1.20 | 2/2 / 20.0 / 1.20 |")
     assert rows["rooms 600"].endswith("| - | 2/2 / 35.0 / 1.60 |")
+
+
+def test_the_family_oneshot_summary_pairs_namr_with_multi_run_by_run() -> None:
+    from studies.family_oneshot import summary
+
+    def rec(planner: str, m: str, run: int, it: int, solved: bool = True) -> dict:
+        return {"planner": planner, "map": m, "run": run, "iterations": it, "solved": solved}
+
+    rows = [rec("multi_risk_rrt", "rooms0_600", 0, 1000), rec("namr_rrt", "rooms0_600", 0, 400)]
+    rows += [rec("multi_risk_rrt", "rooms1_600", 0, 2000), rec("namr_rrt", "rooms1_600", 0, 1200, solved=False)]
+    text = summary(rows)
+    namr = next(line for line in text.splitlines() if "| namr_rrt |" in line)
+    assert namr == "| rooms | namr_rrt | 1/2 | 800 | 0.50 (2 pairs) |"  # ratios 0.4 and 0.6

@@ -1,0 +1,77 @@
+"""One-shot planning efficiency on the data stage's map families (issue 24's target at 600 px).
+
+    python -m studies.family_oneshot --out DIR [--families rooms offices maze] [--size 600]
+        [--maps 2] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
+
+Writes ``--maps`` maps of each family (:func:`studies.budget_curves.family_map_configs`: map ``k``
+from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
+them as file maps, with the geodesic network (the one for maps of one's own), into ``DIR/oneshot``
+(resumable). The sweep's ``report.md`` pairs NAMR-RRT with each other planner run by run (median
+ratio of iterations); this prints, per family, each planner's solved runs and median iterations
+and the median paired ratio NAMR-RRT / Multi-Risk-RRT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from collections import defaultdict
+from pathlib import Path
+
+from bench.runner import run_benchmark
+from studies.budget_curves import family_map_configs
+
+
+def summary(records: list[dict]) -> str:
+    """Markdown table per family: solved and median iterations per planner, NAMR / Multi ratio."""
+    by: dict[str, dict[str, dict[tuple[str, int], dict]]] = defaultdict(lambda: defaultdict(dict))
+    for r in records:
+        family = r["map"].rsplit("_", 1)[0].rstrip("0123456789")
+        by[family][r["planner"]][(r["map"], r["run"])] = r
+    lines = ["| family | planner | solved | median iterations | NAMR-RRT / Multi-Risk-RRT, median of paired ratios |"]
+    lines.append("|---|---|---|---|---|")
+    for family, planners in sorted(by.items()):
+        namr, multi = planners.get("namr_rrt", {}), planners.get("multi_risk_rrt", {})
+        pairs = [namr[k]["iterations"] / multi[k]["iterations"] for k in sorted(set(namr) & set(multi))]
+        for name, runs in sorted(planners.items()):
+            rs = list(runs.values())
+            ratio = f"{statistics.median(pairs):.2f} ({len(pairs)} pairs)" if name == "namr_rrt" and pairs else ""
+            med = statistics.median(r["iterations"] for r in rs)
+            lines.append(f"| {family} | {name} | {sum(r['solved'] for r in rs)}/{len(rs)} | {med:.0f} | {ratio} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--families", nargs="+", default=["rooms", "offices", "maze"])
+    ap.add_argument("--size", type=int, default=600)
+    ap.add_argument("--maps", type=int, default=2)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--planners", nargs="+", default=["multi_risk_rrt", "namr_rrt"])
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    maps = family_map_configs(out, args.families, [args.size], args.maps)
+    run_benchmark(
+        {
+            "mode": "oneshot",
+            "planners": args.planners,
+            "maps": list(maps),
+            "map_configs": maps,
+            "sizes": [300],  # a file map runs at its own size
+            "runs": args.runs,
+            "workers": args.workers,
+            "heuristic": {"kind": "onnx", "model_path": "shipped:namr_pointnet2_geodesic.onnx"},
+            "pictures": {"bars": False, "trajectories": False, "snapshots": False},
+            "out_dir": str(out / "oneshot"),
+        }
+    )
+    records = [json.loads(line) for line in (out / "oneshot" / "results.jsonl").read_text().splitlines()]
+    print(summary(records))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
