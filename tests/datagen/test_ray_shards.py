@@ -68,7 +68,11 @@ def test_ray_shards_are_the_local_files(cluster, conf_dir: Path, local: Path, tm
 
 @pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
 def test_killed_shard_task_is_run_again(cluster, conf_dir: Path, tmp_path: Path) -> None:
-    big = ["num_maps=40", "map_size=300", "num_shards=2"]  # about a second of work per shard
+    big = [
+        "num_maps=200",
+        "map_size=300",
+        "num_shards=2",
+    ]  # 1-2 s of work per shard (40 maps were too few to catch once datagen got faster)
     generate(tiny_cfg(conf_dir, tmp_path / "local", *big))
     out = tmp_path / "ray"
     outcome: dict[str, object] = {}
