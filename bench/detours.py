@@ -24,6 +24,16 @@ from bench.routes import CoarseRouter
 from plugin.world.occupancy import OccupancyMap
 
 
+def clear_knots(occ: OccupancyMap, xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Which knots of a track ``xy`` ``(N, 2)`` m keep a disc of ``radius`` m clear of obstacles and
+    on the map, ``(N,)`` bool, and which segments between them do (both knots too), ``(N - 1,)``."""
+    knot_ok = np.asarray(occ.is_free_m(xy, radius), dtype=np.bool_).reshape(-1)
+    if knot_ok.size < 2:
+        return knot_ok, np.zeros(0, dtype=bool)
+    seg_ok = np.asarray(occ.segment_free_m(xy[:-1], xy[1:], radius), dtype=np.bool_).reshape(-1)
+    return knot_ok, seg_ok & knot_ok[:-1] & knot_ok[1:]
+
+
 def blocked_runs(knot_ok: np.ndarray, seg_ok: np.ndarray) -> list[tuple[int, int]]:
     """Maximal blocked stretches of a track as ``(a, b)`` knot pairs: knot ``a`` (or -1 when the
     track starts blocked) is the last clear knot before the stretch and ``b`` (or ``N`` when it ends
@@ -135,13 +145,7 @@ class Detours:
             as they were, for the caller to cut), the number of stretches walked round and the
             number that could not be.
         """
-        knot_ok = np.asarray(self.occ.is_free_m(xy, self.radius), dtype=np.bool_).reshape(-1)
-        if t.size > 1:
-            seg_ok = np.asarray(self.occ.segment_free_m(xy[:-1], xy[1:], self.radius), dtype=np.bool_).reshape(-1)
-            seg_ok &= knot_ok[:-1] & knot_ok[1:]
-        else:
-            seg_ok = np.zeros(0, dtype=bool)
-        runs = [(a, b) for a, b in blocked_runs(knot_ok, seg_ok) if a >= 0 and b < t.size]
+        runs = [(a, b) for a, b in blocked_runs(*clear_knots(self.occ, xy, self.radius)) if a >= 0 and b < t.size]
         if not runs:
             return t, xy, 0, 0
         times: list[np.ndarray] = []

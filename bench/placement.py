@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.detours import Detours
+from bench.detours import Detours, blocked_runs, clear_knots
 from bench.recorded import SECONDS_PER_FRAME, TrajectoryCrowd, clip_track, frame_step_s, load_eth_ucy
 from plugin.world.occupancy import OccupancyMap
 
@@ -211,37 +211,19 @@ def _valid_pieces(
     t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float
 ) -> tuple[list[tuple[np.ndarray, np.ndarray]], int]:
     """The stretches of a track whose knots and segments keep ``radius`` from obstacles and the
-    map's edge, and the number of stretches left out (maximal runs of invalid knots or segments)."""
-    knot_ok = np.asarray(occ.is_free_m(xy, radius), dtype=np.bool_).reshape(-1)
-    if t.size > 1:
-        seg_ok = np.asarray(occ.segment_free_m(xy[:-1], xy[1:], radius), dtype=np.bool_).reshape(-1)
-        seg_ok = seg_ok & knot_ok[:-1] & knot_ok[1:]
-    else:
-        seg_ok = np.zeros(0, dtype=bool)
+    map's edge, and the number of stretches left out (maximal runs of invalid knots or segments,
+    :func:`bench.detours.blocked_runs`)."""
+    runs = blocked_runs(*clear_knots(occ, xy, radius))
     pieces: list[tuple[np.ndarray, np.ndarray]] = []
-    left_out = 0
-    start = None  # first knot of the current valid piece
-    bad = False  # inside an invalid run
-    for j in range(t.size):
-        if not knot_ok[j]:
-            if start is not None:
-                pieces.append((t[start:j], xy[start:j]))
-                start = None
-            if not bad:
-                left_out += 1
-                bad = True
-            continue
-        if start is None:
-            start = j
-        elif not seg_ok[j - 1]:  # both knots valid but the segment between them is not
-            pieces.append((t[start:j], xy[start:j]))
-            left_out += 0 if bad else 1
-            start = j
-        bad = False
-    if start is not None:
+    start = 0  # first knot of the current valid piece
+    for last_clear, next_clear in runs:
+        if last_clear >= start:
+            pieces.append((t[start : last_clear + 1], xy[start : last_clear + 1]))
+        start = next_clear
+    if start < t.size:
         pieces.append((t[start:], xy[start:]))
     pieces = [(pt, pxy) for pt, pxy in pieces if pt[-1] - pt[0] > 1e-9]  # a single instant: nobody to see
-    return pieces, left_out
+    return pieces, len(runs)
 
 
 def _place_window(
