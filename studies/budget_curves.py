@@ -62,6 +62,12 @@ def family_map_configs(out: Path, families: list[str], sizes: list[int], count: 
     return configs
 
 
+def family_and_size(map_name: str) -> tuple[str, str]:
+    """``("rooms", "600")`` for a family map named by :func:`family_map_configs` (``rooms0_600``)."""
+    name, size = map_name.rsplit("_", 1)
+    return name.rstrip("0123456789"), size
+
+
 def run(args: argparse.Namespace) -> None:
     """Run (or resume) every budget's two sweeps."""
     out = Path(args.out)
@@ -107,10 +113,8 @@ def table(out: Path, budgets: list[int], planners: list[str]) -> str:
                 continue
             for line in path.read_text().splitlines():
                 r = json.loads(line)
-                label = r["map"] if part == "families" else f"{r['map']} {r['size']}"
-                if part == "families":  # rooms0_600 -> rooms 600: the maps of a family and size together
-                    name, size = r["map"].rsplit("_", 1)
-                    label = f"{name.rstrip('0123456789')} {size}"
+                # rooms0_600 -> rooms 600: the maps of a family and size together
+                label = " ".join(family_and_size(r["map"])) if part == "families" else f"{r['map']} {r['size']}"
                 cells[(label, r["planner"])][budget].append(r)
     head = "| map | planner | " + " | ".join(f"{b} it: success / time (s) / len/opt" for b in budgets) + " |"
     lines = [head, "|---|---|" + "---|" * len(budgets)]

@@ -20,14 +20,14 @@ from collections import defaultdict
 from pathlib import Path
 
 from bench.runner import run_benchmark
-from studies.budget_curves import family_map_configs
+from studies.budget_curves import family_and_size, family_map_configs
 
 
 def summary(records: list[dict]) -> str:
     """Markdown table per family: solved and median iterations per planner, NAMR / Multi ratio."""
     by: dict[str, dict[str, dict[tuple[str, int], dict]]] = defaultdict(lambda: defaultdict(dict))
     for r in records:
-        family = r["map"].rsplit("_", 1)[0].rstrip("0123456789")
+        family = family_and_size(r["map"])[0]
         by[family][r["planner"]][(r["map"], r["run"])] = r
     lines = ["| family | planner | solved | median iterations | NAMR-RRT / Multi-Risk-RRT, median of paired ratios |"]
     lines.append("|---|---|---|---|---|")
