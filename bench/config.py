@@ -467,6 +467,7 @@ def _check_recorded_crowd(field_of: str, spec: Mapping[str, Any]) -> None:
         ("extent_quantile", 0.0, 0.49),
         ("max_scale", 1e-9, 1e3),
         ("keep_clear_m", 0.0, 1e3),
+        ("lead_in_s", 0.0, 1e4),
     ):
         value: Any = spec.get(key)
         if not (_is_number(value) and low <= value <= high):

@@ -335,6 +335,7 @@ class EpisodeFactory:
             mirror=bool(spec["mirror"]),
             attempts=int(spec["attempts"]),
             obstacles=str(spec["obstacles"]),
+            lead_in_s=float(spec["lead_in_s"]),
         )
 
     def bound(self, map_name: str, size: int, run: int = 0) -> float | None:

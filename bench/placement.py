@@ -45,9 +45,14 @@ RECORDED_DEFAULTS: dict[str, object] = {
     "mirror": True,
     "attempts": 16,
     "obstacles": "detour",
+    "lead_in_s": 30.0,
 }
 #: What a recorded walker does where their recorded path crosses an obstacle (:mod:`bench.detours`).
 OBSTACLE_RULES = ("detour", "cut")
+#: s: a lead-in's heading is the walker's mean velocity over this much of their first recorded stretch
+LEAD_IN_HEADING_S = 0.8
+#: s: the lead-in's path is checked for obstacles at this time step
+LEAD_IN_STEP_S = 0.1
 
 
 def recorded_data_dir(
@@ -226,6 +231,45 @@ def _valid_pieces(
     return pieces, len(runs)
 
 
+def lead_in(
+    t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float, seconds: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """A stretch that starts after t = 0, walked into from where its walker came from.
+
+    A recorded person appears where the recording first saw them: at the edge of the camera's
+    view, which on the map is open floor. Nobody materialises there: they walked in. The lead-in
+    puts the walker on the straight line behind their first position, at their mean velocity over
+    the first :data:`LEAD_IN_HEADING_S` of the stretch, for up to ``seconds`` before it (never
+    before t = 0), as far back as the disc of ``radius`` keeps clear of obstacles and on the map
+    (checked every :data:`LEAD_IN_STEP_S`). A stretch that starts at a block or the map's edge gets
+    little or none: that is where its walker came from.
+
+    Args:
+        t: ``(K,)`` s, the stretch's times; xy: ``(K, 2)`` m.
+        occ: the map; radius: the walker's disc, m; seconds: the longest lead-in, s (0: none).
+
+    Returns:
+        ``(t, xy, added)``: the stretch with one knot in front (or unchanged) and the seconds added.
+    """
+    longest = min(float(seconds), float(t[0]))
+    if longest < LEAD_IN_STEP_S:
+        return t, xy, 0.0
+    k = min(int(np.searchsorted(t, t[0] + LEAD_IN_HEADING_S)), t.size - 1)
+    if t[k] - t[0] <= 1e-9:
+        return t, xy, 0.0
+    v = (xy[k] - xy[0]) / (t[k] - t[0])
+    taus = LEAD_IN_STEP_S * np.arange(1, int(longest / LEAD_IN_STEP_S + 1e-9) + 1)
+    back = xy[0] - taus[:, None] * v  # (S, 2): where they were taus seconds earlier
+    ok = np.asarray(occ.is_free_m(back, radius), dtype=np.bool_)
+    n = int(ok.size if ok.all() else np.argmin(ok))  # steps before the first blocked one
+    while n and not bool(occ.segment_free_m(back[n - 1][None], xy[0][None], radius)[0]):
+        n -= 1
+    if n == 0:
+        return t, xy, 0.0
+    added = float(taus[n - 1])
+    return np.concatenate([[t[0] - added], t]), np.concatenate([back[n - 1][None], xy]), added
+
+
 def _place_window(
     rec: Recording,
     start: float,
@@ -239,10 +283,11 @@ def _place_window(
     radius: float,
     max_scale: float,
     detours: Detours | None = None,
+    lead_in_s: float = 0.0,
 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], dict, set[int]]:
     """One window of ``rec`` placed on the map, walked round obstacles where ``detours`` can
-    (:mod:`bench.detours`) and cut where still invalid: ``[(walker, t, xy)]``, info and the walkers
-    with a stretch left out."""
+    (:mod:`bench.detours`), cut where still invalid and walked into (:func:`lead_in`, up to
+    ``lead_in_s``): ``[(walker, t, xy)]``, info and the walkers with a stretch left out."""
     A = _transform(k, mirror)
     corners = np.array([[x, y] for x in rec.extent[:, 0] for y in rec.extent[:, 1]]) @ A.T
     lo, hi = corners.min(axis=0), corners.max(axis=0)
@@ -252,7 +297,8 @@ def _place_window(
     scale = float(min(max_scale, *(room / size)))
     offset = box[0] + u * np.maximum(room - scale * size, 0.0) - scale * lo
     pieces: list[tuple[int, np.ndarray, np.ndarray]] = []
-    walkers = cut = gone = stretches = at_ends = walked_round = not_round = 0
+    walkers = cut = gone = stretches = at_ends = walked_round = not_round = lead_ins = 0
+    led_in = 0.0
     cut_ids: set[int] = set()
     for pid, (t, xy) in zip(rec.crowd.ids, rec.crowd.tracks()):
         clipped = clip_track(t, xy, start, start + window)
@@ -274,6 +320,9 @@ def _place_window(
         valid, n_bad = _valid_pieces(wt, placed, occ, radius)
         kept = []
         for pt, pxy in valid:
+            pt, pxy, added = lead_in(pt, pxy, occ, radius, lead_in_s)
+            lead_ins += added > 0
+            led_in += added
             if pt[0] <= 1e-9 and keep_clear.size and (np.hypot(*(keep_clear - pxy[0]).T) < keep_clear_m).any():
                 at_ends += 1  # standing on the start or the goal at t = 0: this stretch is left out
                 continue
@@ -300,6 +349,8 @@ def _place_window(
         "dropped_start_goal": int(at_ends),
         "detours": int(walked_round),
         "detours_failed": int(not_round),
+        "lead_ins": int(lead_ins),
+        "lead_in_total_s": round(led_in, 3),
         "mean_in_view": mean,
     }
     return pieces, info, cut_ids
@@ -321,6 +372,7 @@ def place_recorded_crowd(
     mirror: bool = True,
     attempts: int = 16,
     obstacles: str = "detour",
+    lead_in_s: float = 30.0,
 ) -> PlacedRecording:
     """A recorded crowd of about ``people`` people in view on ``occ``, drawn from ``seed``.
 
@@ -339,7 +391,9 @@ def place_recorded_crowd(
        round (:class:`bench.detours.Detours`: the shortest way round at the walker's own speed, the
        rest of the track later by the time it adds); what is still blocked (``"cut"``: every blocked
        stretch) is left out: the track is split there, each stretch a person of its own id. A stretch present at t = 0 within ``keep_clear_m`` of a point of
-       ``keep_clear`` (the robot's start and goal) is left out too.
+       ``keep_clear`` (the robot's start and goal) is left out too. A stretch that starts after
+       t = 0 is walked into from up to ``lead_in_s`` before (:func:`lead_in`; 0: it appears where
+       the recording first saw its walker).
     4. Density: the window is accepted when its mean number of people in view (after 3.) is at
        least ``people``; then whole walkers are removed in a seed-drawn order until the mean is the
        closest to ``people``. Up to ``attempts`` draws; if none is dense enough the densest is used
@@ -374,7 +428,19 @@ def place_recorded_crowd(
         flip = bool(rng.random() < 0.5) if mirror else False
         u = rng.random(2)
         placed = _place_window(
-            recordings.recordings[i], start, window, k, flip, u, occ, clear, keep_clear_m, radius, max_scale, detours
+            recordings.recordings[i],
+            start,
+            window,
+            k,
+            flip,
+            u,
+            occ,
+            clear,
+            keep_clear_m,
+            radius,
+            max_scale,
+            detours,
+            lead_in_s,
         )
         if best is None or placed[1]["mean_in_view"] > best[1]["mean_in_view"] or placed[1]["mean_in_view"] >= people:
             best = placed

@@ -104,7 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out_dir)
     settings = json.loads((out / "settings.json").read_text())
-    cfg = bench_config_from_mapping(settings.get("config", settings))
+    settings = settings.get("config", settings)
+    # the runner also stores its input files' hashes ("input <field>"): not config fields
+    cfg = bench_config_from_mapping({k: v for k, v in settings.items() if not k.startswith("input ")})
     factory = EpisodeFactory(cfg)
     rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines() if line.strip()]
     rows = [r for r in rows if (r["key"] in args.keys if args.keys else r["outcome"] == "collision_pedestrian")][

@@ -21,6 +21,7 @@ from bench.placement import (
     RECORDED_DEFAULTS,
     RecordingSet,
     PlacedRecording,
+    lead_in,
     place_recorded_crowd,
 )
 from plugin.world.occupancy import OccupancyMap
@@ -273,3 +274,22 @@ def test_a_short_benchmark_runs_with_a_recorded_crowd(conf_dir: Path, tmp_path: 
         assert isinstance(info[key], int)
     report = (out / "report.md").read_text()
     assert "recorded crowd recorded1: 1 run crowd(s) from" in report and "left out (obstacle, map edge)" in report
+
+
+def test_a_walker_who_appears_on_open_floor_walks_in() -> None:
+    free = np.ones((100, 100), dtype=bool)  # 10 x 10 m at 0.1 m
+    free[:, 60:] = False  # a wall from x = 6 m
+    occ = OccupancyMap(free, resolution=0.1)
+    t = np.array([5.0, 5.4, 5.8, 6.2])
+    xy = np.array([[3.0, 5.0], [3.4, 5.0], [3.8, 5.0], [4.2, 5.0]])  # 1 m/s along +x from (3, 5)
+    t2, xy2, added = lead_in(t, xy, occ, 0.3, 2.0)
+    assert added == pytest.approx(2.0) and t2[0] == pytest.approx(3.0)
+    assert xy2[0] == pytest.approx([1.0, 5.0])  # 2 s behind them at their first speed
+    assert np.array_equal(t2[1:], t) and np.array_equal(xy2[1:], xy)
+    # walking away from the wall: the lead-in ends where their disc would touch it (x <= 5.7 m)
+    away = lead_in(t, np.array([[5.2, 5.0], [4.8, 5.0], [4.4, 5.0], [4.0, 5.0]]), occ, 0.3, 2.0)
+    assert 0.3 <= away[2] <= 0.5 and occ.is_free_m(away[1][:1], 0.3).all()
+    assert away[1][0, 0] == pytest.approx(5.2 + away[2])
+    assert lead_in(t - 5.0, xy, occ, 0.3, 2.0)[2] == 0.0  # present at t = 0: already there
+    assert lead_in(t - 4.0, xy, occ, 0.3, 2.0)[2] == pytest.approx(1.0)  # never before t = 0
+    assert lead_in(t, xy, occ, 0.3, 0.0)[2] == 0.0  # off
