@@ -53,6 +53,8 @@ OBSTACLE_RULES = ("detour", "cut")
 LEAD_IN_HEADING_S = 0.8
 #: s: the lead-in's path is checked for obstacles at this time step
 LEAD_IN_STEP_S = 0.1
+#: m: a lead-in may start this far beyond the map's edge (the robot sees people coming from there)
+LEAD_IN_OFF_MAP_M = 3.0
 
 
 def recorded_data_dir(
@@ -231,6 +233,14 @@ def _valid_pieces(
     return pieces, len(runs)
 
 
+def approach_map(occ: OccupancyMap, margin_m: float = LEAD_IN_OFF_MAP_M) -> OccupancyMap:
+    """``occ`` with ``margin_m`` of free floor added round it: where people may walk in from."""
+    n = int(math.ceil(margin_m / occ.resolution))
+    free = np.pad(occ.free, n, constant_values=True)
+    origin = np.asarray(occ.origin, dtype=np.float64) - n * occ.resolution
+    return OccupancyMap(free, resolution=occ.resolution, origin=(float(origin[0]), float(origin[1])))
+
+
 def lead_in(
     t: np.ndarray, xy: np.ndarray, occ: OccupancyMap, radius: float, seconds: float
 ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -240,13 +250,15 @@ def lead_in(
     view, which on the map is open floor. Nobody materialises there: they walked in. The lead-in
     puts the walker on the straight line behind their first position, at their mean velocity over
     the first :data:`LEAD_IN_HEADING_S` of the stretch, for up to ``seconds`` before it (never
-    before t = 0), as far back as the disc of ``radius`` keeps clear of obstacles and on the map
-    (checked every :data:`LEAD_IN_STEP_S`). A stretch that starts at a block or the map's edge gets
-    little or none: that is where its walker came from.
+    before t = 0), as far back as the disc of ``radius`` keeps clear of obstacles and on ``occ``
+    (checked every :data:`LEAD_IN_STEP_S`). A stretch that starts at a block gets little or none:
+    that is where its walker came from. With ``occ`` the :func:`approach_map` of the map, people
+    who enter at the map's edge walk in from up to :data:`LEAD_IN_OFF_MAP_M` beyond it.
 
     Args:
         t: ``(K,)`` s, the stretch's times; xy: ``(K, 2)`` m.
-        occ: the map; radius: the walker's disc, m; seconds: the longest lead-in, s (0: none).
+        occ: where the walker may have come from (the map, or its :func:`approach_map`); radius: the
+            walker's disc, m; seconds: the longest lead-in, s (0: none).
 
     Returns:
         ``(t, xy, added)``: the stretch with one knot in front (or unchanged) and the seconds added.
@@ -284,10 +296,12 @@ def _place_window(
     max_scale: float,
     detours: Detours | None = None,
     lead_in_s: float = 0.0,
+    approach: OccupancyMap | None = None,
 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], dict, set[int]]:
     """One window of ``rec`` placed on the map, walked round obstacles where ``detours`` can
-    (:mod:`bench.detours`), cut where still invalid and walked into (:func:`lead_in`, up to
-    ``lead_in_s``): ``[(walker, t, xy)]``, info and the walkers with a stretch left out."""
+    (:mod:`bench.detours`), cut where still invalid and walked into (:func:`lead_in` on
+    ``approach``, default ``occ``, up to ``lead_in_s``): ``[(walker, t, xy)]``, info and the
+    walkers with a stretch left out."""
     A = _transform(k, mirror)
     corners = np.array([[x, y] for x in rec.extent[:, 0] for y in rec.extent[:, 1]]) @ A.T
     lo, hi = corners.min(axis=0), corners.max(axis=0)
@@ -320,7 +334,7 @@ def _place_window(
         valid, n_bad = _valid_pieces(wt, placed, occ, radius)
         kept = []
         for pt, pxy in valid:
-            pt, pxy, added = lead_in(pt, pxy, occ, radius, lead_in_s)
+            pt, pxy, added = lead_in(pt, pxy, occ if approach is None else approach, radius, lead_in_s)
             lead_ins += added > 0
             led_in += added
             if pt[0] <= 1e-9 and keep_clear.size and (np.hypot(*(keep_clear - pxy[0]).T) < keep_clear_m).any():
@@ -392,8 +406,9 @@ def place_recorded_crowd(
        rest of the track later by the time it adds); what is still blocked (``"cut"``: every blocked
        stretch) is left out: the track is split there, each stretch a person of its own id. A stretch present at t = 0 within ``keep_clear_m`` of a point of
        ``keep_clear`` (the robot's start and goal) is left out too. A stretch that starts after
-       t = 0 is walked into from up to ``lead_in_s`` before (:func:`lead_in`; 0: it appears where
-       the recording first saw its walker).
+       t = 0 is walked into from up to ``lead_in_s`` before, from a block, t = 0 or up to
+       :data:`LEAD_IN_OFF_MAP_M` beyond the map's edge (:func:`lead_in`; 0: it appears where the
+       recording first saw its walker).
     4. Density: the window is accepted when its mean number of people in view (after 3.) is at
        least ``people``; then whole walkers are removed in a seed-drawn order until the mean is the
        closest to ``people``. Up to ``attempts`` draws; if none is dense enough the densest is used
@@ -410,6 +425,7 @@ def place_recorded_crowd(
     if obstacles not in OBSTACLE_RULES:
         raise ValueError(f"obstacles must be one of {', '.join(OBSTACLE_RULES)}, got {obstacles!r}")
     detours = Detours(occ, radius) if obstacles == "detour" else None
+    approach = approach_map(occ) if lead_in_s > 0 else None
     rng = np.random.default_rng(int(seed))
     clear = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
     windows = [rec.window_starts(window_s, window_step_s) for rec in recordings.recordings]
@@ -441,6 +457,7 @@ def place_recorded_crowd(
             max_scale,
             detours,
             lead_in_s,
+            approach,
         )
         if best is None or placed[1]["mean_in_view"] > best[1]["mean_in_view"] or placed[1]["mean_in_view"] >= people:
             best = placed

@@ -9,7 +9,8 @@ prints a markdown table: the mean number of people present (in view) over each r
 (sampled every 0.2 s) and over its first 60 s, averaged over the runs (with the smallest and the
 largest run), how often each recording was drawn, the runs short of the target, the walkers
 kept (and how many of them have a stretch left out), and the walkers and stretches left out (through an obstacle, within a person radius of one, or off the map) per
-run. Nothing is tuned: the figures describe the crowds; the recordings are only read.
+run, and where people appear in the first 60 s (on open floor, at the map's edge, at a block: see
+:func:`appearance_places`). Nothing is tuned: the figures describe the crowds; the recordings are only read.
 """
 
 from __future__ import annotations
@@ -31,6 +32,17 @@ def in_view(crowd: object, t1: float) -> float:
     return float(crowd.positions_at(times)[1].sum(axis=0).mean())  # type: ignore[attr-defined]
 
 
+def appearance_places(crowd: object, occ: object, t1: float = 60.0) -> tuple[int, int, int]:
+    """Where people appear in ``(0, t1]`` (:meth:`bench.recorded.TrajectoryCrowd.appearances`):
+    ``(open floor, the map's edge, a block)``. At the edge: a first position within 0.8 m of the
+    map's border; at a block: otherwise within 0.6 m of an obstacle; open floor: the rest."""
+    _, _, xy = crowd.appearances(0.0, t1)  # type: ignore[attr-defined]
+    x0, x1, y0, y1 = occ.bounds_m  # type: ignore[attr-defined]
+    edge = (xy[:, 0] < x0 + 0.8) | (xy[:, 0] > x1 - 0.8) | (xy[:, 1] < y0 + 0.8) | (xy[:, 1] > y1 - 0.8)
+    block = ~edge & (occ.distance_m(xy) < 0.6)  # type: ignore[attr-defined]
+    return int((~edge & ~block).sum()), int(edge.sum()), int(block.sum())
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=20)
@@ -39,6 +51,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     ap.add_argument("--crowds", nargs="+", default=list(RECORDED_CROWDS))
     ap.add_argument("--obstacles", choices=OBSTACLE_RULES, default=RECORDED_DEFAULTS["obstacles"])
+    ap.add_argument("--lead-in", type=float, default=RECORDED_DEFAULTS["lead_in_s"], help="lead_in_s, s (0: off)")
     args = ap.parse_args(argv)
     cfg = bench_config_from_mapping(
         {
@@ -48,7 +61,12 @@ def main(argv: list[str] | None = None) -> None:
             "seed": args.seed,
             "sizes": [args.size],
             "crowd_configs": {
-                name: {"kind": "recorded", "people": RECORDED_CROWDS[name], "obstacles": args.obstacles}
+                name: {
+                    "kind": "recorded",
+                    "people": RECORDED_CROWDS[name],
+                    "obstacles": args.obstacles,
+                    "lead_in_s": args.lead_in,
+                }
                 for name in args.crowds
             },
         }
@@ -56,16 +74,16 @@ def main(argv: list[str] | None = None) -> None:
     factory = EpisodeFactory(cfg)
     tic = time.perf_counter()
     print(
-        f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px, obstacles: {args.obstacles}; folder {factory.recordings(args.crowds[0]).folder}"
+        f"runs 0..{args.runs - 1}, seed {args.seed}, {args.size} px, obstacles: {args.obstacles}, lead-in {args.lead_in:g} s; folder {factory.recordings(args.crowds[0]).folder}"
     )
     print()
     print(
-        "| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | walked round / run (not) | dropped at start/goal / run |"
+        "| map | crowd | target | in view (window) mean [min, max] | in view (first 60 s) | files drawn | short | kept walkers (of them cut) / run | walkers cut / run | left out entirely / run | stretches left out / run | walked round / run (not) | dropped at start/goal / run | appear in the first 60 s / run: open floor, edge, block |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for map_name in args.maps:
         for crowd_name in args.crowds:
-            window, first, files, infos = [], [], Counter(), []
+            window, first, files, infos, places = [], [], Counter(), [], []
             for run in range(args.runs):
                 crowd = factory.crowd(Job(map_name, args.size, crowd_name, run, "risk_rrt"))
                 info = crowd.info
@@ -73,6 +91,7 @@ def main(argv: list[str] | None = None) -> None:
                 first.append(in_view(crowd, min(60.0, float(info["window_s"]))))
                 files[str(info["file"]).removesuffix(".txt")] += 1
                 infos.append(info)
+                places.append(appearance_places(crowd, factory.scenario(map_name, args.size, run).map))
 
             def per_run(key: str) -> str:
                 return f"{np.mean([i[key] for i in infos]):.1f}"
@@ -83,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"[{min(window):.1f}, {max(window):.1f}] | {np.mean(first):.1f} | {drawn} | "
                 f"{sum(bool(i['short']) for i in infos)} | {per_run('walkers_kept')} ({per_run('walkers_kept_cut')}) | {per_run('walkers_cut')} | {per_run('walkers_left_out')} | "
                 f"{per_run('stretches_left_out')} | {per_run('detours')} ({per_run('detours_failed')}) | "
-                f"{per_run('dropped_start_goal')} |"
+                f"{per_run('dropped_start_goal')} | " + ", ".join(f"{v:.1f}" for v in np.mean(places, axis=0)) + " |"
             )
     print()
     print(f"({time.perf_counter() - tic:.0f} s)")

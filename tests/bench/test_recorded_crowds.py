@@ -21,6 +21,7 @@ from bench.placement import (
     RECORDED_DEFAULTS,
     RecordingSet,
     PlacedRecording,
+    approach_map,
     lead_in,
     place_recorded_crowd,
 )
@@ -105,7 +106,8 @@ def test_the_mean_number_in_view_is_near_the_target(data_dir: Path, name: str) -
         assert abs(mean_in_view(crowd, info["window_s"]) - target) <= 0.2 * target
         xy, present = crowd.positions_at(np.arange(0.0, info["window_s"], 0.4))
         occ = factory.scenario("map2", 300).map
-        assert occ.is_free_m(xy[present], factory.pedestrian_radius - 1e-6).all()  # nobody in an obstacle
+        # nobody in an obstacle; off the map only people walking in, within 3 m of its edge
+        assert approach_map(occ).is_free_m(xy[present], factory.pedestrian_radius - 1e-6).all()
 
 
 def test_the_same_run_gives_the_same_crowd_and_runs_differ(data_dir: Path) -> None:
@@ -293,3 +295,10 @@ def test_a_walker_who_appears_on_open_floor_walks_in() -> None:
     assert lead_in(t - 5.0, xy, occ, 0.3, 2.0)[2] == 0.0  # present at t = 0: already there
     assert lead_in(t - 4.0, xy, occ, 0.3, 2.0)[2] == pytest.approx(1.0)  # never before t = 0
     assert lead_in(t, xy, occ, 0.3, 0.0)[2] == 0.0  # off
+    # at the map's edge: on the map itself nothing; on its approach map, from up to 3 m beyond it
+    edge = np.array([[0.4, 5.0], [0.8, 5.0], [1.2, 5.0], [1.6, 5.0]])
+    assert lead_in(t, edge, occ, 0.3, 2.0)[2] == pytest.approx(0.1, abs=0.11)
+    wide = approach_map(occ)
+    assert wide.bounds_m == (-3.0, 13.0, -3.0, 13.0) and not wide.is_free_m(np.array([7.0, 5.0]))
+    t3, xy3, added3 = lead_in(t, edge, wide, 0.3, 5.0)
+    assert 2.9 <= added3 <= 3.1 and xy3[0, 0] == pytest.approx(0.4 - added3)  # about 0.3 m inside its edge
