@@ -475,7 +475,7 @@ def _check_recorded_crowd(field_of: str, spec: Mapping[str, Any]) -> None:
     attempts = spec.get("attempts")
     if isinstance(attempts, bool) or not isinstance(attempts, int) or not 1 <= attempts <= 1000:
         raise ValueError(f"{field_of}.attempts must be an integer in [1, 1000], got {attempts!r}")
-    for key in ("rotate", "mirror"):
+    for key in ("rotate", "mirror", "react_to_robot"):
         if not isinstance(spec.get(key), bool):
             raise ValueError(f"{field_of}.{key} must be true or false, got {spec.get(key)!r}")
     if spec.get("obstacles") not in OBSTACLE_RULES:

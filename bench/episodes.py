@@ -31,6 +31,8 @@ from bench.crowds import make_crowd, make_reactive_crowd
 from bench.filemaps import file_scenario, load_map_file
 from bench.scenarios import Scenario, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
+from bench.yielding import STEP_S as YIELD_STEP_S
+from bench.yielding import YieldingCrowd
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
 from bench.placement import RecordingSet, place_recorded_crowd, recorded_data_dir
 from bench.recorded import RecordedCrowd, recorded_crowd
@@ -247,8 +249,11 @@ class EpisodeFactory:
 
     def crowd(self, job: Job) -> CrowdSource:
         """The crowd of a run (the last few cached, shared across planners; a reactive one is new
-        for every episode)."""
+        for every episode: a social-force crowd that sees the robot, or recorded walkers who wait
+        for it, :class:`bench.yielding.YieldingCrowd`, over the cached recorded crowd)."""
         spec = self.cfg.crowd_spec(job.crowd)
+        if spec.get("react_to_robot") and spec["kind"] == "recorded":  # stateful: one per episode
+            return YieldingCrowd(self._replayed(job, spec), self.pedestrian_radius)  # type: ignore[arg-type]
         if spec.get("react_to_robot"):  # stateful (it sees this episode's robot): never shared
             return make_reactive_crowd(
                 spec["name"],
@@ -256,6 +261,10 @@ class EpisodeFactory:
                 self.crowd_seed(job),
                 **dict(spec.get("spec") or {}),
             )
+        return self._replayed(job, spec)
+
+    def _replayed(self, job: Job, spec: dict[str, Any]) -> CrowdSource:
+        """A crowd that does not see the robot: the last few are cached, shared across planners."""
         key = (job.map, job.size, job.crowd, job.run)
         if key in self._crowds:
             self._crowds.move_to_end(key)
@@ -429,6 +438,8 @@ class EpisodeFactory:
         info = getattr(crowd, "info", None)
         if info is not None:  # a recorded crowd: what was drawn, what was left out
             extra["recorded_crowd"] = dict(info)
+        if isinstance(crowd, YieldingCrowd):  # recorded walkers who wait for the robot: how long, in all
+            extra["walker_wait_s"] = round(crowd.waits * YIELD_STEP_S, 3)
         if heuristic is not None:
             extra["heuristic"] = self.heuristic_label()
             stats = heuristic.stats() if isinstance(heuristic, HeuristicStats) else {}

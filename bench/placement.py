@@ -46,6 +46,7 @@ RECORDED_DEFAULTS: dict[str, object] = {
     "attempts": 16,
     "obstacles": "detour",
     "lead_in_s": 30.0,
+    "react_to_robot": False,
 }
 #: What a recorded walker does where their recorded path crosses an obstacle (:mod:`bench.detours`).
 OBSTACLE_RULES = ("detour", "cut")

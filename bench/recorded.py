@@ -118,11 +118,27 @@ class TrajectoryCrowd:
             ``present (M, T)`` bool (``first <= t <= last``).
         """
         ts = np.asarray(times, dtype=np.float64).reshape(-1)
+        if self._ids.size == 0:
+            return np.zeros((0, ts.size, 2)), np.zeros((0, ts.size), dtype=bool)
+        return self.positions_each(np.broadcast_to(ts[None, :], (self._ids.size, ts.size)))
+
+    def positions_each(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every pedestrian's position at their own times.
+
+        Args:
+            times: ``(M, T)`` seconds: row ``i`` for pedestrian ``i`` (``ids`` order).
+
+        Returns:
+            ``xy (M, T, 2)`` metres (clamped to the track's ends outside its span) and
+            ``present (M, T)`` bool, as :meth:`positions_at`.
+        """
+        ts = np.asarray(times, dtype=np.float64)
         m = self._ids.size
         if m == 0:
-            return np.zeros((0, ts.size, 2)), np.zeros((0, ts.size), dtype=bool)
-        present = (ts[None, :] >= self._first[:, None]) & (ts[None, :] <= self._last[:, None])
-        tc = np.clip(ts[None, :], self._first[:, None], self._last[:, None])  # (M, T)
+            return np.zeros((0, ts.shape[-1], 2)), np.zeros((0, ts.shape[-1]), dtype=bool)
+        ts = ts.reshape(m, -1)
+        present = (ts >= self._first[:, None]) & (ts <= self._last[:, None])
+        tc = np.clip(ts, self._first[:, None], self._last[:, None])  # (M, T)
         key = np.arange(m)[:, None] * self._span + (tc - self._t0)
         j = np.searchsorted(self._key, key, side="right") - 1
         j = np.clip(j, self._start[:, None], np.maximum(self._end[:, None] - 1, self._start[:, None]))

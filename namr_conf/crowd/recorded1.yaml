@@ -23,3 +23,4 @@ mirror: true            # the seed mirrors the scene (x -> -x) half of the time
 attempts: 16            # seed draws of (file, window, rotation, mirror, place) tried for one with >= people in view
 obstacles: detour       # detour: a walker whose path crosses an obstacle walks round it (bench.detours); cut: left out there
 lead_in_s: 30.0         # a stretch starting after t = 0 walks in along its first heading from a wall, the map edge or t = 0, up to this many s (0: none)
+react_to_robot: false   # true: walkers wait while the robot stands on their path of the next 1.5 s (bench.yielding), up to 5 s

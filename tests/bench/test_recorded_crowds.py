@@ -262,12 +262,17 @@ def test_bad_settings_are_refused(entry: dict, message: str) -> None:
         bench_config_from_mapping({"crowds": ["recorded1"], "crowd_configs": {"recorded1": entry}})
 
 
-def test_a_short_benchmark_runs_with_a_recorded_crowd(conf_dir: Path, tmp_path: Path, data_dir: Path) -> None:
+@pytest.mark.parametrize("react", [False, True])
+def test_a_short_benchmark_runs_with_a_recorded_crowd(
+    conf_dir: Path, tmp_path: Path, data_dir: Path, react: bool
+) -> None:
     out = tmp_path / "out"
+    sees = ["+crowd@crowd_configs.recorded1=recorded1", "crowd_configs.recorded1.react_to_robot=true"] if react else []
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
-        cfg = compose("bench", overrides=[*TINY, "maps=[map2]", "crowds=[recorded1]", f"out_dir={out}"])
+        cfg = compose("bench", overrides=[*TINY, "maps=[map2]", "crowds=[recorded1]", f"out_dir={out}", *sees])
     res = run_benchmark(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
     (rec,) = res.records
+    assert ("walker_wait_s" in rec) is react  # walkers who see the robot: how long they waited for it
     assert rec["key"] == "map2/300/recorded1/risk_rrt/0"
     assert rec["outcome"] != "setup_error", rec.get("message")
     info = rec["recorded_crowd"]
