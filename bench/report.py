@@ -506,5 +506,15 @@ def recorded_crowd_notes(records: Sequence[dict[str, Any]]) -> list[str]:
             f"{total('dropped_start_goal')} dropped on the start or goal at t = 0; {total('thinned')} thinned to the target, "
             f"{total('walkers_kept')} kept ({total('walkers_kept_cut')} of them vanish at an obstacle or the map edge "
             "and come back as another id)"
+            + (
+                f"; {total('detours')} blocked stretch(es) walked round ({total('detours_failed')} too long)"
+                if any("detours" in i for i in infos)
+                else ""
+            )
+            + (
+                f"; {total('lead_ins')} stretch(es) walked in, {lead_s / max(total('lead_ins'), 1):.1f} s each on average"
+                if (lead_s := sum(float(i.get("lead_in_total_s", 0.0)) for i in infos))
+                else ""
+            )
         )
     return notes

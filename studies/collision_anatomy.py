@@ -1,6 +1,6 @@
 """Why a run ended in a pedestrian contact: re-run it and show its last seconds.
 
-    python -m studies.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3]
+    python -m studies.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3] [--trace]
 
 Re-runs the pedestrian-contact runs of a finished benchmark (``OUT_DIR/results.jsonl`` and its
 ``settings.json``; the iteration budget makes the re-run identical) and, per run, prints the
@@ -8,7 +8,9 @@ contact geometry (the person's approach relative to the robot's heading: from ah
 behind; closing speed), the robot's speed, the planner's status in the last ``--seconds``
 (cycles with no safe branch and which fallback ran), and the prediction error on the contacting
 person made 1 s before the contact. A summary counts contacts by geometry and by "tree empty in
-the last second".
+the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
+status, command, fallback, root-tree nodes and levels, the nearest person's distance and the
+contacting person's distance and bearing.
 """
 
 from __future__ import annotations
@@ -31,9 +33,11 @@ def _job(row: dict[str, Any]) -> Job:
     return Job(row["map"], int(row["size"]), row["crowd"], int(row["run"]), row["planner"])
 
 
-def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]:
-    """Re-run ``job`` and describe its contact (see the module docstring)."""
+def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = False) -> dict[str, Any]:
+    """Re-run ``job`` and describe its contact (see the module docstring); ``trace``: print the
+    last ``seconds`` cycle by cycle."""
     cycles: list[tuple[float, np.ndarray, np.ndarray, str, Any, np.ndarray, np.ndarray, np.ndarray]] = []
+    trees: list[tuple[int, int]] = []  # root-tree nodes and levels after each cycle
 
     def hook(rec: CycleRecord) -> None:
         planner = rec.planner
@@ -51,6 +55,8 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]
                 means.copy(),
             )
         )
+        tree = getattr(planner, "tree", None)
+        trees.append((int(tree.size), int(tree.depths.max())) if tree is not None else (0, 0))
 
     result, _ = factory.run(job, on_cycle=hook)
     out: dict[str, Any] = {"key": job.key, "outcome": result.outcome.value, "message": result.message}
@@ -88,6 +94,23 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float) -> dict[str, Any]
         else:
             out["pred_err_1s_m"] = None
     window = [c for c in cycles if c[0] >= t_end - seconds]
+    if trace:
+        for c, (nodes, levels) in zip(cycles, trees):
+            if c[0] < t_end - seconds:
+                continue
+            t, p, peds, status, fallback, cmd = c[:6]
+            d = np.hypot(peds[:, 1] - p[0], peds[:, 2] - p[1]) if peds.shape[0] else np.array([np.inf])
+            mine = peds[peds[:, 0] == pid] if pid is not None else peds[:0]
+            rel = ""
+            if mine.shape[0]:
+                dx, dy = mine[0, 1] - p[0], mine[0, 2] - p[1]
+                bearing = (math.degrees(math.atan2(dy, dx) - p[2]) + 180.0) % 360.0 - 180.0
+                rel = f" contact person {math.hypot(dx, dy):.2f} m at {bearing:+.0f} deg"
+            print(
+                f"  t={t:6.2f} pose=({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):+.0f} deg) {status} "
+                f"cmd=({cmd[0]:.2f}, {cmd[1]:+.2f}) fallback={fallback} tree={nodes} nodes/{levels} levels "
+                f"nearest={float(d.min()):.2f} m{rel}"
+            )
     out["robot_speed"] = round(float(last[5][0]), 2)
     out["stopped_cycles"] = sum(1 for c in window if c[3] != "running")
     out["fallbacks"] = dict(Counter(str(c[4]) for c in window if c[4] is not None))
@@ -101,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keys", nargs="*")
     parser.add_argument("--limit", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--trace", action="store_true", help="print the last --seconds cycle by cycle")
     args = parser.parse_args(argv)
     out = Path(args.out_dir)
     settings = json.loads((out / "settings.json").read_text())
@@ -114,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     summary: Counter[str] = Counter()
     for row in rows:
-        info = anatomy(factory, _job(row), args.seconds)
+        info = anatomy(factory, _job(row), args.seconds, args.trace)
         print(json.dumps(info))
         if info.get("outcome") == "collision_pedestrian":
             summary[f"approach={info.get('approach')}"] += 1
