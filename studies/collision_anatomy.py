@@ -9,7 +9,7 @@ behind; closing speed), the robot's speed, the planner's status in the last ``--
 (cycles with no safe branch and which fallback ran), and the prediction error on the contacting
 person made 1 s before the contact. A summary counts contacts by geometry and by "tree empty in
 the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
-status, command, fallback, root-tree nodes and levels, the nearest person's distance and the
+status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the nearest person's distance and the
 contacting person's distance and bearing.
 """
 
@@ -37,7 +37,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
     """Re-run ``job`` and describe its contact (see the module docstring); ``trace``: print the
     last ``seconds`` cycle by cycle."""
     cycles: list[tuple[float, np.ndarray, np.ndarray, str, Any, np.ndarray, np.ndarray, np.ndarray]] = []
-    trees: list[tuple[int, int]] = []  # root-tree nodes and levels after each cycle
+    trees: list[tuple[int, int, bool]] = []  # root-tree nodes and levels after each cycle, turned in place
 
     def hook(rec: CycleRecord) -> None:
         planner = rec.planner
@@ -56,7 +56,8 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
             )
         )
         tree = getattr(planner, "tree", None)
-        trees.append((int(tree.size), int(tree.depths.max())) if tree is not None else (0, 0))
+        turned = bool(getattr(rec.result.info, "turned", False))
+        trees.append((int(tree.size), int(tree.depths.max()), turned) if tree is not None else (0, 0, turned))
 
     result, _ = factory.run(job, on_cycle=hook)
     out: dict[str, Any] = {"key": job.key, "outcome": result.outcome.value, "message": result.message}
@@ -95,7 +96,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
             out["pred_err_1s_m"] = None
     window = [c for c in cycles if c[0] >= t_end - seconds]
     if trace:
-        for c, (nodes, levels) in zip(cycles, trees):
+        for c, (nodes, levels, turned) in zip(cycles, trees):
             if c[0] < t_end - seconds:
                 continue
             t, p, peds, status, fallback, cmd = c[:6]
@@ -108,7 +109,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
                 rel = f" contact person {math.hypot(dx, dy):.2f} m at {bearing:+.0f} deg"
             print(
                 f"  t={t:6.2f} pose=({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):+.0f} deg) {status} "
-                f"cmd=({cmd[0]:.2f}, {cmd[1]:+.2f}) fallback={fallback} tree={nodes} nodes/{levels} levels "
+                f"cmd=({cmd[0]:.2f}, {cmd[1]:+.2f}) fallback={fallback} turned={turned} tree={nodes} nodes/{levels} levels "
                 f"nearest={float(d.min()):.2f} m{rel}"
             )
     out["robot_speed"] = round(float(last[5][0]), 2)
