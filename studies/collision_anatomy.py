@@ -65,6 +65,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
         return out
     t_end = result.execution_time
     pid = int(result.message.split("pedestrian")[1].split()[0]) if "pedestrian" in result.message else None
+    named = pid  # the person the contact message names (the trace follows them)
     crowd = factory.crowd(job)
     last = cycles[-1]
     pose = last[1]
@@ -101,7 +102,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
                 continue
             t, p, peds, status, fallback, cmd = c[:6]
             d = np.hypot(peds[:, 1] - p[0], peds[:, 2] - p[1]) if peds.shape[0] else np.array([np.inf])
-            mine = peds[peds[:, 0] == pid] if pid is not None else peds[:0]
+            mine = peds[peds[:, 0] == named] if named is not None else peds[:0]
             rel = ""
             if mine.shape[0]:
                 dx, dy = mine[0, 1] - p[0], mine[0, 2] - p[1]
