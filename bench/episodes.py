@@ -31,7 +31,6 @@ from bench.crowds import make_crowd, make_reactive_crowd
 from bench.filemaps import file_scenario, load_map_file
 from bench.scenarios import Scenario, make_scenario
 from bench.sim import CrowdSource, EpisodeResult, SimConfig, run_episode
-from bench.yielding import STEP_S as YIELD_STEP_S
 from bench.yielding import YieldingCrowd
 from plugin.guidance.standin import ShortestPathHeuristic, cost_to_go
 from bench.placement import RecordingSet, place_recorded_crowd, recorded_data_dir
@@ -439,7 +438,7 @@ class EpisodeFactory:
         if info is not None:  # a recorded crowd: what was drawn, what was left out
             extra["recorded_crowd"] = dict(info)
         if isinstance(crowd, YieldingCrowd):  # recorded walkers who wait for the robot: how long, in all
-            extra["walker_wait_s"] = round(crowd.waits * YIELD_STEP_S, 3)
+            extra["walker_wait_s"] = round(crowd.waited_s, 3)
         if heuristic is not None:
             extra["heuristic"] = self.heuristic_label()
             stats = heuristic.stats() if isinstance(heuristic, HeuristicStats) else {}

@@ -118,8 +118,6 @@ class TrajectoryCrowd:
             ``present (M, T)`` bool (``first <= t <= last``).
         """
         ts = np.asarray(times, dtype=np.float64).reshape(-1)
-        if self._ids.size == 0:
-            return np.zeros((0, ts.size, 2)), np.zeros((0, ts.size), dtype=bool)
         return self.positions_each(np.broadcast_to(ts[None, :], (self._ids.size, ts.size)))
 
     def positions_each(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -69,6 +69,11 @@ class YieldingCrowd:
         return len(self.base)
 
     @property
+    def waited_s(self) -> float:
+        """Walker-seconds of waiting so far (:attr:`waits` decisions of :data:`STEP_S` each)."""
+        return self.waits * STEP_S
+
+    @property
     def ids(self) -> np.ndarray:
         """``(M,)`` int64 ids (the base crowd's)."""
         return self._ids.copy()

@@ -69,8 +69,12 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
     crowd = factory.crowd(job)
     last = cycles[-1]
     pose = last[1]
-    where = {int(r[0]): r[1:] for r in crowd.positions(t_end)}
-    before = {int(r[0]): r[1:] for r in crowd.positions(max(t_end - 0.4, 0.0))}
+    if hasattr(crowd, "observe_robot"):  # it saw this episode's robot: a fresh one walks elsewhere
+        where = {int(r[0]): r[1:] for r in last[2]}  # what the last cycle saw, two cycles (0.4 s) before
+        before = {int(r[0]): r[1:] for r in cycles[max(len(cycles) - 3, 0)][2]}
+    else:
+        where = {int(r[0]): r[1:] for r in crowd.positions(t_end)}
+        before = {int(r[0]): r[1:] for r in crowd.positions(max(t_end - 0.4, 0.0))}
     if pid is None or pid not in where:
         dists = {k: float(np.hypot(*(v - pose[:2]))) for k, v in where.items()}
         pid = min(dists, key=lambda k: dists[k]) if dists else None
