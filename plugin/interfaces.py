@@ -220,6 +220,12 @@ class PositionSampler(Protocol):
         """After each growth iteration: the new root-tree node ``(2,)`` m, or None."""
         ...
 
+    @property
+    def for_root_tree(self) -> bool:
+        """True when the last sample is for the root tree alone (a guide's sample ahead of it): the
+        planner grows the root tree toward it without asking which tree is nearest."""
+        ...
+
 
 @runtime_checkable
 class GuideIntrospection(Protocol):

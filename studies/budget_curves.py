@@ -39,15 +39,18 @@ from studies.family_maps import RESOLUTION, family_problem
 _QUIET = {"bars": False, "trajectories": False, "snapshots": False}
 
 
-def family_map_configs(out: Path, families: list[str], sizes: list[int], count: int) -> dict[str, dict[str, Any]]:
-    """Write the family maps as PNG files under ``out / "maps"`` and return their file-map configs
-    (``{name: {kind: file, path, resolution, start, goal}}``), one per family, map and size."""
+def family_map_configs(
+    out: Path, families: list[str], sizes: list[int], count: int, first: int = 0
+) -> dict[str, dict[str, Any]]:
+    """Write the family maps ``first .. first + count - 1`` as PNG files under ``out / "maps"`` and
+    return their file-map configs (``{name: {kind: file, path, resolution, start, goal}}``), one per
+    family, map and size."""
     folder = out / "maps"
     folder.mkdir(parents=True, exist_ok=True)
     configs: dict[str, dict[str, Any]] = {}
     for family in families:
         for size in sizes:
-            for k in range(count):
+            for k in range(first, first + count):
                 occ, start, goal = family_problem(family, k, size)
                 path = folder / f"{family}{k}_{size}.png"
                 if not path.exists():

@@ -1,9 +1,9 @@
 """One-shot planning efficiency on the data stage's map families (issue 24's target at 600 px).
 
     python -m studies.family_oneshot --out DIR [--families rooms offices maze] [--size 600]
-        [--maps 2] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
+        [--maps 2] [--first 0] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
 
-Writes ``--maps`` maps of each family (:func:`studies.budget_curves.family_map_configs`: map ``k``
+Writes ``--maps`` maps of each family, from index ``--first``, (:func:`studies.budget_curves.family_map_configs`: map ``k``
 from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
 them as file maps, with the geodesic network (the one for maps of one's own), into ``DIR/oneshot``
 (resumable). The sweep's ``report.md`` pairs NAMR-RRT with each other planner run by run (median
@@ -48,12 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--families", nargs="+", default=["rooms", "offices", "maze"])
     ap.add_argument("--size", type=int, default=600)
     ap.add_argument("--maps", type=int, default=2)
+    ap.add_argument("--first", type=int, default=0, help="the first map index (map k is drawn from seed k + 10)")
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--planners", nargs="+", default=["multi_risk_rrt", "namr_rrt"])
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     out = Path(args.out)
-    maps = family_map_configs(out, args.families, [args.size], args.maps)
+    maps = family_map_configs(out, args.families, [args.size], args.maps, args.first)
     run_benchmark(
         {
             "mode": "oneshot",

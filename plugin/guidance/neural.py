@@ -5,7 +5,9 @@
 * :class:`NeuralGuide`: NMR-RRT's guide: the region inferred once at reset, sampled with a fixed
   probability ``bias``, else the whole free map.
 * :class:`AdaptiveNeuralGuide`: NAMR-RRT's guide, Algorithm 2 as DESIGN.md reads it: the bias
-  decays while the tree stalls; re-inference (``heuristic.request``) from the robot position
+  decays while the tree stalls and is back at 1 when the tree reaches a waypoint; region samples
+  come from the part of the region at the next ``window`` waypoints beyond the farthest one the
+  tree reaches (the whole region with ``window`` 0); re-inference (``heuristic.request``) from the robot position
   when the robot comes within ``delta`` of a waypoint, or (a fallback the paper does not need,
   since its robot stays on the region) when it strays farther than ``stray_radius`` from the
   waypoint path, e.g. on a detour around people; the new region and waypoints swap in when
@@ -27,8 +29,12 @@ from plugin.interfaces import PositionSampler, RegionHeuristic, RegionResult
 
 #: Most bias values kept in :attr:`AdaptiveNeuralGuide.bias_history`.
 HISTORY_LIMIT = 100_000
+#: Metres a new root node must come closer to the next waypoint than every node before to count as
+#: progress: a tree step at 1 m/s (smaller steps let a tree creeping along a wall toward a waypoint
+#: behind it reset the stall count again and again).
+GAP_STEP = 0.2
 
-__all__ = ["HISTORY_LIMIT", "AdaptiveBias", "AdaptiveNeuralGuide", "NeuralGuide", "polyline_distance"]
+__all__ = ["GAP_STEP", "HISTORY_LIMIT", "AdaptiveBias", "AdaptiveNeuralGuide", "NeuralGuide", "polyline_distance"]
 
 
 def polyline_distance(vertices: np.ndarray, xy: np.ndarray) -> float:
@@ -52,7 +58,7 @@ class AdaptiveBias:
     ``bias`` starts at 1. :meth:`record_growth` is called once per growth iteration with whether the
     root tree made progress toward the waypoints; after more than ``patience`` iterations in a row
     without progress, every further one multiplies ``bias`` by ``decay`` down to ``floor``.
-    :meth:`reset` puts it back to 1 (robot near a waypoint).
+    :meth:`reset` puts it back to 1 (the tree or the robot at a waypoint).
 
     Args:
         decay: factor in (0, 1].
@@ -190,6 +196,9 @@ class AdaptiveNeuralGuide(NeuralGuide):
             once the tree has reached every waypoint within ``reach`` of the root there is
             nothing left to progress toward, and the bias is not decayed (``inf``: only the goal
             counts).
+        window: region samples are drawn from the region points whose nearest waypoint is one of
+            the next ``window`` waypoints beyond :attr:`frontier` (all of the region when none
+            is, or with 0: the paper's sampling of the whole region).
 
     Attributes:
         bias_history: the bias after each :meth:`record_growth` (for pictures and tests; the
@@ -211,7 +220,14 @@ class AdaptiveNeuralGuide(NeuralGuide):
         waypoint_radius: float,
         stray_radius: float = float("inf"),
         reach: float = float("inf"),
+        window: int = 0,
     ) -> None:
+        if window < 0:
+            raise ValueError(f"window must be >= 0 waypoints, got {window}")
+        self.window = int(window)
+        self._owner = np.zeros(0, dtype=np.int64)
+        self._ahead: dict[int, RegionSampler | None] = {}
+        self._best_gap = float("inf")
         super().__init__(heuristic, uniform, goal_xy, jitter, 1.0)
         self.delta = float(delta)
         self.waypoint_radius = float(waypoint_radius)
@@ -247,6 +263,38 @@ class AdaptiveNeuralGuide(NeuralGuide):
         self.frontier = -1
         self.reachable = self._waypoints.shape[0] - 1  # until update_frontier knows the root
         self.pending = False
+        self._best_gap = float("inf")
+        self._ahead = {}
+        if self.region is not None and self.window > 0:  # each region point's nearest waypoint
+            pts, wps = self.region.points, self._waypoints
+            self._owner = np.argmin(
+                np.hypot(pts[:, None, 0] - wps[None, :, 0], pts[:, None, 1] - wps[None, :, 1]), axis=1
+            )
+
+    def ahead_sampler(self) -> RegionSampler | None:
+        """The region points whose nearest waypoint is one of the next :attr:`window` beyond
+        :attr:`frontier`, as a sampler (None with ``window`` 0, without a region, or when no point
+        is there: then the whole region is sampled)."""
+        if self.window == 0 or self.region is None:
+            return None
+        if self.frontier not in self._ahead:
+            near = (self._owner > self.frontier) & (self._owner <= self.frontier + self.window)
+            self._ahead[self.frontier] = RegionSampler(self.region.points[near], self.jitter) if near.any() else None
+        return self._ahead[self.frontier]
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """With probability :attr:`bias` a point of the region ahead of the tree (:meth:`ahead_sampler`)
+        plus jitter, else a uniform free point. A sample from the region ahead is for the root tree
+        (:attr:`for_root_tree`): a sub-tree nearer to it would otherwise take it, and the samples
+        meant to lead the root tree on would grow the sub-trees in front of it instead."""
+        self.for_root_tree = False
+        if self.region is not None and rng.random() < self.bias:
+            ahead = self.ahead_sampler()
+            if ahead is None:
+                return self.region.sample(rng)
+            self.for_root_tree = True
+            return ahead.sample(rng)
+        return self.uniform.sample(rng)
 
     def begin_cycle(self, robot_xy: np.ndarray, tree_xy: np.ndarray) -> bool:
         """:meth:`observe_robot`, then :meth:`update_frontier` with the root tree's nodes."""
@@ -271,22 +319,30 @@ class AdaptiveNeuralGuide(NeuralGuide):
                 best = k
                 break
         self.frontier = best
+        self._best_gap = float(np.min(np.hypot(*(pts - wps[min(best + 1, wps.shape[0] - 1)]).T)))
 
     def record_growth(self, new_xy: np.ndarray | None) -> None:
         """After one growth iteration: ``new_xy`` is the new root-tree node ``(2,)`` or None.
 
         Progress = the node is within ``waypoint_radius`` of a waypoint farther along than
-        :attr:`frontier`; once the tree reaches the last waypoint within :attr:`reach` (at the
-        latest the goal) there is nothing left to progress toward and the bias is left alone.
+        :attr:`frontier` (the tree reached it: the bias is back at 1), or it is closer to the next
+        waypoint than every node before (by :data:`GAP_STEP`). Once the tree reaches the last
+        waypoint within :attr:`reach` (at the latest the goal) there is nothing left to progress
+        toward and the bias is left alone.
         """
         wps = self._waypoints
         progressed = self.frontier >= min(self.reachable, wps.shape[0] - 1)
         if new_xy is not None and not progressed:
-            ahead = wps[self.frontier + 1 :]
-            d = np.hypot(*(ahead - np.asarray(new_xy, float)).T)
+            xy = np.asarray(new_xy, float)
+            d = np.hypot(*(wps[self.frontier + 1 :] - xy).T)
             hit = np.flatnonzero(d <= self.waypoint_radius)
             if hit.size:
                 self.frontier += 1 + int(hit.max())
+                self._best_gap = float(np.hypot(*(wps[min(self.frontier + 1, wps.shape[0] - 1)] - xy)))
+                self.bias_state.reset()
+                progressed = True
+            elif d[0] < self._best_gap - GAP_STEP:
+                self._best_gap = float(d[0])
                 progressed = True
         self._history.append(self.bias_state.record_growth(progressed))
 

@@ -31,6 +31,9 @@ class Sampler:
     no-ops; subclasses implement :meth:`sample` and the hooks they need (and, when they guide,
     :class:`plugin.interfaces.GuideIntrospection`)."""
 
+    #: The last sample is for the root tree alone (see ``PositionSampler.for_root_tree``).
+    for_root_tree: bool = False
+
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
 
@@ -89,9 +92,12 @@ class GoalBiasSampler(Sampler):
         self.goal_bias = float(goal_bias)
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
+        self.for_root_tree = False
         if self.goal_bias > 0.0 and rng.random() < self.goal_bias:
             return self.goal.copy()
-        return self.base.sample(rng)
+        out = self.base.sample(rng)
+        self.for_root_tree = self.base.for_root_tree
+        return out
 
     def start(self, from_xy: np.ndarray) -> None:
         self.base.start(from_xy)

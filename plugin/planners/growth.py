@@ -169,8 +169,9 @@ class Growth:
         else:
             assert self.sampler is not None
             x_rand = self.sampler.sample(self.rng)
-            if forest is None or forest.full or self._root_is_closest(x_rand):
-                # a full forest cannot take the sample: the root tree grows instead
+            if forest is None or forest.full or self.sampler.for_root_tree or self._root_is_closest(x_rand):
+                # a full forest cannot take the sample, and a guide's sample for the root tree
+                # (PositionSampler.for_root_tree) skips findClosestTree: the root tree grows
                 new = self.extend(x_rand)
             else:
                 sub = self._grow_subtree(x_rand)
@@ -182,7 +183,8 @@ class Growth:
     def grow_batch(self, n: int) -> int:
         """``n`` iterations of Algorithm 1's loop (no active guide), root-tree Extends batched.
 
-        Samples are drawn and routed (``findClosestTree``) one by one, sub-tree work is done at once;
+        Samples are drawn and routed (``findClosestTree``, except those the sampler marks
+        ``for_root_tree``) one by one, sub-tree work is done at once;
         the Extends of the samples routed to the root tree run as one vectorised
         :meth:`extend_many`, so within a batch an Extend does not see the nodes the others add
         (``batch_size = 1`` is the strictly sequential algorithm). Returns ``n``.
@@ -193,7 +195,7 @@ class Growth:
         root: tuple[np.ndarray, ...] | None = None  # the root tree does not change within the batch
         for _ in range(n):
             x_rand = self.sampler.sample(self.rng)
-            if forest is None or forest.full:
+            if forest is None or forest.full or self.sampler.for_root_tree:
                 targets.append(x_rand)
                 continue
             if root is None:

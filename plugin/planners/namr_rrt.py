@@ -39,4 +39,5 @@ class NAMRRRT(NeuralPlanner):
             waypoint_radius=cfg.waypoint_radius,
             stray_radius=cfg.stray_radius,
             reach=self.robot.v_max * cfg.horizon_steps * cfg.dt,
+            window=cfg.region_window,
         )

@@ -15,6 +15,7 @@ from plugin.planners import PLANNER_NAMES, TreePlanner
 from plugin.world.geodesic import connected
 from plugin.world.robot import RobotModel, propagate
 from bench.sim import Outcome, SimConfig, run_episode
+from plugin.guidance.samplers import Sampler
 from plugin.guidance.standin import ShortestPathHeuristic
 from bench.recorded import TrajectoryCrowd
 
@@ -369,3 +370,28 @@ def test_introspection_of_the_neural_adaptive_planner() -> None:
     assert p.inference_count > 1  # re-inference as the robot passed waypoints
     assert all(isinstance(s[0], np.ndarray) for s in p.subtrees())
     assert results[0].info.inference_count == 1
+
+
+class _OnePoint(Sampler):
+    """Always the same point; marked for the root tree or not."""
+
+    def __init__(self, xy: tuple[float, float], for_root_tree: bool) -> None:
+        self.xy, self.for_root_tree = np.array(xy), for_root_tree
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        return self.xy.copy()
+
+
+@pytest.mark.parametrize("for_root_tree", [False, True])
+def test_a_sample_for_the_root_tree_skips_find_closest_tree(for_root_tree: bool) -> None:
+    m = OccupancyMap(np.ones((120, 120), dtype=bool), resolution=0.05)  # 6 m x 6 m, open
+    p = build("multi_risk_rrt", m, initial_iterations=0)
+    assert p.reset(np.array([1.0, 1.0, 0.0]), np.array([5.0, 5.0])) is Status.RUNNING
+    p.forest.multi_search(np.array([3.0, 1.0]))  # a sub-tree 2 m ahead of the robot
+    root_nodes, subtree_nodes = p.tree.size, p.forest.size
+    p.growth.sampler = _OnePoint((2.9, 1.0), for_root_tree)  # nearer to the sub-tree than to the root
+    new = p.growth.grow_once()
+    if for_root_tree:  # the root tree grows toward it
+        assert new >= 0 and p.tree.size == root_nodes + 1 and p.forest.size == subtree_nodes
+    else:  # findClosestTree: the sub-tree takes it
+        assert new < 0 and p.tree.size == root_nodes and p.forest.size == subtree_nodes + 1

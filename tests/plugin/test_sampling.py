@@ -103,7 +103,7 @@ class _ScriptedHeuristic:
         pass
 
 
-def _guide(adaptive: bool, **kwargs: float) -> tuple[Any, _ScriptedHeuristic]:
+def _guide(adaptive: bool, **kwargs: Any) -> tuple[Any, _ScriptedHeuristic]:
     h = _ScriptedHeuristic()
     assert isinstance(h, RegionHeuristic)
     uniform, goal = UniformSampler(_wall_map()), np.array([4.0, 0.0])
@@ -118,20 +118,41 @@ def _guide(adaptive: bool, **kwargs: float) -> tuple[Any, _ScriptedHeuristic]:
     return g, h
 
 
-def test_neural_guide_bias_decays_without_progress_and_progress_stops_it() -> None:
+def test_neural_guide_bias_decays_without_progress_and_a_reached_waypoint_resets_it() -> None:
     g, _ = _guide(adaptive=True)
+    g.update_frontier(np.array([[0.0, 0.0]]))  # the root at the origin, 1 m from waypoint 0
     assert g.bias == 1.0 and g.inference_count == 1
     g.record_growth(None)  # stall 1 (within patience)
-    g.record_growth(np.array([0.0, 3.0]))  # far from every waypoint: stall 2 -> decay
+    g.record_growth(np.array([0.0, 3.0]))  # farther from waypoint 0 than the root: stall 2 -> decay
     assert g.bias == 0.5
-    g.record_growth(np.array([1.05, 0.0]))  # reaches waypoint 0: progress
-    assert g.frontier == 0 and g.bias == 0.5 and g.bias_state.stall == 0
-    g.record_growth(np.array([1.0, 0.1]))  # same waypoint again: no new progress
+    g.record_growth(np.array([1.05, 0.0]))  # reaches waypoint 0: the bias is back at 1
+    assert g.frontier == 0 and g.bias == 1.0 and g.bias_state.stall == 0
+    g.record_growth(np.array([1.0, 0.1]))  # 1.005 m from waypoint 1, the best so far 0.95: a stall
     g.record_growth(None)
-    assert g.bias == 0.25
+    assert g.bias == 0.5
+    g.record_growth(np.array([1.5, 0.0]))  # closer to waypoint 1 than any node before: progress
+    assert g.bias == 0.5 and g.bias_state.stall == 0
     g.record_growth(np.array([3.0, 0.1]))  # jumps to waypoint 2
-    assert g.frontier == 2
-    assert list(g.bias_history) == [1.0, 0.5, 0.5, 0.5, 0.25, 0.25]
+    assert g.frontier == 2 and g.bias == 1.0
+    assert list(g.bias_history) == [1.0, 0.5, 1.0, 1.0, 0.5, 0.5, 1.0]
+
+
+def test_neural_guide_samples_the_region_ahead_of_the_tree() -> None:
+    g, _ = _guide(adaptive=True, window=1)  # region (0, 0) and (3, 0); waypoints 1, 2, 3 m and the goal 4 m
+    rng = np.random.default_rng(4)
+    g.update_frontier(np.array([[0.0, 0.0]]))  # no waypoint reached: the points nearest waypoint 0
+    assert {tuple(g.sample(rng)) for _ in range(50)} == {(0.0, 0.0)}
+    assert g.for_root_tree  # a sample ahead of the tree is for the root tree alone
+    g.update_frontier(np.array([[0.0, 0.0], [2.0, 0.1]]))  # waypoint 1 reached: the points at waypoint 2
+    assert g.frontier == 1 and {tuple(g.sample(rng)) for _ in range(50)} == {(3.0, 0.0)}
+    g.update_frontier(np.array([[0.0, 0.0], [3.0, 0.1]]))  # no region point is nearest to the goal: all of it
+    assert {tuple(g.sample(rng)) for _ in range(200)} == {(0.0, 0.0), (3.0, 0.0)}
+    assert not g.for_root_tree  # the whole region: findClosestTree decides, as in the paper
+    g.bias_state.bias = 0.0
+    g.sample(rng)
+    assert not g.for_root_tree  # a uniform sample
+    with pytest.raises(ValueError, match="window"):
+        _guide(adaptive=True, window=-1)
 
 
 def test_neural_guide_samples_the_region_with_probability_bias() -> None:
