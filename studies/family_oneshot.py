@@ -19,6 +19,8 @@ import statistics
 from collections import defaultdict
 from pathlib import Path
 
+import yaml
+
 from bench.runner import run_benchmark
 from studies.budget_curves import family_and_size, family_map_configs
 
@@ -52,7 +54,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--planners", nargs="+", default=["multi_risk_rrt", "namr_rrt"])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="PLANNER.FIELD=VALUE",
+        help="planner config overrides, e.g. namr_rrt.region_window=2 (values as YAML/JSON)",
+    )
     args = ap.parse_args(argv)
+    overrides: dict[str, dict[str, object]] = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        planner, _, field = key.partition(".")
+        if not (planner and field and value):
+            ap.error(f"--set takes PLANNER.FIELD=VALUE, got {item!r}")
+        overrides.setdefault(planner, {})[field] = yaml.safe_load(value)
     out = Path(args.out)
     maps = family_map_configs(out, args.families, [args.size], args.maps, args.first)
     run_benchmark(
@@ -67,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             "heuristic": {"kind": "onnx", "model_path": "shipped:namr_pointnet2_geodesic.onnx"},
             "pictures": {"bars": False, "trajectories": False, "snapshots": False},
             "out_dir": str(out / "oneshot"),
+            **({"planner_configs": overrides} if overrides else {}),
         }
     )
     records = [json.loads(line) for line in (out / "oneshot" / "results.jsonl").read_text().splitlines()]

@@ -5,9 +5,9 @@
 * :class:`NeuralGuide`: NMR-RRT's guide: the region inferred once at reset, sampled with a fixed
   probability ``bias``, else the whole free map.
 * :class:`AdaptiveNeuralGuide`: NAMR-RRT's guide, Algorithm 2 as DESIGN.md reads it: the bias
-  decays while the tree stalls and is back at 1 when the tree reaches a waypoint; region samples
-  come from the part of the region at the next ``window`` waypoints beyond the farthest one the
-  tree reaches (the whole region with ``window`` 0); re-inference (``heuristic.request``) from the robot position
+  decays while the tree stalls; with ``window`` > 0 (an option) region samples come from the part
+  of the region at the next ``window`` waypoints beyond the farthest one the tree reaches and the
+  bias is back at 1 when the tree reaches a waypoint; re-inference (``heuristic.request``) from the robot position
   when the robot comes within ``delta`` of a waypoint, or (a fallback the paper does not need,
   since its robot stays on the region) when it strays farther than ``stray_radius`` from the
   waypoint path, e.g. on a detour around people; the new region and waypoints swap in when
@@ -198,7 +198,8 @@ class AdaptiveNeuralGuide(NeuralGuide):
             counts).
         window: region samples are drawn from the region points whose nearest waypoint is one of
             the next ``window`` waypoints beyond :attr:`frontier` (all of the region when none
-            is, or with 0: the paper's sampling of the whole region).
+            is), and the progress rules of :meth:`record_growth` widen; 0 (the default): the
+            whole region and progress only at waypoints, as the paper reads.
 
     Attributes:
         bias_history: the bias after each :meth:`record_growth` (for pictures and tests; the
@@ -325,8 +326,8 @@ class AdaptiveNeuralGuide(NeuralGuide):
         """After one growth iteration: ``new_xy`` is the new root-tree node ``(2,)`` or None.
 
         Progress = the node is within ``waypoint_radius`` of a waypoint farther along than
-        :attr:`frontier` (the tree reached it: the bias is back at 1), or it is closer to the next
-        waypoint than every node before (by :data:`GAP_STEP`). Once the tree reaches the last
+        :attr:`frontier`; with ``window`` > 0 the bias is then back at 1, and a node closer to the
+        next waypoint than every node before (by :data:`GAP_STEP`) is progress too. Once the tree reaches the last
         waypoint within :attr:`reach` (at the latest the goal) there is nothing left to progress
         toward and the bias is left alone.
         """
@@ -339,9 +340,10 @@ class AdaptiveNeuralGuide(NeuralGuide):
             if hit.size:
                 self.frontier += 1 + int(hit.max())
                 self._best_gap = float(np.hypot(*(wps[min(self.frontier + 1, wps.shape[0] - 1)] - xy)))
-                self.bias_state.reset()
+                if self.window > 0:
+                    self.bias_state.reset()
                 progressed = True
-            elif d[0] < self._best_gap - GAP_STEP:
+            elif self.window > 0 and d[0] < self._best_gap - GAP_STEP:
                 self._best_gap = float(d[0])
                 progressed = True
         self._history.append(self.bias_state.record_growth(progressed))

@@ -118,8 +118,24 @@ def _guide(adaptive: bool, **kwargs: Any) -> tuple[Any, _ScriptedHeuristic]:
     return g, h
 
 
-def test_neural_guide_bias_decays_without_progress_and_a_reached_waypoint_resets_it() -> None:
+def test_neural_guide_bias_decays_without_progress_and_progress_stops_it() -> None:
     g, _ = _guide(adaptive=True)
+    assert g.bias == 1.0 and g.inference_count == 1
+    g.record_growth(None)  # stall 1 (within patience)
+    g.record_growth(np.array([0.0, 3.0]))  # far from every waypoint: stall 2 -> decay
+    assert g.bias == 0.5
+    g.record_growth(np.array([1.05, 0.0]))  # reaches waypoint 0: progress
+    assert g.frontier == 0 and g.bias == 0.5 and g.bias_state.stall == 0
+    g.record_growth(np.array([1.0, 0.1]))  # same waypoint again: no new progress
+    g.record_growth(None)
+    assert g.bias == 0.25
+    g.record_growth(np.array([3.0, 0.1]))  # jumps to waypoint 2
+    assert g.frontier == 2
+    assert list(g.bias_history) == [1.0, 0.5, 0.5, 0.5, 0.25, 0.25]
+
+
+def test_with_a_window_a_reached_waypoint_resets_the_bias_and_getting_closer_is_progress() -> None:
+    g, _ = _guide(adaptive=True, window=2)
     g.update_frontier(np.array([[0.0, 0.0]]))  # the root at the origin, 1 m from waypoint 0
     assert g.bias == 1.0 and g.inference_count == 1
     g.record_growth(None)  # stall 1 (within patience)
