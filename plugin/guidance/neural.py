@@ -7,11 +7,11 @@
 * :class:`AdaptiveNeuralGuide`: NAMR-RRT's guide, Algorithm 2 as DESIGN.md reads it: the bias
   decays while the tree stalls; with ``window`` > 0 (an option) region samples come from the part
   of the region at the next ``window`` waypoints beyond the farthest one the tree reaches and the
-  bias is back at 1 when the tree reaches a waypoint; re-inference (``heuristic.request``) from the robot position
-  when the robot comes within ``delta`` of a waypoint, or (a fallback the paper does not need,
-  since its robot stays on the region) when it strays farther than ``stray_radius`` from the
-  waypoint path, e.g. on a detour around people; the new region and waypoints swap in when
-  ``heuristic.poll()`` returns them.
+  bias is back at 1 when the tree reaches a waypoint; re-inference (``heuristic.request``) from
+  the robot position when the robot comes within ``delta`` of a waypoint, or (a fallback the
+  paper does not need, since its robot stays on the region) when it strays farther than
+  ``stray_radius`` from the waypoint path, e.g. on a detour around people; the new region and
+  waypoints swap in when ``heuristic.poll()`` returns them.
 
 The region comes from an injected :class:`plugin.interfaces.RegionHeuristic`; nothing here knows
 ONNX exists.
@@ -320,16 +320,17 @@ class AdaptiveNeuralGuide(NeuralGuide):
                 best = k
                 break
         self.frontier = best
-        self._best_gap = float(np.min(np.hypot(*(pts - wps[min(best + 1, wps.shape[0] - 1)]).T)))
+        if self.window > 0:
+            self._best_gap = float(np.min(np.hypot(*(pts - wps[min(best + 1, wps.shape[0] - 1)]).T)))
 
     def record_growth(self, new_xy: np.ndarray | None) -> None:
         """After one growth iteration: ``new_xy`` is the new root-tree node ``(2,)`` or None.
 
         Progress = the node is within ``waypoint_radius`` of a waypoint farther along than
         :attr:`frontier`; with ``window`` > 0 the bias is then back at 1, and a node closer to the
-        next waypoint than every node before (by :data:`GAP_STEP`) is progress too. Once the tree reaches the last
-        waypoint within :attr:`reach` (at the latest the goal) there is nothing left to progress
-        toward and the bias is left alone.
+        next waypoint than every node before (by :data:`GAP_STEP`) is progress too. Once the tree
+        reaches the last waypoint within :attr:`reach` (at the latest the goal) there is nothing
+        left to progress toward and the bias is left alone.
         """
         wps = self._waypoints
         progressed = self.frontier >= min(self.reachable, wps.shape[0] - 1)
@@ -339,8 +340,8 @@ class AdaptiveNeuralGuide(NeuralGuide):
             hit = np.flatnonzero(d <= self.waypoint_radius)
             if hit.size:
                 self.frontier += 1 + int(hit.max())
-                self._best_gap = float(np.hypot(*(wps[min(self.frontier + 1, wps.shape[0] - 1)] - xy)))
                 if self.window > 0:
+                    self._best_gap = float(np.hypot(*(wps[min(self.frontier + 1, wps.shape[0] - 1)] - xy)))
                     self.bias_state.reset()
                 progressed = True
             elif self.window > 0 and d[0] < self._best_gap - GAP_STEP:
