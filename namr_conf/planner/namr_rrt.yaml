@@ -11,4 +11,4 @@ bias_patience: 30  # stalled growth iterations tolerated before decaying [0, 1e+
 delta: 0.5  # robot within delta of a waypoint: bias 1 and re-inference, m [0.001, 100]
 waypoint_radius: 0.4  # a root node this close to a waypoint ahead is progress, m [0.001, 100]
 stray_radius: 1.0  # robot this far from the waypoint path: bias 1 and re-inference, m [0.001, 1e+06]
-region_window: 0  # region samples: points at the next this many waypoints past the farthest the tree reaches (0: all) [0, 10000]
+region_window: 2  # while nobody is predicted, region samples: points at the next this many waypoints past the farthest the tree reaches (0: all) [0, 10000]

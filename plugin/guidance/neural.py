@@ -5,9 +5,10 @@
 * :class:`NeuralGuide`: NMR-RRT's guide: the region inferred once at reset, sampled with a fixed
   probability ``bias``, else the whole free map.
 * :class:`AdaptiveNeuralGuide`: NAMR-RRT's guide, Algorithm 2 as DESIGN.md reads it: the bias
-  decays while the tree stalls; with ``window`` > 0 (an option) region samples come from the part
-  of the region at the next ``window`` waypoints beyond the farthest one the tree reaches and the
-  bias is back at 1 when the tree reaches a waypoint; re-inference (``heuristic.request``) from
+  decays while the tree stalls; with ``window`` > 0 and nobody in the planner's prediction
+  (:attr:`AdaptiveNeuralGuide.people`) region samples come from the part of the region at the
+  next ``window`` waypoints beyond the farthest one the tree reaches and the bias is back at 1
+  when the tree reaches a waypoint; re-inference (``heuristic.request``) from
   the robot position when the robot comes within ``delta`` of a waypoint, or (a fallback the
   paper does not need, since its robot stays on the region) when it strays farther than
   ``stray_radius`` from the waypoint path, e.g. on a detour around people; the new region and
@@ -229,6 +230,8 @@ class AdaptiveNeuralGuide(NeuralGuide):
         self._owner = np.zeros(0, dtype=np.int64)
         self._ahead: dict[int, RegionSampler | None] = {}
         self._best_gap = float("inf")
+        #: people in the planner's prediction this cycle; the window applies only while it is 0
+        self.people = 0
         super().__init__(heuristic, uniform, goal_xy, jitter, 1.0)
         self.delta = float(delta)
         self.waypoint_radius = float(waypoint_radius)
@@ -272,11 +275,17 @@ class AdaptiveNeuralGuide(NeuralGuide):
                 np.hypot(pts[:, None, 0] - wps[None, :, 0], pts[:, None, 1] - wps[None, :, 1]), axis=1
             )
 
+    @property
+    def focused(self) -> bool:
+        """The window applies: ``window`` > 0 and nobody in the planner's prediction (among people
+        the tree needs its breadth: focused, it lost successes; docs/results/oneshot_window)."""
+        return self.window > 0 and self.people == 0
+
     def ahead_sampler(self) -> RegionSampler | None:
         """The region points whose nearest waypoint is one of the next :attr:`window` beyond
         :attr:`frontier`, as a sampler (None with ``window`` 0, without a region, or when no point
         is there: then the whole region is sampled)."""
-        if self.window == 0 or self.region is None:
+        if not self.focused or self.region is None:
             return None
         if self.frontier not in self._ahead:
             near = (self._owner > self.frontier) & (self._owner <= self.frontier + self.window)
@@ -320,7 +329,7 @@ class AdaptiveNeuralGuide(NeuralGuide):
                 best = k
                 break
         self.frontier = best
-        if self.window > 0:
+        if self.focused:
             self._best_gap = float(np.min(np.hypot(*(pts - wps[min(best + 1, wps.shape[0] - 1)]).T)))
 
     def record_growth(self, new_xy: np.ndarray | None) -> None:
@@ -340,11 +349,11 @@ class AdaptiveNeuralGuide(NeuralGuide):
             hit = np.flatnonzero(d <= self.waypoint_radius)
             if hit.size:
                 self.frontier += 1 + int(hit.max())
-                if self.window > 0:
+                if self.focused:
                     self._best_gap = float(np.hypot(*(wps[min(self.frontier + 1, wps.shape[0] - 1)] - xy)))
                     self.bias_state.reset()
                 progressed = True
-            elif self.window > 0 and d[0] < self._best_gap - GAP_STEP:
+            elif self.focused and d[0] < self._best_gap - GAP_STEP:
                 self._best_gap = float(d[0])
                 progressed = True
         self._history.append(self.bias_state.record_growth(progressed))

@@ -175,10 +175,10 @@ class NAMRRRTConfig(NeuralConfig):
     waypoint_radius: float = _f(0.4, 1e-3, 100.0, "a root node this close to a waypoint ahead is progress, m")
     stray_radius: float = _f(1.0, 1e-3, 1e6, "robot this far from the waypoint path: bias 1 and re-inference, m")
     region_window: int = _f(
-        0,
+        2,
         0,
         10_000,
-        "region samples: points at the next this many waypoints past the farthest the tree reaches (0: all)",
+        "while nobody is predicted, region samples: points at the next this many waypoints past the farthest the tree reaches (0: all)",
     )
 
 

@@ -164,6 +164,9 @@ class TreePlanner:
         """Grow the forest toward ``xy`` ``(2,)`` m (hook); returns the new sub-tree node or -1."""
         raise NotImplementedError(f"{type(self).__name__} has no sub-trees")
 
+    def observe_people(self, count: int) -> None:
+        """Once per cycle, before growth: how many people this cycle's prediction holds (hook)."""
+
     # ================================================================= reset
     def reset(self, start_pose: np.ndarray, goal_xy: np.ndarray) -> Status:
         """Start a new problem from ``start_pose`` ``(3,)`` (m, m, rad) to ``goal_xy`` ``(2,)`` m.
@@ -311,6 +314,7 @@ class TreePlanner:
         self.crowd.update(t_now, peds)
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
+        self.observe_people(int(self._means.shape[0]))
         self.checker.prepare_crowd(self._means, self._sigmas)
         self.growth.set_prediction(self._means, self._sigmas)
         info["pruned"] = self._recheck()

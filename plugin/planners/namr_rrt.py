@@ -6,7 +6,8 @@ with probability ``bias``, which starts at 1 and decays (``bias_decay`` per stal
 iteration after ``bias_patience``, floored at ``bias_floor``) while the root tree makes no
 progress toward the waypoints; when the robot comes within ``delta`` of a waypoint (or strays
 ``stray_radius`` from the waypoint path) the bias resets to 1 and netInfer runs again from the
-robot's position, asynchronously, so the region follows the robot.
+robot's position, asynchronously, so the region follows the robot. While the crowd prediction is
+empty, region samples come from the region ahead of the tree (``region_window``, issue 24).
 """
 
 from __future__ import annotations
@@ -24,6 +25,11 @@ class NAMRRRT(NeuralPlanner):
 
     config_class = NAMRRRTConfig
     config: NAMRRRTConfig
+
+    def observe_people(self, count: int) -> None:
+        """The guide focuses on the region ahead (``region_window``) only while nobody is predicted."""
+        if isinstance(self.guidance, AdaptiveNeuralGuide):
+            self.guidance.people = count
 
     def make_base_sampler(self) -> PositionSampler:
         cfg = self.config

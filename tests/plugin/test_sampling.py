@@ -171,6 +171,18 @@ def test_neural_guide_samples_the_region_ahead_of_the_tree() -> None:
         _guide(adaptive=True, window=-1)
 
 
+def test_with_people_predicted_the_window_is_off() -> None:
+    g, _ = _guide(adaptive=True, window=1)
+    g.people = 3  # the planner's prediction holds people: the paper's sampling and progress
+    rng = np.random.default_rng(5)
+    g.update_frontier(np.array([[0.0, 0.0]]))
+    assert not g.focused and g.ahead_sampler() is None
+    assert {tuple(g.sample(rng)) for _ in range(200)} == {(0.0, 0.0), (3.0, 0.0)} and not g.for_root_tree
+    g.bias_state.bias = 0.5
+    g.record_growth(np.array([1.05, 0.0]))  # reaches waypoint 0: progress, but the bias stays
+    assert g.frontier == 0 and g.bias == 0.5
+
+
 def test_neural_guide_samples_the_region_with_probability_bias() -> None:
     g, _ = _guide(adaptive=True)
     rng = np.random.default_rng(3)
