@@ -10,11 +10,11 @@ import pytest
 import plugin
 
 
-def drive(name: str, turn: bool) -> tuple[np.ndarray, list[tuple[float, float]], plugin.Status]:
+def drive(name: str, turn: bool, **config: object) -> tuple[np.ndarray, list[tuple[float, float]], plugin.Status]:
     """The robot at (2.5, 2.5) facing +x, goal 2 m behind it on an open 5 x 5 m map."""
     m = plugin.OccupancyMap(np.ones((100, 100), bool), 0.05)
     heuristic = plugin.ShortestPathHeuristic(m, plugin.RobotModel().radius) if name in ("nmr_rrt", "namr_rrt") else None
-    planner = plugin.make_planner(name, m, heuristic=heuristic, config={"turn_in_place": turn}, rng=0)
+    planner = plugin.make_planner(name, m, heuristic=heuristic, config={"turn_in_place": turn, **config}, rng=0)
     pose = np.array([2.5, 2.5, 0.0])
     assert planner.reset(pose, np.array([0.5, 2.5])) is plugin.Status.RUNNING
     poses, commands = [pose.copy()], []
@@ -33,10 +33,19 @@ def drive(name: str, turn: bool) -> tuple[np.ndarray, list[tuple[float, float]],
 
 @pytest.mark.parametrize("name", plugin.PLANNER_NAMES)
 def test_every_planner_turns_toward_a_goal_behind_it_instead_of_driving_a_loop(name: str) -> None:
-    looped, _, status_loop = drive(name, turn=False)
-    turned, _, status = drive(name, turn=True)
+    # NAMR-RRT's default guide, with nobody around, leads its tree along the stand-in's path and
+    # does not loop even without the rule (checked below); the rule's own effect with the paper's guide
+    paper_guide = {"region_window": 0} if name == "namr_rrt" else {}
+    looped, _, status_loop = drive(name, turn=False, **paper_guide)
+    turned, _, status = drive(name, turn=True, **paper_guide)
     assert status is plugin.Status.REACHED and status_loop is plugin.Status.REACHED
     assert np.ptp(turned[:, 1]) <= 0.5  # sideways excursion: no circle of radius v / w
     assert np.ptp(turned[:, 1]) < np.ptp(looped[:, 1])
     length = lambda p: float(np.sum(np.hypot(*np.diff(p[:, :2], axis=0).T)))  # noqa: E731
     assert length(turned) < length(looped)
+
+
+def test_namr_rrt_with_its_default_guide_does_not_loop_either() -> None:
+    for turn in (True, False):
+        poses, _, status = drive("namr_rrt", turn=turn)
+        assert status is plugin.Status.REACHED and np.ptp(poses[:, 1]) <= 0.5
