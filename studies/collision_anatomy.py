@@ -9,8 +9,8 @@ behind; closing speed), the robot's speed, the planner's status in the last ``--
 (cycles with no safe branch and which fallback ran), and the prediction error on the contacting
 person made 1 s before the contact. A summary counts contacts by geometry and by "tree empty in
 the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
-status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the nearest person's distance and the
-contacting person's distance and bearing.
+status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the
+nearest person's distance and the contacting person's distance and bearing.
 """
 
 from __future__ import annotations

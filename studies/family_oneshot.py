@@ -3,8 +3,8 @@
     python -m studies.family_oneshot --out DIR [--families rooms offices maze] [--size 600]
         [--maps 2] [--first 0] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
 
-Writes ``--maps`` maps of each family, from index ``--first``, (:func:`studies.budget_curves.family_map_configs`: map ``k``
-from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
+Writes ``--maps`` maps of each family from index ``--first`` on
+(:func:`studies.budget_curves.family_map_configs`: map ``k`` from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
 them as file maps, with the geodesic network (the one for maps of one's own), into ``DIR/oneshot``
 (resumable). The sweep's ``report.md`` pairs NAMR-RRT with each other planner run by run (median
 ratio of iterations); this prints, per family, each planner's solved runs and median iterations

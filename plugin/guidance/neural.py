@@ -175,10 +175,21 @@ class NeuralGuide(Sampler):
         wps = np.asarray(res.waypoints, float).reshape(-1, 2)
         self._waypoints = wps if wps.shape[0] else self.goal[None, :].copy()
 
+    def ahead_sampler(self) -> RegionSampler | None:
+        """The part of the region to sample instead of all of it (None: all of it, as here)."""
+        return None
+
     def sample(self, rng: np.random.Generator) -> np.ndarray:
-        """With probability :attr:`bias` a region point plus jitter, else a uniform free point."""
+        """With probability :attr:`bias` a region point plus jitter (from :meth:`ahead_sampler` when
+        it gives one: that sample is for the root tree, :attr:`for_root_tree`), else a uniform free
+        point."""
+        self.for_root_tree = False
         if self.region is not None and rng.random() < self.bias:
-            return self.region.sample(rng)
+            ahead = self.ahead_sampler()
+            if ahead is None:
+                return self.region.sample(rng)
+            self.for_root_tree = True
+            return ahead.sample(rng)
         return self.uniform.sample(rng)
 
 
@@ -283,28 +294,16 @@ class AdaptiveNeuralGuide(NeuralGuide):
 
     def ahead_sampler(self) -> RegionSampler | None:
         """The region points whose nearest waypoint is one of the next :attr:`window` beyond
-        :attr:`frontier`, as a sampler (None with ``window`` 0, without a region, or when no point
-        is there: then the whole region is sampled)."""
+        :attr:`frontier`, as a sampler (None while not :attr:`focused`, without a region, or when
+        no point is there: then the whole region is sampled). Its samples go to the root tree: a
+        sub-tree nearer to them would take them, and the samples meant to lead the root tree on
+        would grow the sub-trees in front of it instead."""
         if not self.focused or self.region is None:
             return None
         if self.frontier not in self._ahead:
             near = (self._owner > self.frontier) & (self._owner <= self.frontier + self.window)
             self._ahead[self.frontier] = RegionSampler(self.region.points[near], self.jitter) if near.any() else None
         return self._ahead[self.frontier]
-
-    def sample(self, rng: np.random.Generator) -> np.ndarray:
-        """With probability :attr:`bias` a point of the region ahead of the tree (:meth:`ahead_sampler`)
-        plus jitter, else a uniform free point. A sample from the region ahead is for the root tree
-        (:attr:`for_root_tree`): a sub-tree nearer to it would otherwise take it, and the samples
-        meant to lead the root tree on would grow the sub-trees in front of it instead."""
-        self.for_root_tree = False
-        if self.region is not None and rng.random() < self.bias:
-            ahead = self.ahead_sampler()
-            if ahead is None:
-                return self.region.sample(rng)
-            self.for_root_tree = True
-            return ahead.sample(rng)
-        return self.uniform.sample(rng)
 
     def begin_cycle(self, robot_xy: np.ndarray, tree_xy: np.ndarray) -> bool:
         """:meth:`observe_robot`, then :meth:`update_frontier` with the root tree's nodes."""
