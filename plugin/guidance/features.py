@@ -176,6 +176,10 @@ def geodesic_fields(
     Octile distances (no corner cutting) over cells of clearance >= :data:`GEODESIC_CLEARANCE_PX`,
     on blocks of :data:`GEODESIC_CELL_PX` px (:func:`_coarse_passable`), in pixels of ``free``. A
     start or goal off that grid (beside a wall) is moved to the nearest passable block within 4.
+    When no such path joins start and goal (every door or corridor between them narrower than
+    about ``2 * GEODESIC_CLEARANCE_PX`` px at this size, as on Moving AI rooms and mazes drawn at
+    the network's input size), both fields are those through all free pixels instead
+    (:func:`_narrow_fields`); a map whose start and goal the clearance grid joins is unchanged.
     The goal's field is memoised (:func:`plugin.world.geodesic.cost_to_go`): computed once for all
     inferences toward one goal; the start's is computed per call, in the same search as the goal's
     when that is not memoised yet (:func:`plugin.world.geodesic.cost_to_go_pair`).
@@ -206,7 +210,37 @@ def geodesic_fields(
         ]
         from_start, to_goal = fields
     gx, gy = int(round(goal[0])) // cell, int(round(goal[1])) // cell
-    return from_start, to_goal, float(from_start[gy, gx])
+    direct = float(from_start[gy, gx])
+    if not np.isfinite(direct):  # every way passes closer to a wall than the clearance: through free cells
+        narrow = _narrow_fields(free, start, goal, passable.shape)
+        if narrow is not None:
+            return narrow
+    return from_start, to_goal, direct
+
+
+def _narrow_fields(
+    free: np.ndarray, start: tuple[float, float], goal: tuple[float, float], shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """:func:`geodesic_fields` for a start and goal that no path of clearance
+    :data:`GEODESIC_CLEARANCE_PX` joins (a door or corridor narrower than the training maps' at the
+    network's input size): the octile fields over all free pixels of ``free`` (no corner
+    cutting, so no wall is crossed), each block of the coarse layout ``shape`` given its pixels'
+    minimum. None when start and goal are not free or not connected there either."""
+    cell = GEODESIC_CELL_PX
+    height, width = free.shape
+    seeds = [(min(max(int(round(x)), 0), width - 1), min(max(int(round(y)), 0), height - 1)) for x, y in (start, goal)]
+    if not all(free[y, x] for x, y in seeds):
+        return None
+    fine = cost_to_go_pair(free, seeds[0], seeds[1])
+    if not np.isfinite(fine[0][seeds[1][1], seeds[1][0]]):
+        return None
+    rows, cols = shape
+    coarse = []
+    for field in fine:
+        padded = np.full((rows * cell, cols * cell), np.inf)
+        padded[:height, :width] = field
+        coarse.append(padded.reshape(rows, cell, cols, cell).min(axis=(1, 3)))
+    return coarse[0], coarse[1], float(fine[0][seeds[1][1], seeds[1][0]])
 
 
 def featurise(

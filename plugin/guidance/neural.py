@@ -294,15 +294,24 @@ class AdaptiveNeuralGuide(NeuralGuide):
 
     def ahead_sampler(self) -> RegionSampler | None:
         """The region points whose nearest waypoint is one of the next :attr:`window` beyond
-        :attr:`frontier`, as a sampler (None while not :attr:`focused`, without a region, or when
-        no point is there: then the whole region is sampled). Its samples go to the root tree: a
+        :attr:`frontier` (the last waypoint's once the tree reaches it), as a sampler; once the
+        goal is in the window, the goal itself for half the samples. None while not
+        :attr:`focused` or without a region (then the whole region is sampled). Its samples go to the root tree: a
         sub-tree nearer to them would take them, and the samples meant to lead the root tree on
         would grow the sub-trees in front of it instead."""
         if not self.focused or self.region is None:
             return None
         if self.frontier not in self._ahead:
-            near = (self._owner > self.frontier) & (self._owner <= self.frontier + self.window)
-            self._ahead[self.frontier] = RegionSampler(self.region.points[near], self.jitter) if near.any() else None
+            # the last waypoint (the goal) stays in the window until the goal region is reached:
+            # within waypoint_radius of it is not yet within the planner's goal tolerance
+            low = min(self.frontier, self._waypoints.shape[0] - 2)
+            near = (self._owner > low) & (self._owner <= self.frontier + self.window)
+            pts = self.region.points[near]
+            if self.frontier + self.window >= self._waypoints.shape[0] - 1:
+                # the goal in the window: half the samples are the goal itself (the region's points
+                # beside it rarely fall in the goal tolerance, and the tree circled it)
+                pts = np.vstack([pts, np.repeat(self.goal[None, :], max(pts.shape[0], 1), axis=0)])
+            self._ahead[self.frontier] = RegionSampler(pts, self.jitter) if pts.shape[0] else None
         return self._ahead[self.frontier]
 
     def begin_cycle(self, robot_xy: np.ndarray, tree_xy: np.ndarray) -> bool:

@@ -140,3 +140,19 @@ def test_coarse_geodesic_grid_keeps_narrow_doors_and_never_crosses_a_wall():
 def test_unknown_feature_set_is_refused_naming_the_valid_ones():
     with pytest.raises(ValueError, match=r"unknown feature set 'geo'.*geodesic.*paper"):
         featurise(np.ones((10, 10), bool), np.array([[0, 0], [9, 9]]), (0, 0), (9, 9), feature_set="geo")
+
+
+def test_a_door_narrower_than_the_clearance_is_passed_through_free_pixels():
+    free = _wall_with_door(door=(98, 102))  # 4 px: no cell of clearance 3 in it
+    assert not (clearance_map(free)[98:102, 59:61] >= GEODESIC_CLEARANCE_PX).any()
+    from_start, to_goal, direct = geodesic_fields(free, (20, 20), (100, 20))
+    # through the door (x 60, y 98-101) and back: about 2 * hypot(40, 80) px, never across the wall
+    assert 170 < direct < 195
+    assert np.isfinite(from_start).any() and np.isfinite(to_goal).any()
+    assert from_start[20 // GEODESIC_CELL_PX, 100 // GEODESIC_CELL_PX] == pytest.approx(
+        direct, abs=2 * GEODESIC_CELL_PX
+    )
+    # a wall one pixel thick with no door still parts the two sides
+    thin = np.ones((120, 120), bool)
+    thin[:, 60] = False
+    assert not np.isfinite(geodesic_fields(thin, (20, 20), (100, 20))[2])

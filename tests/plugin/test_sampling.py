@@ -161,14 +161,38 @@ def test_neural_guide_samples_the_region_ahead_of_the_tree() -> None:
     assert g.for_root_tree  # a sample ahead of the tree is for the root tree alone
     g.update_frontier(np.array([[0.0, 0.0], [2.0, 0.1]]))  # waypoint 1 reached: the points at waypoint 2
     assert g.frontier == 1 and {tuple(g.sample(rng)) for _ in range(50)} == {(3.0, 0.0)}
-    g.update_frontier(np.array([[0.0, 0.0], [3.0, 0.1]]))  # no region point is nearest to the goal: all of it
-    assert {tuple(g.sample(rng)) for _ in range(200)} == {(0.0, 0.0), (3.0, 0.0)}
-    assert not g.for_root_tree  # the whole region: findClosestTree decides, as in the paper
+    g.update_frontier(np.array([[0.0, 0.0], [3.0, 0.1]]))  # the goal in the window, no region point beside it
+    assert {tuple(g.sample(rng)) for _ in range(50)} == {(4.0, 0.0)} and g.for_root_tree
     g.bias_state.bias = 0.0
     g.sample(rng)
     assert not g.for_root_tree  # a uniform sample
     with pytest.raises(ValueError, match="window"):
         _guide(adaptive=True, window=-1)
+
+
+class _GoalRegionHeuristic(_ScriptedHeuristic):
+    """The scripted region with one more point beside the goal (4 m)."""
+
+    def _result(self, from_xy: np.ndarray, goal: np.ndarray) -> RegionResult:
+        res = super()._result(from_xy, goal)
+        return RegionResult(np.vstack([res.region, [[3.9, 0.0]]]), res.waypoints, True, 1, from_xy, goal)
+
+
+def test_the_goal_and_its_points_are_sampled_until_the_goal_region_is_reached() -> None:
+    h, uniform, goal = _GoalRegionHeuristic(), UniformSampler(_wall_map()), np.array([4.0, 0.0])
+    g = AdaptiveNeuralGuide(
+        h, uniform, goal, jitter=0.0, decay=0.5, floor=0.1, patience=1, delta=0.3, waypoint_radius=0.2, window=1
+    )
+    g.start(np.array([0.0, 0.0]))
+    rng = np.random.default_rng(6)
+    g.update_frontier(np.array([[0.0, 0.0], [3.0, 0.1]]))  # waypoint 2 reached: the goal is next
+    draws = [tuple(g.sample(rng)) for _ in range(400)]
+    assert g.frontier == 2 and set(draws) == {(3.9, 0.0), (4.0, 0.0)}  # its region point and the goal itself
+    assert 150 < draws.count((4.0, 0.0)) < 250  # half and half
+    # within waypoint_radius of the goal, but not yet in a planner's goal region: the same
+    g.update_frontier(np.array([[0.0, 0.0], [3.0, 0.1], [3.85, 0.0]]))
+    assert g.frontier == 3 and {tuple(g.sample(rng)) for _ in range(50)} == {(3.9, 0.0), (4.0, 0.0)}
+    assert g.for_root_tree
 
 
 def test_with_people_predicted_the_window_is_off() -> None:

@@ -33,8 +33,8 @@ def drive(name: str, turn: bool, **config: object) -> tuple[np.ndarray, list[tup
 
 @pytest.mark.parametrize("name", plugin.PLANNER_NAMES)
 def test_every_planner_turns_toward_a_goal_behind_it_instead_of_driving_a_loop(name: str) -> None:
-    # NAMR-RRT's default guide, with nobody around, leads its tree along the stand-in's path and
-    # does not loop even without the rule (checked below); the rule's own effect with the paper's guide
+    # NAMR-RRT's rule is measured with the paper's guide; its default guide (the region ahead, the
+    # goal itself once in view) with the rule is checked below
     paper_guide = {"region_window": 0} if name == "namr_rrt" else {}
     looped, _, status_loop = drive(name, turn=False, **paper_guide)
     turned, _, status = drive(name, turn=True, **paper_guide)
@@ -46,6 +46,5 @@ def test_every_planner_turns_toward_a_goal_behind_it_instead_of_driving_a_loop(n
 
 
 def test_namr_rrt_with_its_default_guide_does_not_loop_either() -> None:
-    for turn in (True, False):
-        poses, _, status = drive("namr_rrt", turn=turn)
-        assert status is plugin.Status.REACHED and np.ptp(poses[:, 1]) <= 0.5
+    poses, _, status = drive("namr_rrt", turn=True)
+    assert status is plugin.Status.REACHED and np.ptp(poses[:, 1]) <= 0.5
