@@ -18,13 +18,15 @@ picks up where it stopped):
 
 Then prints one markdown table: per map (and size) and planner, for each budget, the successes,
 the median time to the goal and the median length over the shortest path (len/opt) of the
-successful runs. ``--report-only`` prints the table of what is already in ``DIR``.
+successful runs, then :func:`paired`: where NAMR-RRT is worse than another planner beyond one paired
+SE. ``--report-only`` prints both for what is already in ``DIR``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 from collections import defaultdict
 from pathlib import Path
@@ -106,19 +108,24 @@ def run(args: argparse.Namespace) -> None:
             )
 
 
-def table(out: Path, budgets: list[int], planners: list[str]) -> str:
-    """The markdown table of the records under ``out`` (see the module docstring)."""
-    cells: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+def _records(out: Path, budgets: list[int]) -> list[tuple[int, str, dict[str, Any]]]:
+    """``(budget, part, record)`` of every run under ``out`` (``part``: ``paper`` or ``families``)."""
+    rows = []
     for budget in budgets:
         for part in ("paper", "families"):
             path = out / f"b{budget}" / part / "results.jsonl"
-            if not path.exists():
-                continue
-            for line in path.read_text().splitlines():
-                r = json.loads(line)
-                # rooms0_600 -> rooms 600: the maps of a family and size together
-                label = " ".join(family_and_size(r["map"])) if part == "families" else f"{r['map']} {r['size']}"
-                cells[(label, r["planner"])][budget].append(r)
+            if path.exists():
+                rows += [(budget, part, json.loads(line)) for line in path.read_text().splitlines()]
+    return rows
+
+
+def table(out: Path, budgets: list[int], planners: list[str]) -> str:
+    """The markdown table of the records under ``out`` (see the module docstring)."""
+    cells: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for budget, part, r in _records(out, budgets):
+        # rooms0_600 -> rooms 600: the maps of a family and size together
+        label = " ".join(family_and_size(r["map"])) if part == "families" else f"{r['map']} {r['size']}"
+        cells[(label, r["planner"])][budget].append(r)
     head = "| map | planner | " + " | ".join(f"{b} it: success / time (s) / len/opt" for b in budgets) + " |"
     lines = [head, "|---|---|" + "---|" * len(budgets)]
     order = {p: i for i, p in enumerate(planners)}
@@ -138,6 +145,52 @@ def table(out: Path, budgets: list[int], planners: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _mean_se(values: list[float]) -> tuple[float, float]:
+    if len(values) < 2:
+        return (values[0] if values else 0.0), 0.0
+    return statistics.mean(values), statistics.stdev(values) / math.sqrt(len(values))
+
+
+def paired(out: Path, budgets: list[int], reference: str = "namr_rrt") -> str:
+    """``reference`` against every other planner, run by run, per cell (Map-1/2/3 pooled per size,
+    each family per size, each budget): the comparisons where it is worse beyond one paired SE.
+
+    Worse = the mean paired difference (``reference`` minus the other, over the runs both
+    reached) of the time to the goal or of the driven length exceeds its standard error, or
+    ``reference`` reached fewer runs by more than one SE of the paired success difference. Runs
+    that are ``goal_unreachable`` for every planner count as failures for both. Returns a
+    Markdown list with the count first."""
+    cells: dict[tuple[str, int], dict[str, dict[tuple[str, int, int], dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(dict)
+    )
+    for budget, part, r in _records(out, budgets):
+        label = " ".join(family_and_size(r["map"])) if part == "families" else f"Map-1/2/3 {r['size']}"
+        cells[(label, budget)][r["planner"]][(r["map"], r["size"], r["run"])] = r
+    worse, compared = [], 0
+    for (label, budget), by in sorted(cells.items()):
+        mine = by.get(reference, {})
+        for other, theirs in sorted(by.items()):
+            keys = sorted(set(mine) & set(theirs))
+            if other == reference or not keys:
+                continue
+            compared += 1
+            both = [k for k in keys if mine[k]["success"] and theirs[k]["success"]]
+            found = []
+            won = _mean_se([float(mine[k]["success"]) - float(theirs[k]["success"]) for k in keys])
+            if won[0] + won[1] < 0:
+                ok = sum(mine[k]["success"] for k in keys), sum(theirs[k]["success"] for k in keys)
+                found.append(f"reached {ok[0]} against {ok[1]} of {len(keys)}")
+            for field, unit in (("final_time_s", "s"), ("trajectory_length_m", "m")):
+                m, se = _mean_se([mine[k][field] - theirs[k][field] for k in both])
+                if both and m - se > 0:
+                    found.append(f"{field} {m:+.2f} ± {se:.2f} {unit} ({len(both)} pairs)")
+            if found:
+                worse.append(f"- {label}, {budget} it, against {other}: " + "; ".join(found))
+    return "\n".join(
+        [f"{reference} worse than another planner beyond one paired SE: {len(worse)} of {compared}", *worse]
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
@@ -154,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report_only:
         run(args)
     print(table(Path(args.out), args.budgets, args.planners))
+    print()
+    print(paired(Path(args.out), args.budgets))
     return 0
 
 

@@ -60,3 +60,32 @@ def test_the_family_oneshot_summary_pairs_namr_with_multi_run_by_run() -> None:
     text = summary(rows)
     namr = next(line for line in text.splitlines() if "| namr_rrt |" in line)
     assert namr == "| rooms | namr_rrt | 1/2 | 800 | 0.50 (2 pairs) |"  # ratios 0.4 and 0.6
+
+
+def test_paired_lists_where_namr_rrt_is_worse_beyond_one_se(tmp_path: Path) -> None:
+    from studies.budget_curves import paired
+
+    def row(planner: str, run: int, ok: bool, t: float, length: float) -> str:
+        r = {"map": "map1", "size": 300, "run": run, "planner": planner, "success": ok}
+        return json.dumps({**r, "final_time_s": t, "trajectory_length_m": length}) + "\n"
+
+    path = tmp_path / "b25" / "paper" / "results.jsonl"
+    path.parent.mkdir(parents=True)
+    # NAMR-RRT: runs 0 and 1 reached (20.0 s / 10.0 m, 20.1 s / 10.2 m), run 2 not. Risk-RRT is
+    # faster and shorter in both pairs (18 s, 9 m) and reached run 2 too, a success difference of
+    # -1/3 +- 1/3 (within one SE). Bi-Risk-RRT is slower; Multi-Risk-RRT reached nothing.
+    lines = [
+        row("namr_rrt", 0, True, 20.0, 10.0),
+        row("namr_rrt", 1, True, 20.1, 10.2),
+        row("namr_rrt", 2, False, 0, 0),
+    ]
+    lines += [row("risk_rrt", k, True, 18.0, 9.0) for k in range(3)]
+    lines += [row("bi_risk_rrt", k, True, 25.0, 12.0) for k in range(3)]
+    lines += [row("multi_risk_rrt", k, False, 0, 0) for k in range(3)]
+    path.write_text("".join(lines))
+    text = paired(tmp_path, [25]).splitlines()
+    assert text[0] == "namr_rrt worse than another planner beyond one paired SE: 1 of 3"
+    assert text[1:] == [
+        "- Map-1/2/3 300, 25 it, against risk_rrt: final_time_s +2.05 ± 0.05 s (2 pairs); "
+        "trajectory_length_m +1.10 ± 0.10 m (2 pairs)"
+    ]
