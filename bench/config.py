@@ -78,6 +78,9 @@ class HeuristicSettings:
             threshold, without a network call; None = no retry (the paper's Algorithm 3).
         threads: onnxruntime intra-op threads per worker process.
         standin_band_m: half-width of the stand-in's region band, m.
+        robot_clearance: the network sees the map where the robot's disc fits
+            (``NeuralHeuristic(clearance_m=robot.radius)``), so no waypoint leads through a gap
+            narrower than the robot; False: the whole free map, as the paper.
     """
 
     kind: str = param("onnx", choices=("onnx", "standin", "auto"), doc="region source")
@@ -90,6 +93,7 @@ class HeuristicSettings:
     )
     threads: int = param(1, 1, 256, "onnxruntime intra-op threads per worker process")
     standin_band_m: float = param(0.54, 1e-6, None, "half-width of the stand-in's region band, m")
+    robot_clearance: bool = param(True, doc="the network sees the map where the robot's disc fits (False: the paper)")
 
     def __post_init__(self) -> None:
         validate(self, "heuristic")

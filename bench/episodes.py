@@ -386,6 +386,7 @@ class EpisodeFactory:
             relaxed_threshold=h.relaxed_threshold,
             deterministic=self.cfg.budget == "iterations",
             seed=self.planner_seed(job) % (2**32),
+            clearance_m=self.robot.radius if h.robot_clearance else 0.0,
         )
 
     def heuristic_label(self) -> str:

@@ -10,8 +10,9 @@ Front door::
 
     import plugin
     occ = plugin.OccupancyMap.from_ros_yaml("map.yaml")
-    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ)
-    planner = plugin.make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
+    robot = plugin.RobotModel()
+    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ, clearance_m=robot.radius)
+    planner = plugin.make_planner("namr_rrt", occ, robot=robot, heuristic=heuristic, rng=0)
     planner.reset(start_pose, goal_xy)
     result = planner.step(now, robot_pose, pedestrians)   # -> plugin.StepResult
 """

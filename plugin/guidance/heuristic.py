@@ -176,6 +176,10 @@ class NeuralHeuristic:
             ``threshold``); None = no retry (the paper's Algorithm 3).
         deterministic: see above.
         seed: seed of the per-query generators.
+        clearance_m: metres, >= 0; the robot's radius: the network sees, and the region and the
+            waypoints keep to, the cells where a disc of this radius fits
+            (``occupancy_map.distance_field_m >= clearance_m``), so that no waypoint leads through
+            a gap the robot cannot pass. 0: every free cell (the paper).
 
     Raises:
         ValueError: a bad argument, or a map without free cells (before or after resampling).
@@ -192,6 +196,7 @@ class NeuralHeuristic:
         relaxed_threshold: float | None = DEFAULT_RELAXED_THRESHOLD,
         deterministic: bool = True,
         seed: int = 0,
+        clearance_m: float = 0.0,
     ) -> None:
         threshold = model.threshold if threshold is None else float(threshold)
         if not 0.0 <= threshold <= 1.0:
@@ -202,8 +207,19 @@ class NeuralHeuristic:
             raise ValueError(f"link_radius_px must be > 0, got {link_radius_px}")
         if int(seed) != seed or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed}")
+        if not (np.isfinite(clearance_m) and clearance_m >= 0.0):
+            raise ValueError(f"clearance_m must be >= 0 metres, got {clearance_m}")
         if not occupancy_map.free.any():
             raise ValueError("occupancy_map has no free cell")
+        self.clearance_m = float(clearance_m)
+        if clearance_m > 0.0:
+            occupancy_map = OccupancyMap(
+                occupancy_map.free & (occupancy_map.distance_field_m >= clearance_m),
+                occupancy_map.resolution,
+                occupancy_map.origin,
+            )
+            if not occupancy_map.free.any():
+                raise ValueError(f"occupancy_map has no cell where a disc of clearance_m={clearance_m} m fits")
         small, scale = resample_free(occupancy_map.free, model.map_size)
         if not small.any():
             raise ValueError(

@@ -346,3 +346,26 @@ def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_d
         )
     with pytest.raises(ValueError, match="SimConfig.continue_after_contact must be true or false"):
         run_benchmark(composed(conf_dir, tmp_path / "never", "+sim.continue_after_contact=3"))
+
+
+def test_the_network_sees_where_the_robot_fits_unless_told_otherwise(conf_dir, tmp_path):
+    from bench.episodes import Job
+
+    for overrides, want in (
+        (("heuristic.kind=onnx",), None),
+        (("heuristic.kind=onnx", "heuristic.robot_clearance=false"), 0.0),
+    ):
+        factory = EpisodeFactory(bench_config_from_mapping(composed(conf_dir, tmp_path, *overrides)))
+        job = Job("map1", 300, "static", 0, "namr_rrt")
+        sc = factory.scenario("map1", 300, 0)
+        h = factory.heuristic(job, sc.map)
+        try:
+            assert h.clearance_m == (factory.robot.radius if want is None else want)
+            if want is None:  # the network's map: the free cells at least a robot radius from obstacles
+                assert (h.occupancy_map.free <= sc.map.free).all() and h.occupancy_map.free.sum() < sc.map.free.sum()
+                assert (sc.map.distance_field_m[h.occupancy_map.free] >= factory.robot.radius).all()
+        finally:
+            h.close()
+    with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
+        paper = OmegaConf.to_container(compose("bench", overrides=["experiment=paper"]), resolve=True)
+    assert paper["heuristic"]["robot_clearance"] is False  # type: ignore[index]

@@ -195,3 +195,29 @@ def test_geodesic_checkpoint_finds_the_doors_of_a_512_px_map(kind: str) -> None:
         res = h.infer(a, b)
     assert res.connected, res.reason
     check_result(m, res, a)
+
+
+def test_with_the_robots_radius_no_waypoint_leads_through_a_gap_it_cannot_pass() -> None:
+    # a 10 x 10 m map split by a wall at x 5 m: a 0.5 m gap straight between start and goal
+    # (y 4.75-5.25 m) and a 1.5 m door (y 1-2.5 m, grid rows 150-180 from the top); a robot of
+    # radius 0.35 m fits only through the door
+    res_m = 0.05
+    free = np.ones((200, 200), bool)
+    free[:, 98:102] = False
+    free[95:105, 98:102] = True  # the gap
+    free[150:180, 98:102] = True  # the door
+    m = OccupancyMap(free, resolution=res_m)
+    a, b = np.array([2.0, 5.0]), np.array([8.0, 5.0])
+    plain = NeuralHeuristic(AllRegion(), m, max_iter=3, seed=0)  # type: ignore[arg-type]
+    robot = NeuralHeuristic(AllRegion(), m, max_iter=3, seed=0, clearance_m=0.35)  # type: ignore[arg-type]
+    for h, through_door in ((plain, False), (robot, True)):
+        r = h.infer(a, b)
+        assert r.connected, r.reason
+        path = np.vstack([a, r.waypoints])
+        ys = [0.5 * (p[1] + q[1]) for p, q in zip(path[:-1], path[1:]) if (p[0] - 5.0) * (q[0] - 5.0) <= 0]
+        assert ys and all((y < 3.0) == through_door for y in ys), ys  # where the waypoint path crosses the wall
+        h.close()
+    with pytest.raises(ValueError, match="clearance_m"):
+        NeuralHeuristic(AllRegion(), m, clearance_m=-1.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="no cell where a disc"):
+        NeuralHeuristic(AllRegion(), m, clearance_m=50.0)  # type: ignore[arg-type]
