@@ -176,10 +176,10 @@ class NeuralHeuristic:
             ``threshold``); None = no retry (the paper's Algorithm 3).
         deterministic: see above.
         seed: seed of the per-query generators.
-        clearance_m: metres, >= 0; the robot's radius: the network sees, and the region and the
-            waypoints keep to, the cells where a disc of this radius fits
-            (``occupancy_map.distance_field_m >= clearance_m``), so that no waypoint leads through
-            a gap the robot cannot pass. 0: every free cell (the paper).
+        clearance_m: metres, >= 0; the robot's radius: the network and the region's links see only
+            the cells where a disc of this radius fits (``occupancy_map.distance_field_m >=
+            clearance_m``), so that no waypoint leads through a gap the robot cannot pass; the
+            result is snapped and checked on the map itself. 0: every free cell (the paper).
 
     Raises:
         ValueError: a bad argument, or a map without free cells (before or after resampling).
@@ -212,15 +212,14 @@ class NeuralHeuristic:
         if not occupancy_map.free.any():
             raise ValueError("occupancy_map has no free cell")
         self.clearance_m = float(clearance_m)
+        # the network's map: where the robot's disc fits; results are snapped and checked on the
+        # map itself (a goal nearer a wall than the radius stays reachable within its tolerance)
+        net_free = occupancy_map.free
         if clearance_m > 0.0:
-            occupancy_map = OccupancyMap(
-                occupancy_map.free & (occupancy_map.distance_field_m >= clearance_m),
-                occupancy_map.resolution,
-                occupancy_map.origin,
-            )
-            if not occupancy_map.free.any():
+            net_free = net_free & (occupancy_map.distance_field_m >= clearance_m)
+            if not net_free.any():
                 raise ValueError(f"occupancy_map has no cell where a disc of clearance_m={clearance_m} m fits")
-        small, scale = resample_free(occupancy_map.free, model.map_size)
+        small, scale = resample_free(net_free, model.map_size)
         if not small.any():
             raise ValueError(
                 f"occupancy_map has no free cell left after resampling {occupancy_map.shape} to "

@@ -351,6 +351,7 @@ def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_d
 def test_the_network_sees_where_the_robot_fits_unless_told_otherwise(conf_dir, tmp_path):
     from bench.episodes import Job
 
+    small = {}
     for overrides, want in (
         (("heuristic.kind=onnx",), None),
         (("heuristic.kind=onnx", "heuristic.robot_clearance=false"), 0.0),
@@ -361,11 +362,12 @@ def test_the_network_sees_where_the_robot_fits_unless_told_otherwise(conf_dir, t
         h = factory.heuristic(job, sc.map)
         try:
             assert h.clearance_m == (factory.robot.radius if want is None else want)
-            if want is None:  # the network's map: the free cells at least a robot radius from obstacles
-                assert (h.occupancy_map.free <= sc.map.free).all() and h.occupancy_map.free.sum() < sc.map.free.sum()
-                assert (sc.map.distance_field_m[h.occupancy_map.free] >= factory.robot.radius).all()
+            assert h.occupancy_map is sc.map  # results are snapped and checked on the map itself
+            small[want] = h.free_small.copy()
         finally:
             h.close()
+    # the network's grid: without the cells nearer an obstacle than the robot's radius
+    assert (small[None] <= small[0.0]).all() and small[None].sum() < 0.9 * small[0.0].sum()
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
         paper = OmegaConf.to_container(compose("bench", overrides=["experiment=paper"]), resolve=True)
     assert paper["heuristic"]["robot_clearance"] is False  # type: ignore[index]

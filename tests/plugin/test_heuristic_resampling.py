@@ -217,6 +217,12 @@ def test_with_the_robots_radius_no_waypoint_leads_through_a_gap_it_cannot_pass()
         ys = [0.5 * (p[1] + q[1]) for p, q in zip(path[:-1], path[1:]) if (p[0] - 5.0) * (q[0] - 5.0) <= 0]
         assert ys and all((y < 3.0) == through_door for y in ys), ys  # where the waypoint path crosses the wall
         h.close()
+    # a goal 0.2 m from the map's edge, nearer than the radius: still reached (results are checked
+    # on the map itself; the robot gets within its goal tolerance)
+    near = NeuralHeuristic(AllRegion(), m, max_iter=3, seed=0, clearance_m=0.35)  # type: ignore[arg-type]
+    r = near.infer(a, np.array([9.8, 5.0]))
+    assert r.connected and np.allclose(r.waypoints[-1], [9.8, 5.0]) and near.occupancy_map is m
+    near.close()
     with pytest.raises(ValueError, match="clearance_m"):
         NeuralHeuristic(AllRegion(), m, clearance_m=-1.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="no cell where a disc"):
