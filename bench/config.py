@@ -80,7 +80,9 @@ class HeuristicSettings:
         standin_band_m: half-width of the stand-in's region band, m.
         robot_clearance: the network sees the map where the robot's disc fits
             (``NeuralHeuristic(clearance_m=robot.radius)``), so no waypoint leads through a gap
-            narrower than the robot; False: the whole free map, as the paper.
+            narrower than the robot; False (the default): the whole free map, as the paper. On
+            recorded walkers who see the robot it raised the runs with a contact while moving
+            from 3 to 12 of 180 (docs/results/robot_clearance).
     """
 
     kind: str = param("onnx", choices=("onnx", "standin", "auto"), doc="region source")
@@ -93,7 +95,7 @@ class HeuristicSettings:
     )
     threads: int = param(1, 1, 256, "onnxruntime intra-op threads per worker process")
     standin_band_m: float = param(0.54, 1e-6, None, "half-width of the stand-in's region band, m")
-    robot_clearance: bool = param(True, doc="the network sees the map where the robot's disc fits (False: the paper)")
+    robot_clearance: bool = param(False, doc="the network sees the map where the robot's disc fits (False: the paper)")
 
     def __post_init__(self) -> None:
         validate(self, "heuristic")

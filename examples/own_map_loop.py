@@ -72,8 +72,7 @@ def run(
     """Drive from ``start`` (x, y, theta) to ``goal`` (x, y) on ``map_yaml``; returns the final status."""
     occ = plugin.OccupancyMap.from_ros_yaml(map_yaml)
     robot = plugin.RobotModel(v_max=0.8, w_max=1.5, a_max=1.0, length=0.5, width=0.4)  # your robot's limits
-    # clearance_m: the network's waypoints keep to where the robot fits (no gap narrower than it)
-    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ, clearance_m=robot.radius)
+    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ)
     try:
         planner = plugin.make_planner(planner_name, occ, robot=robot, heuristic=heuristic, rng=0)
         status = planner.reset(start, goal)

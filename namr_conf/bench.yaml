@@ -51,7 +51,7 @@ heuristic:
   relaxed_threshold: 0.3        # retry a pass that does not connect with the points above this lower threshold (no network call); null = no retry (the paper)
   threads: 1                    # onnxruntime threads per worker
   standin_band_m: 0.54
-  robot_clearance: true         # the network sees the map where the robot's disc fits: no waypoint through a gap it cannot pass (false: the paper)
+  robot_clearance: false        # true: the network sees the map where the robot's disc fits (no waypoint through a gap it cannot pass); false: the paper. docs/results/robot_clearance
 
 pictures:
   bars: true                    # success / time / length bar charts (Figs. 8-10)

@@ -10,9 +10,8 @@ Front door::
 
     import plugin
     occ = plugin.OccupancyMap.from_ros_yaml("map.yaml")
-    robot = plugin.RobotModel()
-    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ, clearance_m=robot.radius)
-    planner = plugin.make_planner("namr_rrt", occ, robot=robot, heuristic=heuristic, rng=0)
+    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(plugin.MAP_AWARE_MODEL), occ)
+    planner = plugin.make_planner("namr_rrt", occ, heuristic=heuristic, rng=0)
     planner.reset(start_pose, goal_xy)
     result = planner.step(now, robot_pose, pedestrians)   # -> plugin.StepResult
 """

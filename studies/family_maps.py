@@ -68,9 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             for name in args.planners:
                 heuristic = None
                 if name in ("nmr_rrt", "namr_rrt"):
-                    heuristic = plugin.NeuralHeuristic(
-                        plugin.OnnxRegionModel(str(MODEL)), occ, deterministic=True, clearance_m=robot.radius
-                    )
+                    heuristic = plugin.NeuralHeuristic(plugin.OnnxRegionModel(str(MODEL)), occ, deterministic=True)
                 planner = plugin.make_planner(name, occ, robot=robot, heuristic=heuristic, rng=k)
                 t0 = time.perf_counter()
                 res = run_episode(

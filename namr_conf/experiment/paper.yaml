@@ -14,7 +14,7 @@ resume: true
 title: NAMR-RRT benchmark (paper scale)
 heuristic:
   kind: onnx
-  robot_clearance: false        # the paper's netInfer sees the whole free map
+  robot_clearance: false        # the paper's netInfer sees the whole free map (the default too)
 # The paper's planners as the paper describes them: branch ends ranked by eq. 5 (Euclidean distance
 # and orientation to the goal), not by the product default's shortest path in the inflated map, and
 # no turn-in-place rule. The product defaults (geodesic selection, turn in place) are what

@@ -348,13 +348,13 @@ def test_sweep_among_people_records_safety_and_reports_paired_comparisons(conf_d
         run_benchmark(composed(conf_dir, tmp_path / "never", "+sim.continue_after_contact=3"))
 
 
-def test_the_network_sees_where_the_robot_fits_unless_told_otherwise(conf_dir, tmp_path):
+def test_the_network_sees_where_the_robot_fits_when_told(conf_dir, tmp_path):
     from bench.episodes import Job
 
     small = {}
     for overrides, want in (
-        (("heuristic.kind=onnx",), None),
-        (("heuristic.kind=onnx", "heuristic.robot_clearance=false"), 0.0),
+        (("heuristic.kind=onnx", "heuristic.robot_clearance=true"), None),
+        (("heuristic.kind=onnx",), 0.0),
     ):
         factory = EpisodeFactory(bench_config_from_mapping(composed(conf_dir, tmp_path, *overrides)))
         job = Job("map1", 300, "static", 0, "namr_rrt")
