@@ -232,7 +232,8 @@ def _narrow_fields(
     if not all(free[y, x] for x, y in seeds):
         return None
     fine = cost_to_go_pair(free, seeds[0], seeds[1])
-    if not np.isfinite(fine[0][seeds[1][1], seeds[1][0]]):
+    direct = float(fine[0][seeds[1][1], seeds[1][0]])
+    if not np.isfinite(direct):
         return None
     rows, cols = shape
     coarse = []
@@ -240,7 +241,7 @@ def _narrow_fields(
         padded = np.full((rows * cell, cols * cell), np.inf)
         padded[:height, :width] = field
         coarse.append(padded.reshape(rows, cell, cols, cell).min(axis=(1, 3)))
-    return coarse[0], coarse[1], float(fine[0][seeds[1][1], seeds[1][0]])
+    return coarse[0], coarse[1], direct
 
 
 def featurise(

@@ -296,9 +296,9 @@ class AdaptiveNeuralGuide(NeuralGuide):
         """The region points whose nearest waypoint is one of the next :attr:`window` beyond
         :attr:`frontier` (the last waypoint's once the tree reaches it), as a sampler; once the
         goal is in the window, the goal itself for half the samples. None while not
-        :attr:`focused` or without a region (then the whole region is sampled). Its samples go to the root tree: a
-        sub-tree nearer to them would take them, and the samples meant to lead the root tree on
-        would grow the sub-trees in front of it instead."""
+        :attr:`focused` or without a region (then the whole region is sampled). Its samples go
+        to the root tree: a sub-tree nearer to them would take them, and the samples meant to
+        lead the root tree on would grow the sub-trees in front of it instead."""
         if not self.focused or self.region is None:
             return None
         if self.frontier not in self._ahead:
