@@ -14,9 +14,12 @@ as a PNG, then the subprocess times
 * ``reset``: the first ``reset`` (connectivity test, goal-distance Dijkstra, sampler), start and
   goal near opposite corners, more than 0.9 map widths apart in a straight line;
 * ``reset again``: the same reset once more (the goal-distance field memoised per map and goal);
+* ``reset new goal``: a reset from the goal back to the start (a new field, as a robot's next
+  goal: what the process loaded at its first reset, numba's compiled search included, is loaded);
 
 and the peak resident memory (``ru_maxrss``) after each stage. ``reset / distance field`` is the
-first reset's wall time over the same process's first ``distance_field_m`` (one OpenCV distance
+first reset's wall time over the same process's first ``distance_field_m``, ``new goal /
+distance field`` the same for the new goal's reset (one OpenCV distance
 transform of the map plus its exact rounding): the reference operation the ratio is quoted against
 (issue 26), which moves with the machine's load as the reset does. ``reset CPU s`` is the first reset's
 CPU time (``time.process_time``: user + system of this process, every thread): on a shared machine
@@ -48,7 +51,7 @@ import cv2
 import numpy as np
 
 RESOLUTION = 0.054
-STAGES = ("load png", "from array", "distance field", "make_planner", "reset", "reset again")
+STAGES = ("load png", "from array", "distance field", "make_planner", "reset", "reset again", "reset new goal")
 #: printed after the stages (CPU seconds of the first reset)
 EXTRA = ("reset CPU",)
 
@@ -134,6 +137,11 @@ def run_one(png: Path, planner_name: str, parts: bool = True, traced: bool = Fal
     planner.reset(pose, goal)
     secs["reset again"] = time.perf_counter() - t
     peak["reset again"] = _peak_mb()
+
+    t = time.perf_counter()
+    planner.reset(np.array([goal[0], goal[1], 0.0]), start)
+    secs["reset new goal"] = time.perf_counter() - t
+    peak["reset new goal"] = _peak_mb()
     gd = planner._goal_distance
     out["goal_distance_m"] = None if gd is None else float(gd(start[None])[0])
     if parts:
@@ -241,12 +249,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, object]]:
             for i, row in enumerate(rows[name]):
                 _print_row(row, header=i == 0)
         print("\nratio this / vs of the medians:\n")
-        print("| size (cells) | reset s | reset CPU s | reset again s | peak RSS after reset |")
-        print("|---|---|---|---|---|")
+        print("| size (cells) | reset s | reset CPU s | reset again s | reset new goal s | peak RSS after reset |")
+        print("|---|---|---|---|---|---|")
         for a, b in zip(rows["this"], rows["vs"]):
             sa, sb = a["s"], b["s"]
             pa, pb = a["peak_mb"], b["peak_mb"]
-            cells = [sa[k] / max(sb[k], 1e-9) for k in ("reset", "reset CPU", "reset again")]  # type: ignore[index]
+            cells = [sa[k] / max(sb[k], 1e-9) for k in ("reset", "reset CPU", "reset again", "reset new goal")]  # type: ignore[index]
             cells.append(pa["reset"] / max(pb["reset"], 1e-9))  # type: ignore[index]
             print(f"| {a['size']} x {a['size']} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
     _print_parts(rows["this"], args.traced)
@@ -302,16 +310,17 @@ def _print_row(row: dict[str, object], header: bool) -> None:
         print(
             "| size (cells) | obstacles | "
             + " | ".join(f"{s} s" for s in names)
-            + " | reset / distance field | status | peak RSS after each stage (MB) |"
+            + " | reset / distance field | new goal / distance field | status | peak RSS after each stage (MB) |"
         )
-        print("|---|---|" + "---|" * (len(names) + 3))
+        print("|---|---|" + "---|" * (len(names) + 4))
     secs: dict[str, float] = row["s"]  # type: ignore[assignment]
     peak: dict[str, float] = row["peak_mb"]  # type: ignore[assignment]
     size = row["size"]
     cells = " | ".join(f"{secs[s]:.3f}" for s in names)
     mem = " / ".join(f"{peak[s]:.0f}" for s in STAGES)
-    ratio = secs["reset"] / max(secs["distance field"], 1e-9)  # the reference op of the same process
-    print(f"| {size} x {size} | {row['obstacles']:.0%} | {cells} | {ratio:.1f} | {row['status']} | {mem} |", flush=True)
+    ref = max(secs["distance field"], 1e-9)  # the reference op of the same process
+    ratios = f"{secs['reset'] / ref:.1f} | {secs['reset new goal'] / ref:.1f}"
+    print(f"| {size} x {size} | {row['obstacles']:.0%} | {cells} | {ratios} | {row['status']} | {mem} |", flush=True)
 
 
 if __name__ == "__main__":

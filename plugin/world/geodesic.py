@@ -19,21 +19,33 @@ calls on front-sized arrays, so their constant matters: ``intp`` indices with ``
 ``compress`` (int32 fancy indices are cast on every call), all 8 moves of a band cell laid out
 move-major with ``inf`` for the moves it may not make (no mask to compress), and the allowed moves
 packed by one OpenCV 3 x 3 filter and a table (issue 13: 2000 x 2000 reset 0.53 -> 0.34 s).
+Where numba imports (``[fast]`` or ``[full]``, not a plugin dependency), the rounds run compiled
+instead (:func:`compiled_search`, :mod:`plugin.world.kernels`): the same sums, ~10 x faster.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 import weakref
 from collections import OrderedDict
-from typing import Literal
+from typing import Any, Literal
 
 import cv2
 import numpy as np
 
 from plugin.world.occupancy import OccupancyMap
 
-__all__ = ["GoalDistance", "connected", "cost_to_go", "cost_to_go_pair", "descend", "inflated_free", "nearest_cell"]
+__all__ = [
+    "GoalDistance",
+    "compiled_search",
+    "connected",
+    "cost_to_go",
+    "cost_to_go_pair",
+    "descend",
+    "inflated_free",
+    "nearest_cell",
+]
 
 
 def inflated_free(occupancy_map: OccupancyMap, radius: float) -> np.ndarray:
@@ -269,15 +281,34 @@ def cost_to_go_pair(passable: np.ndarray, a: tuple[int, int], b: tuple[int, int]
     return from_a, to_b
 
 
+_KERNEL_UNSET: Any = object()
+_kernel: Any = _KERNEL_UNSET
+
+
+def compiled_search() -> Any:
+    """:func:`plugin.world.kernels.band_search` when numba imports and ``NAMR_NUMBA`` is not ``0``,
+    else None (the numpy rounds run). Decided on the first call of a process (importing numba and
+    its cached code: ~0.5 s)."""
+    global _kernel
+    if _kernel is _KERNEL_UNSET:
+        _kernel = None
+        if os.environ.get("NAMR_NUMBA", "1") != "0":
+            try:
+                from plugin.world import kernels
+            except ImportError:  # numba missing (or too old for this numpy)
+                return None
+            _kernel = kernels.band_search
+    return _kernel
+
+
 def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """The banded Dijkstra: ``(field, bits)``, the padded ``(H + 2, W + 2)`` float64 cost-to-go
     (inf on the ring and wherever unreachable) and the flat ``(H + 2) * (W + 2)`` uint8
     :func:`_allowed_moves` of the padded grid (the relaxation sweeps start from its cells).
 
     Every open cell below ``m + 1`` (``m`` the cheapest open cost) is final, as moves cost >= 1: one
-    round settles that band and relaxes its allowed moves. The index arrays are ``intp`` and the
-    gathers ``take`` / ``compress`` (numpy casts int32 indices on every fancy index: ~1.5 us a
-    call over ~3000 rounds at 2000 x 2000); front-sized, so the width costs no memory.
+    round settles that band and relaxes its allowed moves, compiled (:func:`compiled_search`) or
+    in numpy (:func:`_band_loop`), with the same result.
     """
     h, w = passable.shape
     for gx, gy in (goal, *more):
@@ -291,6 +322,28 @@ def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int])
     dist = np.full(bits.size, np.inf)
     offsets = np.array([dy * wp + dx for dx, dy in _MOVES], dtype=np.intp)[:, None]
     seeds = np.unique(np.array([(int(gy) + 1) * wp + int(gx) + 1 for gx, gy in (goal, *more)], dtype=np.intp))
+    kernel = compiled_search()
+    if kernel is not None:
+        kernel(bits, dist, offsets.ravel(), _STEPS, seeds)
+    else:
+        _band_loop(bits, dist, offsets, seeds)
+    return dist.reshape(h + 2, w + 2), bits
+
+
+def _band_loop(bits: np.ndarray, dist: np.ndarray, offsets: np.ndarray, seeds: np.ndarray) -> None:
+    """:func:`_search`'s rounds in numpy, filling the flat ``dist`` (inf on entry) in place: the
+    reference the compiled :func:`plugin.world.kernels.band_search` matches bit for bit.
+
+    Args:
+        bits: flat uint8 :func:`_allowed_moves` of the padded grid.
+        dist: flat float64, the same size.
+        offsets: ``(8, 1)`` intp, the flat index step of every move.
+        seeds: sorted distinct intp source cells.
+
+    The index arrays are ``intp`` and the gathers ``take`` / ``compress`` (numpy casts int32
+    indices on every fancy index: ~1.5 us a call over ~3000 rounds at 2000 x 2000); front-sized,
+    so the width costs no memory.
+    """
     dist[seeds] = 0.0  # several sources: every cell's cost to the nearest of them
     open_cells = seeds
     open_cost = np.zeros(seeds.size)
@@ -317,7 +370,6 @@ def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int])
             # (the gathers then walk the grid in order: 8 % less time at 2000 x 2000)
             open_cells = _unique_sorted(np.concatenate([open_cells, new]), kind="stable")
         open_cost = dist.take(open_cells)
-    return dist.reshape(h + 2, w + 2), bits
 
 
 def _dijkstra(passable: np.ndarray, goal: tuple[int, int]) -> np.ndarray:

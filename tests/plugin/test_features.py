@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import distance_transform_edt
 
+from plugin.guidance import features
 from plugin.guidance.features import (
     FEATURE_NAMES,
     GEODESIC_CELL_PX,
@@ -135,6 +136,21 @@ def test_coarse_geodesic_grid_keeps_narrow_doors_and_never_crosses_a_wall():
     thin[:, 60] = False  # a 1 px wall, no door
     from_start, _, direct = geodesic_fields(thin, (20, 20), (100, 20))
     assert not np.isfinite(direct) and not np.isfinite(from_start[:, 61 // GEODESIC_CELL_PX :]).any()
+
+
+def test_coarse_grid_is_any_clearance_cell_of_each_block() -> None:
+    """Block (r, c) is passable when any of its cells (the map padded with blocked cells) has the
+    clearance: the 4-D ``any`` it replaced, on random shapes and block sizes."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        height, width = (int(v) for v in rng.integers(1, 90, 2))
+        cell = int(rng.integers(1, 5))
+        clearance = rng.random((height, width)) * 2.0 * GEODESIC_CLEARANCE_PX
+        rows, cols = -(-height // cell), -(-width // cell)
+        padded = np.zeros((rows * cell, cols * cell), bool)
+        padded[:height, :width] = clearance >= GEODESIC_CLEARANCE_PX
+        expect = padded.reshape(rows, cell, cols, cell).any(axis=(1, 3))
+        np.testing.assert_array_equal(features._coarse_passable(clearance, cell), expect)
 
 
 def test_unknown_feature_set_is_refused_naming_the_valid_ones():

@@ -1,8 +1,9 @@
 """plugin.world.geodesic against frozen copies of the pure-Python implementation it replaced.
 
-The banded numpy Dijkstra, the band-limited relaxation sweeps of ``GoalDistance`` and the flood
-fill of ``connected`` must give the very same values (bit for bit, infinities included) as the
-heap Dijkstra, the full-map sweeps and ``cv2.connectedComponents`` they replaced (issue 13).
+The banded Dijkstra (its numpy rounds and, where numba imports, its compiled kernel: every test
+runs with both), the band-limited relaxation sweeps of ``GoalDistance`` and the flood fill of
+``connected`` must give the very same values (bit for bit, infinities included) as the heap
+Dijkstra, the full-map sweeps and ``cv2.connectedComponents`` they replaced (issue 13).
 """
 
 from __future__ import annotations
@@ -118,8 +119,16 @@ def _random_grids(count: int, seed: int):
             yield grid, (int(xs[k_goal]), int(ys[k_goal]))
 
 
-@pytest.fixture(autouse=True)
-def _fresh_cache():
+@pytest.fixture(autouse=True, params=["compiled", "numpy"])
+def _backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch):
+    """Every test once with the compiled rounds (skipped without numba) and once with numpy's."""
+    if request.param == "compiled":
+        kernel = geodesic.compiled_search()
+        if kernel is None:
+            pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    else:
+        kernel = None
+    monkeypatch.setattr(geodesic, "_kernel", kernel)
     geodesic._cost_cache.clear()
     yield
     geodesic._cost_cache.clear()
@@ -358,3 +367,19 @@ def test_sweeps_in_small_chunks_give_the_same_fields(monkeypatch: pytest.MonkeyP
         cases += 1
         swept += gained.size > 0
     assert cases > 20 and swept > 0
+
+
+def test_numba_off_by_environment_means_the_numpy_rounds(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(geodesic, "_kernel", geodesic._KERNEL_UNSET)
+    monkeypatch.setenv("NAMR_NUMBA", "0")
+    assert geodesic.compiled_search() is None
+    grid, goal = next(_random_grids(1, 7))
+    np.testing.assert_array_equal(cost_to_go(grid, goal, memo=False), old_dijkstra(grid, goal))
+
+
+def test_the_development_environment_has_the_compiled_rounds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The lock installs numba (``[full]``): there the searches must run compiled."""
+    pytest.importorskip("numba")
+    monkeypatch.setattr(geodesic, "_kernel", geodesic._KERNEL_UNSET)
+    monkeypatch.delenv("NAMR_NUMBA", raising=False)
+    assert geodesic.compiled_search() is not None

@@ -12,6 +12,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
 from test_heuristic import build_test_model
 
 from plugin.interfaces import Status
@@ -76,10 +77,12 @@ SCRIPT = textwrap.dedent(
 )
 
 
-def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path) -> None:
+@pytest.mark.parametrize("optional", [(), ("numba",)], ids=["numba-allowed", "without-numba"])
+def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path, optional: tuple[str, ...]) -> None:
+    """Also with numba blocked: the plugin's only optional import (its compiled search) falls back."""
     path = build_test_model(tmp_path / "disc.onnx")
     proc = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(path), json.dumps(FORBIDDEN)],
+        [sys.executable, "-c", SCRIPT, str(path), json.dumps(FORBIDDEN + optional)],
         cwd=repo_root,
         capture_output=True,
         text=True,
@@ -88,7 +91,7 @@ def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path) -> None:
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = next(row for row in proc.stdout.splitlines() if row.startswith("REPORT "))
     report = json.loads(line[len("REPORT ") :])
-    assert report["attempts"] == [] and report["loaded"] == []
+    assert {name.split(".")[0] for name in report["attempts"]} == set(optional) and report["loaded"] == []
     assert report["region_points"] > 0 and report["connected"]
     assert report["learned"] == [1, 31, 2]  # the learned crowd predictor is numpy only
     if "planner" in report:  # reset + 3 steps of namr_rrt driven by the ONNX heuristic
