@@ -17,6 +17,7 @@ import logging
 import multiprocessing as mp
 import os
 import re
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -202,6 +203,34 @@ def _write_shard(
     return final
 
 
+#: Prefix of a Ray shard task's temporary folder, followed by the worker's pid and ``-``.
+SHARD_TMP_PREFIX = "datagen-shard-"
+
+
+def sweep_dead_shard_dirs(root: Path) -> list[Path]:
+    """Remove the shard tasks' temporary folders under ``root`` whose worker process is gone (a
+    worker killed in the middle of a shard cannot clean up; its retry, on any worker of that
+    machine, does). Returns the folders removed; a folder of a live (or unknown) pid is kept."""
+    removed = []
+    for folder in root.glob(f"{SHARD_TMP_PREFIX}*-*"):
+        pid = folder.name[len(SHARD_TMP_PREFIX) :].split("-", 1)[0]
+        if not pid.isdigit() or _pid_alive(int(pid)):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
 def shard_file(config: DatagenConfig, shard: int) -> bytes:
     """The content of shard ``shard``'s file, a pure function of ``(config, shard)``: the task of
     one shard with ``executor: ray``. The local run's code writes it, into a temporary folder of
@@ -209,7 +238,9 @@ def shard_file(config: DatagenConfig, shard: int) -> bytes:
     cv2.setNumThreads(1)  # one CPU per task
     spec = sample_spec(config)
     begin, end = shard_bounds(shard, config.num_shards, config.num_maps)
-    with tempfile.TemporaryDirectory(prefix="datagen-shard-") as tmp:
+    root = Path(tempfile.gettempdir())
+    sweep_dead_shard_dirs(root)
+    with tempfile.TemporaryDirectory(prefix=f"{SHARD_TMP_PREFIX}{os.getpid()}-", dir=root) as tmp:
         samples = (make_sample(spec, config.seed, i) for i in range(begin, end))
         return _write_shard(Path(tmp), config, shard, samples).read_bytes()
 

@@ -5,6 +5,10 @@ and a shard whose worker process is killed is run again."""
 from __future__ import annotations
 
 import logging
+import os
+import subprocess
+import sys
+import tempfile
 import threading
 from pathlib import Path
 
@@ -15,7 +19,7 @@ from ray_helpers import kill_first_titled
 from test_datagen import arrays, tiny_cfg
 
 from datagen.config import ConfigError
-from datagen.generate import generate
+from datagen.generate import SHARD_TMP_PREFIX, generate, sweep_dead_shard_dirs
 from datagen.schema import MERGED_NAME, shard_name
 
 ray = pytest.importorskip("ray")
@@ -91,9 +95,24 @@ def test_killed_shard_task_is_run_again(cluster, conf_dir: Path, tmp_path: Path)
     assert killed is not None, "no shard task was caught running"
     assert outcome["result"].written == (0, 1)  # type: ignore[attr-defined]
     assert_same_dataset(out, tmp_path / "local", 2)
+    # the killed worker's temporary folder was removed by the task run again
+    assert not list(Path(tempfile.gettempdir()).glob(f"{SHARD_TMP_PREFIX}{killed}-*"))
 
 
 def test_bad_executor_fails_before_any_work_naming_the_field(conf_dir: Path, tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"^executor must be one of \['local', 'ray'\], got 'spark'$"):
         generate(tiny_cfg(conf_dir, tmp_path / "never", "executor=spark"))
     assert not (tmp_path / "never").exists()
+
+
+def test_sweep_removes_only_the_folders_of_dead_workers(tmp_path: Path) -> None:
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    dead = tmp_path / f"{SHARD_TMP_PREFIX}{gone.pid}-abc"
+    alive = tmp_path / f"{SHARD_TMP_PREFIX}{os.getpid()}-def"
+    other = tmp_path / f"{SHARD_TMP_PREFIX}notapid-x"
+    for folder in (dead, alive, other):
+        folder.mkdir()
+        (folder / "shard-00000-of-00002.h5.tmp").write_bytes(b"partial")
+    assert sweep_dead_shard_dirs(tmp_path) == [dead]
+    assert not dead.exists() and alive.exists() and other.exists()
