@@ -80,3 +80,12 @@ def test_no_import_cycle(package: str) -> None:
     for module in sorted(graph):
         if module not in state and (cycle := visit(module)):
             pytest.fail(f"import cycle in {package}: {' -> '.join(cycle)}")
+
+
+def test_the_plugin_imports_numba_only_in_its_kernels_module() -> None:
+    """numba is optional for the plugin: one module holds the compiled kernels, and only
+    ``plugin.world.compiled`` imports that module, inside a guarded function."""
+    users = {f for f, names in imported_packages("plugin").items() if "numba" in names}
+    assert users == {"plugin/world/kernels.py"}
+    importers = {m for m, names in _module_imports("plugin").items() if "plugin.world.kernels" in names}
+    assert importers == {"plugin.world.compiled"}

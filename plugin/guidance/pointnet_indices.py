@@ -20,6 +20,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from plugin.world import compiled
+
 #: Number of nearest centroids every point interpolates from in feature propagation.
 NUM_INTERP = 3
 
@@ -106,11 +108,49 @@ def farthest_point_sampling(xy: np.ndarray, npoint: int) -> tuple[np.ndarray, np
 
 
 def _fps(xy: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
-    """:func:`farthest_point_sampling` writing the distances into ``dist`` ``(S, M)`` float32.
+    """:func:`farthest_point_sampling` writing the distances into ``dist`` ``(S, M)`` float32:
+    compiled where :func:`_compiled_fps` gives a kernel, else :func:`_fps_numpy` (the same result).
 
     Returns ``(fps, cover)``: the indices and the covering radius, the largest distance from any
     point to its nearest centroid (the distance the next centroid would have had).
     """
+    kernel = _compiled_fps()
+    if kernel is None:
+        return _fps_numpy(xy, dist)
+    xy = np.asarray(xy, dtype=np.float32)
+    fps, cover = kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), dist)
+    return fps, float(cover)
+
+
+_KERNEL_UNSET: Any = object()
+_fps_kernel: Any = _KERNEL_UNSET
+
+
+def _compiled_fps() -> Any:
+    """:func:`plugin.world.kernels.farthest_points` where numba imports and, checked once per
+    process on a probe cloud (ties and duplicate points included), it reproduces
+    :func:`_fps_numpy` bit for bit (numpy's complex ``abs`` is its SIMD loop, which a CPU without
+    fused multiply-add would round otherwise); else None."""
+    global _fps_kernel
+    if _fps_kernel is _KERNEL_UNSET:
+        _fps_kernel = None
+        module = compiled.kernels()
+        if module is not None:
+            rng = np.random.default_rng(0)
+            probe = rng.uniform(-1.0, 1.0, (1031, 2)).astype(np.float32)
+            probe[:200] = np.round(probe[:200] * 8.0) / 8.0  # ties
+            probe[200:260] = probe[0]  # duplicates of the first centroid
+            want = np.empty((64, probe.shape[0]), np.float32)
+            got = np.empty_like(want)
+            fps_want, cover_want = _fps_numpy(probe, want)
+            fps_got, cover_got = module.farthest_points(probe[:, 0].copy(), probe[:, 1].copy(), got)
+            if np.array_equal(fps_want, fps_got) and np.array_equal(want, got) and cover_want == float(cover_got):
+                _fps_kernel = module.farthest_points
+    return _fps_kernel
+
+
+def _fps_numpy(xy: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`_fps` in numpy: the reference."""
     # complex coordinates: |z - z0| is one subtraction and one abs per step (the loop is call-bound:
     # four ufunc calls per centroid into preallocated rows, the ufuncs bound to locals)
     num_points = xy.shape[0]

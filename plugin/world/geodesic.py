@@ -20,13 +20,12 @@ calls on front-sized arrays, so their constant matters: ``intp`` indices with ``
 move-major with ``inf`` for the moves it may not make (no mask to compress), and the allowed moves
 packed by one OpenCV 3 x 3 filter and a table (issue 13: 2000 x 2000 reset 0.53 -> 0.34 s).
 Where numba imports (``[fast]`` or ``[full]``, not a plugin dependency), the rounds run compiled
-instead (:func:`compiled_search`, :mod:`plugin.world.kernels`): the same sums, ~10 x faster.
+instead (:func:`compiled_search`, :mod:`plugin.world.compiled`): the same sums, ~10 x faster.
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 import weakref
 from collections import OrderedDict
 from typing import Any, Literal
@@ -34,6 +33,7 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
+from plugin.world import compiled
 from plugin.world.occupancy import OccupancyMap
 
 __all__ = [
@@ -281,24 +281,11 @@ def cost_to_go_pair(passable: np.ndarray, a: tuple[int, int], b: tuple[int, int]
     return from_a, to_b
 
 
-_KERNEL_UNSET: Any = object()
-_kernel: Any = _KERNEL_UNSET
-
-
 def compiled_search() -> Any:
-    """:func:`plugin.world.kernels.band_search` when numba imports and ``NAMR_NUMBA`` is not ``0``,
-    else None (the numpy rounds run). Decided on the first call of a process (importing numba and
-    its cached code: ~0.5 s)."""
-    global _kernel
-    if _kernel is _KERNEL_UNSET:
-        _kernel = None
-        if os.environ.get("NAMR_NUMBA", "1") != "0":
-            try:
-                from plugin.world import kernels
-            except ImportError:  # numba missing (or too old for this numpy)
-                return None
-            _kernel = kernels.band_search
-    return _kernel
+    """:func:`plugin.world.kernels.band_search` where numba imports (:func:`plugin.world.compiled.kernels`),
+    else None (the numpy rounds run)."""
+    module = compiled.kernels()
+    return None if module is None else module.band_search
 
 
 def _search(passable: np.ndarray, goal: tuple[int, int], *more: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,14 +1,17 @@
-"""Compiled kernels (numba) of :mod:`plugin.world.geodesic`: its banded Dijkstra's loop.
+"""Compiled kernels (numba): imported only through :func:`plugin.world.compiled.kernels`.
 
-numba is not a plugin dependency (``pip install 'namr-rrt[fast]'`` or ``[full]`` adds it), so
-nothing imports this module but :func:`plugin.world.geodesic.compiled_search`, on the first search
-of a process, and only when numba imports. The kernel is the numpy loop's algorithm written cell by
-cell, about 10 x faster on a 300 x 300 map (the numpy loop pays ~25 calls a round, one round per
-cell of the largest cost). Both compute the same float64 sums along the same moves, so the fields
-are bit-identical (``tests/plugin/test_geodesic_reference.py`` runs both). Loading numba and the
-cached machine code takes ~0.5 s once per process (the first compile ~1.5 s, then cached on disk).
-The kernel releases the GIL (``nogil``), so a search in the heuristic's background thread runs
-beside the planning cycle.
+numba is not a plugin dependency (``pip install 'namr-rrt[fast]'`` or ``[full]`` adds it). Each
+kernel is the numpy code's algorithm written element by element, with the same floating-point
+operations in the same order, so the results are bit-identical (the tests run both):
+
+- :func:`band_search`: the banded Dijkstra's rounds of :mod:`plugin.world.geodesic`, about 10 x
+  the numpy loop on a 300 x 300 map (that loop pays ~25 calls a round, one round per cell of the
+  largest cost; ``tests/plugin/test_geodesic_reference.py``);
+- :func:`farthest_points`: the farthest point sampling of :mod:`plugin.guidance.pointnet_indices`,
+  with numpy's float32 complex ``abs`` reproduced (``tests/plugin/test_pointnet_indices_reference.py``).
+
+Both release the GIL (``nogil``), so the heuristic's background inference runs beside the
+planning cycle.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["band_search"]
+__all__ = ["band_search", "farthest_points"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -83,3 +86,45 @@ def _grown(a: np.ndarray, n: int, need: int) -> np.ndarray:  # pragma: no cover 
     b = np.empty(2 * need, a.dtype)
     b[:n] = a[:n]
     return b
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def farthest_points(xs: np.ndarray, ys: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.float32]:
+    """Farthest point sampling from point 0 (ties to the lowest index), writing every centroid's
+    distances into ``dist``.
+
+    The distance is numpy's float32 complex ``abs`` of the coordinate difference (its SIMD loop:
+    ``larger * sqrt(fma(ratio, ratio, 1))`` with ``ratio = smaller / larger``; the fused multiply-add
+    is exact here in float64), so the rows equal the numpy code's bit for bit where numpy computes
+    it so (:func:`plugin.guidance.pointnet_indices._compiled_fps` checks that once per process).
+
+    Args:
+        xs, ys: ``(M,)`` float32 coordinates.
+        dist: ``(S, M)`` float32, filled with the centroid -> point distances.
+
+    Returns:
+        ``(fps, cover)``: ``(S,)`` int64 indices and the largest distance from any point to its
+        nearest centroid.
+    """
+    n = xs.shape[0]
+    fps = np.empty(dist.shape[0], np.int64)
+    nearest = np.full(n, np.inf, np.float32)
+    tiny = np.float32(1e-30)  # larger == 0 gives ratio 0 and distance 0, as numpy's
+    far = 0
+    for i in range(dist.shape[0]):
+        fps[i] = far
+        x0, y0 = xs[far], ys[far]
+        row = dist[i]
+        for j in range(n):  # no branch: the loop vectorises
+            dx, dy = abs(xs[j] - x0), abs(ys[j] - y0)
+            larger, smaller = max(dx, dy), min(dx, dy)
+            ratio = smaller / max(larger, tiny)
+            row[j] = larger * np.sqrt(np.float32(np.float64(ratio) * np.float64(ratio) + 1.0))
+        best = np.float32(-1.0)
+        for j in range(n):
+            m = min(nearest[j], row[j])
+            nearest[j] = m
+            if m > best:  # the first maximum, as argmax
+                best = m
+                far = j
+    return fps, nearest[far]

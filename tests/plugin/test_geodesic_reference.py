@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from plugin.world import geodesic
+from plugin.world import compiled, geodesic
 from plugin.world.geodesic import GoalDistance, connected, cost_to_go, inflated_free, nearest_cell
 from plugin.world.occupancy import OccupancyMap
 
@@ -123,12 +123,10 @@ def _random_grids(count: int, seed: int):
 def _backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch):
     """Every test once with the compiled rounds (skipped without numba) and once with numpy's."""
     if request.param == "compiled":
-        kernel = geodesic.compiled_search()
-        if kernel is None:
+        if geodesic.compiled_search() is None:
             pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
     else:
-        kernel = None
-    monkeypatch.setattr(geodesic, "_kernel", kernel)
+        monkeypatch.setattr(compiled, "_module", None)
     geodesic._cost_cache.clear()
     yield
     geodesic._cost_cache.clear()
@@ -370,7 +368,7 @@ def test_sweeps_in_small_chunks_give_the_same_fields(monkeypatch: pytest.MonkeyP
 
 
 def test_numba_off_by_environment_means_the_numpy_rounds(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(geodesic, "_kernel", geodesic._KERNEL_UNSET)
+    monkeypatch.setattr(compiled, "_module", compiled._UNSET)
     monkeypatch.setenv("NAMR_NUMBA", "0")
     assert geodesic.compiled_search() is None
     grid, goal = next(_random_grids(1, 7))
@@ -380,6 +378,6 @@ def test_numba_off_by_environment_means_the_numpy_rounds(monkeypatch: pytest.Mon
 def test_the_development_environment_has_the_compiled_rounds(monkeypatch: pytest.MonkeyPatch) -> None:
     """The lock installs numba (``[full]``): there the searches must run compiled."""
     pytest.importorskip("numba")
-    monkeypatch.setattr(geodesic, "_kernel", geodesic._KERNEL_UNSET)
+    monkeypatch.setattr(compiled, "_module", compiled._UNSET)
     monkeypatch.delenv("NAMR_NUMBA", raising=False)
     assert geodesic.compiled_search() is not None

@@ -1,5 +1,6 @@
 """plugin.guidance.pointnet_indices against a frozen copy of the implementation before the netInfer
-speed-up (issue 13): the same indices and weights, bit for bit, ties broken the same way."""
+speed-up (issue 13): the same indices and weights, bit for bit, ties broken the same way. Every
+test runs with the numpy farthest point sampling and, where numba imports, the compiled one."""
 
 from __future__ import annotations
 
@@ -9,6 +10,17 @@ import numpy as np
 import pytest
 
 from plugin.guidance import pointnet_indices as new
+from plugin.world import compiled
+
+
+@pytest.fixture(autouse=True, params=["compiled", "numpy"])
+def _backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    if request.param == "compiled":
+        if new._compiled_fps() is None:
+            pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    else:
+        monkeypatch.setattr(new, "_fps_kernel", None)
+
 
 # ----------------------------------------------------------------- the old implementation, frozen
 
@@ -149,3 +161,22 @@ def test_workspace_is_per_thread_and_results_are_not_overwritten() -> None:
         for k, item in enumerate(got):
             for key, value in expect[k // 2].items():
                 np.testing.assert_array_equal(item[key], value)
+
+
+def test_a_compiled_sampling_that_differs_from_numpy_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The once-per-process probe: a kernel whose distances round otherwise (here one distance one
+    float32 ulp off) is refused, and the numpy code runs."""
+
+    def one_ulp_off(xs: np.ndarray, ys: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
+        fps, cover = new._fps_numpy(np.stack([xs, ys], axis=1), dist)
+        dist[1, 1] = np.nextafter(dist[1, 1], np.float32(np.inf))
+        return fps, cover
+
+    class Kernels:
+        farthest_points = staticmethod(one_ulp_off)
+
+    monkeypatch.setattr(compiled, "kernels", lambda: Kernels)
+    monkeypatch.setattr(new, "_fps_kernel", new._KERNEL_UNSET)
+    assert new._compiled_fps() is None
+    xy = np.random.default_rng(2).uniform(-1, 1, (300, 2)).astype(np.float32)
+    np.testing.assert_array_equal(new.farthest_point_sampling(xy, 20)[1], old_fps(xy, 20)[1])
