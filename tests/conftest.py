@@ -62,3 +62,19 @@ def tiny_checkpoint(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory
         cfg = compose("train", overrides=["experiment=tiny", f"dataset={tiny_dataset}", f"out_dir={out}", "epochs=3"])
     train(cfg)
     return out / "last.pt"
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def kernel_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """A test once with the plugin's compiled kernels (``plugin.world.compiled``; skipped without
+    numba) and once with the numpy code they must reproduce bit for bit."""
+    from plugin.guidance import pointnet_indices
+    from plugin.world import compiled
+
+    if request.param == "compiled":
+        if compiled.kernels() is None or pointnet_indices._compiled_fps() is None:
+            pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    else:
+        monkeypatch.setattr(compiled, "_module", None)
+        monkeypatch.setattr(pointnet_indices, "_fps_kernel", None)
+    return str(request.param)

@@ -242,9 +242,15 @@ def _three_nn(dist: np.ndarray, per_point: np.ndarray) -> tuple[np.ndarray, np.n
         near[:, k] = flat[at]
         if k + 1 < NUM_INTERP:
             flat[at] = np.inf
+    return interp, _weights(near)
+
+
+def _weights(near: np.ndarray) -> np.ndarray:
+    """``(M, 3)`` float32 interpolation weights from the 3 nearest distances ``near`` ``(M, 3)``
+    float32: ``1 / (d^2 + 1e-8)``, normalised to sum to 1."""
     recip = 1.0 / (near * near + np.float32(_WEIGHT_EPS))
     weight = recip / recip.sum(axis=1, keepdims=True)
-    return interp, weight.astype(np.float32, copy=False)
+    return weight.astype(np.float32, copy=False)
 
 
 #: Candidate reach of the fused neighbour search, in covering radii of the level's centroids
@@ -330,9 +336,7 @@ def _neighbours(
         chosen = key[first[:, None] + np.arange(NUM_INTERP)]
         np.bitwise_and(chosen, (1 << centroid_bits) - 1, out=interp)
         near[:] = ((chosen >> centroid_bits) & 0x7FFFFFFF).astype(np.int32).view(np.float32)
-    recip = 1.0 / (near * near + np.float32(_WEIGHT_EPS))
-    weight = recip / recip.sum(axis=1, keepdims=True)
-    return group, interp, weight.astype(np.float32, copy=False)
+    return group, interp, _weights(near)
 
 
 def compute_indices(xy: np.ndarray, levels: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:

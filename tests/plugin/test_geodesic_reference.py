@@ -119,14 +119,11 @@ def _random_grids(count: int, seed: int):
             yield grid, (int(xs[k_goal]), int(ys[k_goal]))
 
 
-@pytest.fixture(autouse=True, params=["compiled", "numpy"])
-def _backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch):
-    """Every test once with the compiled rounds (skipped without numba) and once with numpy's."""
-    if request.param == "compiled":
-        if geodesic.compiled_search() is None:
-            pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
-    else:
-        monkeypatch.setattr(compiled, "_module", None)
+pytestmark = pytest.mark.usefixtures("kernel_backend")  # every test compiled and in numpy
+
+
+@pytest.fixture(autouse=True)
+def _fresh_cache():
     geodesic._cost_cache.clear()
     yield
     geodesic._cost_cache.clear()

@@ -6,6 +6,8 @@
   including clouds where points have fewer than three centroids in reach (the dense fallback);
 * ``region.segment_groups_free`` against one ``segments_free`` call per group;
 * ``features.sample_points`` with a precomputed free-cell list against the plain call (same draws).
+
+Every test runs with the compiled kernels (where numba imports) and with the numpy code.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from plugin.guidance import pointnet_indices
 from plugin.guidance.features import free_cells, sample_points
 from plugin.guidance.region import segment_groups_free, segments_free
 from test_pointnet_indices_reference import MODEL_LEVELS, old_compute_indices
+
+pytestmark = pytest.mark.usefixtures("kernel_backend")  # the clouds' sampling compiled, and in numpy
 
 
 def _assert_same(got: dict[str, np.ndarray], expect: dict[str, np.ndarray], what: str) -> None:

@@ -13,13 +13,7 @@ from plugin.guidance import pointnet_indices as new
 from plugin.world import compiled
 
 
-@pytest.fixture(autouse=True, params=["compiled", "numpy"])
-def _backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
-    if request.param == "compiled":
-        if new._compiled_fps() is None:
-            pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
-    else:
-        monkeypatch.setattr(new, "_fps_kernel", None)
+pytestmark = pytest.mark.usefixtures("kernel_backend")  # every test compiled and in numpy
 
 
 # ----------------------------------------------------------------- the old implementation, frozen
