@@ -128,4 +128,3 @@ def farthest_points(xs: np.ndarray, ys: np.ndarray, dist: np.ndarray) -> tuple[n
                 best = m
                 far = j
     return fps, nearest[far]
-
