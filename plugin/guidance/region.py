@@ -116,49 +116,74 @@ def segments_free(
     Returns:
         ``(E,)`` bool; a segment with an endpoint off the map is not free.
     """
-    if step <= 0:
-        raise ValueError(f"step must be > 0, got {step}")
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    if a.shape != b.shape:
-        raise ValueError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
-    height, width = free.shape
-    ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
-    dx, dy = b[:, 0] - ax, b[:, 1] - ay
-    bx, by = ax + dx, ay + dy
-    out: np.ndarray = _ends_on_grid(ax, ay, bx, by, width, height)
-    length = np.sqrt(dx * dx + dy * dy)
-    todo = np.flatnonzero(out)
-    half = 0.5 * step
-    if clearance is not None and todo.size:
-        # the tested squares within s of endpoint a miss every obstacle cell when
-        # s < clearance_a - |a - cell_a| - (half + 0.5) * sqrt(2) (an obstacle cell reaches
-        # sqrt(0.5) px from its centre): the two discs cover the segment when their radii add up
-        margin = (half + 0.5) * _SQRT2 + 1e-6
-        reach = np.zeros(todo.size)
-        for px, py in ((ax[todo], ay[todo]), (bx[todo], by[todo])):
-            cx, cy = np.rint(px), np.rint(py)
-            off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
-            reach += np.maximum(clearance[cy.astype(np.int64), cx.astype(np.int64)] - off - margin, 0.0)
-        todo = todo[reach <= length[todo]]
-    if todo.size == 0:
-        return out
-    flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
-    samples = int(np.ceil(length[todo].max() / step)) + 1
-    t = np.linspace(0.0, 1.0, max(samples, 2))[:, None]
-    cols_per_chunk = max(1, _SEGMENT_CHUNK // t.size)
-    for lo in range(0, todo.size, cols_per_chunk):
-        sel = todo[lo : lo + cols_per_chunk]
-        x = ax[sel] + t * dx[sel]  # (samples, E): reductions run over the long axis
-        y = ay[sel] + t * dy[sel]
+    plan = _SegmentPlan(free, a, b, step, clearance)
+    for lo in range(0, plan.todo.size, plan.chunk):
+        sel = plan.todo[lo : lo + plan.chunk]
+        plan.out[sel] = plan.sample(sel)
+    return plan.out
+
+
+class _SegmentPlan:
+    """:func:`segments_free` in two parts, so that a caller can sample only the segments it needs.
+
+    The constructor decides what needs no sampling (``out``: False for a segment with an end off the
+    map, True otherwise; ``todo``: the segments that still need their samples, the ones not covered
+    by the clearance discs) and fixes the sample spacing of the whole batch (``t``, from the longest
+    of ``todo``, as :func:`segments_free` does). :meth:`sample` then tests any subset of ``todo``:
+    each segment's answer is the one the whole batch's call gives it.
+    """
+
+    def __init__(
+        self, free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float, clearance: np.ndarray | None
+    ) -> None:
+        if step <= 0:
+            raise ValueError(f"step must be > 0, got {step}")
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        if a.shape != b.shape:
+            raise ValueError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
+        height, width = free.shape
+        ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
+        dx, dy = b[:, 0] - ax, b[:, 1] - ay
+        bx, by = ax + dx, ay + dy
+        out: np.ndarray = _ends_on_grid(ax, ay, bx, by, width, height)
+        length = np.sqrt(dx * dx + dy * dy)
+        todo = np.flatnonzero(out)
+        half = 0.5 * step
+        if clearance is not None and todo.size:
+            # the tested squares within s of endpoint a miss every obstacle cell when
+            # s < clearance_a - |a - cell_a| - (half + 0.5) * sqrt(2) (an obstacle cell reaches
+            # sqrt(0.5) px from its centre): the two discs cover the segment when their radii add up
+            margin = (half + 0.5) * _SQRT2 + 1e-6
+            reach = np.zeros(todo.size)
+            for px, py in ((ax[todo], ay[todo]), (bx[todo], by[todo])):
+                cx, cy = np.rint(px), np.rint(py)
+                off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+                reach += np.maximum(clearance[cy.astype(np.int64), cx.astype(np.int64)] - off - margin, 0.0)
+            todo = todo[reach <= length[todo]]
+        self.out, self.todo = out, todo
+        self._ax, self._ay, self._dx, self._dy = ax, ay, dx, dy
+        self._half, self._shape = half, (height, width)
+        self._flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
+        samples = int(np.ceil(length[todo].max() / step)) + 1 if todo.size else 2
+        self.t = np.linspace(0.0, 1.0, max(samples, 2))[:, None]
+        #: segments per :meth:`sample` call that keep its arrays within ``_SEGMENT_CHUNK`` samples
+        self.chunk = max(1, _SEGMENT_CHUNK // self.t.size)
+
+    def sample(self, sel: np.ndarray) -> np.ndarray:
+        """``(len(sel),)`` bool: whether segments ``sel`` (indices into ``todo``'s batch) are free."""
+        height, width = self._shape
+        half, t = self._half, self.t
+        x = self._ax[sel] + t * self._dx[sel]  # (samples, E): reductions run over the long axis
+        y = self._ay[sel] + t * self._dy[sel]
         # cells overlapped by the step-wide square around each sample: columns x0..x1, rows y0..y1
         x0 = np.clip(np.rint(x - half), 0, width - 1).astype(np.int64)
         x1 = np.clip(np.rint(x + half), 0, width - 1).astype(np.int64)
         y0 = np.clip(np.rint(y - half), 0, height - 1).astype(np.int64) * width
         y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
+        flat_free = self._flat_free
         ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
-        out[sel] = np.logical_and.reduce(ok, axis=0)
-    return out
+        return np.asarray(np.logical_and.reduce(ok, axis=0))
 
 
 def segment_groups_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = SEGMENT_STEP_PX) -> np.ndarray:
@@ -261,15 +286,28 @@ def _stable_order(keys: np.ndarray, upper: int) -> np.ndarray:
     return np.argsort(keys, kind="stable")
 
 
-def _bfs_parents(num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, target: int) -> np.ndarray:
-    """Level-synchronous BFS on an undirected edge list; ``(num_nodes,)`` parent, -1 = unreached.
+def _bfs_parents(
+    num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, target: int, links: _SegmentPlan
+) -> np.ndarray:
+    """Level-synchronous BFS over the undirected candidate links ``src[e] - dst[e]`` of which only
+    the free ones (``links``: their :func:`segments_free` answers) exist; ``(num_nodes,)`` parent,
+    -1 = unreached. The root is its own parent. Stops once ``target`` is reached.
 
-    The root is its own parent. Stops once ``target`` is reached.
+    A link is tested only when the BFS reaches it: from a node of the frontier to a node not yet
+    reached (a link between two reached nodes, or beyond the level that reaches ``target``, can
+    change nothing). The links of a node come in the order of the full edge list, so the result is
+    that of a BFS over the free links alone.
     """
+    edges = np.arange(src.size, dtype=np.int64)
     both_src = np.concatenate([src, dst])
-    nbr = np.concatenate([dst, src])[_stable_order(both_src, num_nodes)]
+    order = _stable_order(both_src, num_nodes)
+    nbr = np.concatenate([dst, src])[order]
+    edge_of = np.concatenate([edges, edges])[order]
     indptr = np.zeros(num_nodes + 1, dtype=np.int64)
     np.cumsum(np.bincount(both_src, minlength=num_nodes), out=indptr[1:])
+    free = links.out.copy()  # decided: off the map (False) or covered by the clearance discs (True)
+    pending = np.zeros(src.size, dtype=bool)
+    pending[links.todo] = True  # to be sampled when first needed
     parent = np.full(num_nodes, -1, dtype=np.int64)
     parent[root] = root
     frontier = np.array([root], dtype=np.int64)
@@ -280,10 +318,18 @@ def _bfs_parents(num_nodes: int, src: np.ndarray, dst: np.ndarray, root: int, ta
         if total == 0:
             break
         ends = np.cumsum(counts)
-        cand = nbr[np.arange(total) + np.repeat(starts - ends + counts, counts)]
+        at = np.arange(total) + np.repeat(starts - ends + counts, counts)
+        cand, edge = nbr[at], edge_of[at]
         from_node = np.repeat(frontier, counts)
         fresh = parent[cand] < 0
-        cand, from_node = cand[fresh], from_node[fresh]
+        cand, edge, from_node = cand[fresh], edge[fresh], from_node[fresh]
+        test = np.unique(edge[pending[edge]])
+        for lo in range(0, test.size, links.chunk):
+            sel = test[lo : lo + links.chunk]
+            free[sel] = links.sample(sel)
+        pending[test] = False
+        keep = free[edge]
+        cand, from_node = cand[keep], from_node[keep]
         # any frontier node is a shortest-path parent; with repeated candidates the last one wins
         parent[cand] = from_node
         frontier = np.flatnonzero(np.bincount(cand, minlength=num_nodes))
@@ -338,8 +384,9 @@ def region_bfs(
     src, dst = _close_pairs(xy, float(link_radius_px))
     if clearance is not None and clearance.shape != free.shape:
         raise ValueError(f"clearance must have the map's shape {free.shape}, got {clearance.shape}")
-    ok = segments_free(free, xy[src], xy[dst], clearance=clearance)
-    parent = _bfs_parents(xy.shape[0], src[ok], dst[ok], 0, goal_node)
+    # links are tested as the BFS reaches them (the spacing of the whole batch's segments_free call)
+    plan = _SegmentPlan(free, xy[src], xy[dst], SEGMENT_STEP_PX, clearance)
+    parent = _bfs_parents(xy.shape[0], src, dst, 0, goal_node, plan)
 
     connected = bool(parent[goal_node] >= 0)
     if connected:
