@@ -19,6 +19,8 @@ from typing import Callable
 
 import numpy as np
 
+from plugin.world import compiled
+
 from plugin.guidance.features import GOAL_INDEX, START_INDEX, clearance_map, featurise, free_cells, sample_points
 
 #: Spacing of the points tested along a segment, in pixels. Each tested point stands for the
@@ -171,9 +173,26 @@ class _SegmentPlan:
         self.chunk = max(1, _SEGMENT_CHUNK // self.t.size)
 
     def sample(self, sel: np.ndarray) -> np.ndarray:
-        """``(len(sel),)`` bool: whether segments ``sel`` (indices into ``todo``'s batch) are free."""
+        """``(len(sel),)`` bool: whether segments ``sel`` (indices into ``todo``'s batch) are free.
+        Compiled where numba imports (:func:`plugin.world.kernels.segments_clear`: the same
+        samples, each segment up to its first blocked one), else in numpy."""
         height, width = self._shape
         half, t = self._half, self.t
+        module = compiled.kernels()
+        if module is not None:
+            return np.asarray(
+                module.segments_clear(
+                    self._flat_free,
+                    width,
+                    height,
+                    self._ax[sel],
+                    self._ay[sel],
+                    self._dx[sel],
+                    self._dy[sel],
+                    t[:, 0],
+                    half,
+                )
+            )
         x = self._ax[sel] + t * self._dx[sel]  # (samples, E): reductions run over the long axis
         y = self._ay[sel] + t * self._dy[sel]
         # cells overlapped by the step-wide square around each sample: columns x0..x1, rows y0..y1

@@ -128,3 +128,46 @@ def farthest_points(xs: np.ndarray, ys: np.ndarray, dist: np.ndarray) -> tuple[n
                 best = m
                 far = j
     return fps, nearest[far]
+
+
+@numba.njit(cache=True, nogil=True)
+def segments_clear(
+    flat_free: np.ndarray,
+    width: int,
+    height: int,
+    ax: np.ndarray,
+    ay: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    t: np.ndarray,
+    half: float,
+) -> np.ndarray:
+    """Whether each segment ``(ax, ay) + t * (dx, dy)`` keeps the step-wide square around every
+    sample ``t`` on free cells: :class:`plugin.guidance.region._SegmentPlan`'s samples, one segment
+    at a time, stopping at its first blocked sample.
+
+    Args:
+        flat_free: ``(H * W,)`` bool map, row-major.
+        width, height: the map's size.
+        ax, ay, dx, dy: ``(E,)`` float64 segment starts and extents, px.
+        t: ``(T,)`` float64 sample positions in [0, 1].
+        half: half the square's side, px.
+
+    Returns:
+        ``(E,)`` bool.
+    """
+    out = np.empty(ax.size, np.bool_)
+    for e in range(ax.size):
+        ok = True
+        for k in range(t.size):
+            x = ax[e] + t[k] * dx[e]
+            y = ay[e] + t[k] * dy[e]
+            x0 = int(min(max(np.rint(x - half), 0.0), width - 1.0))
+            x1 = int(min(max(np.rint(x + half), 0.0), width - 1.0))
+            y0 = int(min(max(np.rint(y - half), 0.0), height - 1.0)) * width
+            y1 = int(min(max(np.rint(y + half), 0.0), height - 1.0)) * width
+            if not (flat_free[y0 + x0] and flat_free[y0 + x1] and flat_free[y1 + x0] and flat_free[y1 + x1]):
+                ok = False
+                break
+        out[e] = ok
+    return out

@@ -75,6 +75,7 @@ def _maps(rng: np.random.Generator):
 
 
 @pytest.mark.parametrize("share", [0.05, 0.3, 1.0])
+@pytest.mark.usefixtures("kernel_backend")
 def test_lazy_bfs_gives_what_testing_every_link_first_gave(share: float) -> None:
     rng = np.random.default_rng(11)
     cases = connected = 0
@@ -97,3 +98,23 @@ def test_lazy_bfs_gives_what_testing_every_link_first_gave(share: float) -> None
                 cases += 1
                 connected += int(got.connected)
     assert cases > 80 and 0 < connected < cases  # both outcomes exercised
+
+
+def test_compiled_segment_samples_equal_numpy_ones(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``_SegmentPlan.sample`` compiled (each segment up to its first blocked sample) and in numpy
+    (every sample): the same answers, on segments whose samples fall on half-pixels too."""
+    from plugin.world import compiled
+
+    if compiled.kernels() is None:
+        pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    rng = np.random.default_rng(4)
+    for free in _maps(rng):
+        h, w = free.shape
+        a = rng.uniform(-1, [w, h], (400, 2))
+        b = a + rng.normal(0, 8, (400, 2))
+        a[:50] = np.round(a[:50] * 2) / 2  # half-pixel ends: rint's ties
+        plan = region._SegmentPlan(free, a, b, region.SEGMENT_STEP_PX, clearance_map(free))
+        got = plan.sample(plan.todo)
+        monkeypatch.setattr(compiled, "_module", None)
+        np.testing.assert_array_equal(got, plan.sample(plan.todo))
+        monkeypatch.undo()
