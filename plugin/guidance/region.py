@@ -125,6 +125,38 @@ def segments_free(
     return plan.out
 
 
+def _segments_to_sample(
+    ax: np.ndarray,
+    ay: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    width: int,
+    height: int,
+    clearance: np.ndarray | None,
+    margin: float,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(out, todo, longest)`` of :class:`_SegmentPlan` in numpy (the reference of
+    :func:`plugin.world.kernels.segments_to_sample`): ``(E,)`` bool both ends on the map; the
+    indices of those segments that need samples; the longest of them (-1 when none).
+
+    The tested squares within s of end a miss every obstacle cell when s < clearance_a - |a -
+    cell_a| - margin, ``margin = (half + 0.5) * sqrt(2)`` (an obstacle cell reaches sqrt(0.5) px
+    from its centre): the two discs cover the segment when their radii add up to its length.
+    """
+    bx, by = ax + dx, ay + dy
+    out: np.ndarray = _ends_on_grid(ax, ay, bx, by, width, height)
+    length = np.sqrt(dx * dx + dy * dy)
+    todo = np.flatnonzero(out)
+    if clearance is not None and todo.size:
+        reach = np.zeros(todo.size)
+        for px, py in ((ax[todo], ay[todo]), (bx[todo], by[todo])):
+            cx, cy = np.rint(px), np.rint(py)
+            off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+            reach += np.maximum(clearance[cy.astype(np.int64), cx.astype(np.int64)] - off - margin, 0.0)
+        todo = todo[reach <= length[todo]]
+    return out, todo, float(length[todo].max()) if todo.size else -1.0
+
+
 class _SegmentPlan:
     """:func:`segments_free` in two parts, so that a caller can sample only the segments it needs.
 
@@ -147,27 +179,19 @@ class _SegmentPlan:
         height, width = free.shape
         ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
         dx, dy = b[:, 0] - ax, b[:, 1] - ay
-        bx, by = ax + dx, ay + dy
-        out: np.ndarray = _ends_on_grid(ax, ay, bx, by, width, height)
-        length = np.sqrt(dx * dx + dy * dy)
-        todo = np.flatnonzero(out)
         half = 0.5 * step
-        if clearance is not None and todo.size:
-            # the tested squares within s of endpoint a miss every obstacle cell when
-            # s < clearance_a - |a - cell_a| - (half + 0.5) * sqrt(2) (an obstacle cell reaches
-            # sqrt(0.5) px from its centre): the two discs cover the segment when their radii add up
-            margin = (half + 0.5) * _SQRT2 + 1e-6
-            reach = np.zeros(todo.size)
-            for px, py in ((ax[todo], ay[todo]), (bx[todo], by[todo])):
-                cx, cy = np.rint(px), np.rint(py)
-                off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
-                reach += np.maximum(clearance[cy.astype(np.int64), cx.astype(np.int64)] - off - margin, 0.0)
-            todo = todo[reach <= length[todo]]
+        margin = (half + 0.5) * _SQRT2 + 1e-6
+        module = compiled.kernels()
+        if module is not None:  # the same decisions, one pass without the temporaries
+            discs = np.zeros((0, 0)) if clearance is None else np.asarray(clearance)
+            out, todo, longest = module.segments_to_sample(ax, ay, dx, dy, width, height, discs, margin)
+        else:
+            out, todo, longest = _segments_to_sample(ax, ay, dx, dy, width, height, clearance, margin)
         self.out, self.todo = out, todo
         self._ax, self._ay, self._dx, self._dy = ax, ay, dx, dy
         self._half, self._shape = half, (height, width)
         self._flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
-        samples = int(np.ceil(length[todo].max() / step)) + 1 if todo.size else 2
+        samples = int(np.ceil(longest / step)) + 1 if todo.size else 2
         self.t = np.linspace(0.0, 1.0, max(samples, 2))[:, None]
         #: segments per :meth:`sample` call that keep its arrays within ``_SEGMENT_CHUNK`` samples
         self.chunk = max(1, _SEGMENT_CHUNK // self.t.size)
@@ -274,6 +298,12 @@ def _close_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]
     order = _stable_order(cid, ncx * ncy)
     sorted_cid = cid[order]
     r2 = radius * radius
+    module = compiled.kernels()
+    if module is not None:  # the same pairs in the same order, without the per-offset arrays
+        first = np.searchsorted(sorted_cid, np.arange(ncx * ncy + 1), side="left")
+        return module.close_pairs(
+            np.ascontiguousarray(xy, dtype=np.float64), np.ascontiguousarray(cell), ncx, ncy, order, first, r2
+        )  # type: ignore[no-any-return]
     src: list[np.ndarray] = []
     dst: list[np.ndarray] = []
     for dx, dy in ((0, 0), (1, 0), (-1, 1), (0, 1), (1, 1)):
@@ -324,6 +354,31 @@ def _bfs_parents(
     edge_of = np.concatenate([edges, edges])[order]
     indptr = np.zeros(num_nodes + 1, dtype=np.int64)
     np.cumsum(np.bincount(both_src, minlength=num_nodes), out=indptr[1:])
+    module = compiled.kernels()
+    if module is not None:  # the same search compiled, each link sampled when reached
+        known = np.where(links.out, 1, 2).astype(np.int8)
+        known[links.todo] = 0
+        height, width = links._shape
+        return np.asarray(
+            module.lazy_bfs(
+                num_nodes,
+                nbr,
+                edge_of,
+                indptr,
+                root,
+                target,
+                known,
+                links._flat_free,
+                width,
+                height,
+                links._ax,
+                links._ay,
+                links._dx,
+                links._dy,
+                links.t[:, 0],
+                links._half,
+            )
+        )
     free = links.out.copy()  # decided: off the map (False) or covered by the clearance discs (True)
     pending = np.zeros(src.size, dtype=bool)
     pending[links.todo] = True  # to be sampled when first needed

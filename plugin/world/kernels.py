@@ -158,16 +158,189 @@ def segments_clear(
     """
     out = np.empty(ax.size, np.bool_)
     for e in range(ax.size):
-        ok = True
-        for k in range(t.size):
-            x = ax[e] + t[k] * dx[e]
-            y = ay[e] + t[k] * dy[e]
-            x0 = int(min(max(np.rint(x - half), 0.0), width - 1.0))
-            x1 = int(min(max(np.rint(x + half), 0.0), width - 1.0))
-            y0 = int(min(max(np.rint(y - half), 0.0), height - 1.0)) * width
-            y1 = int(min(max(np.rint(y + half), 0.0), height - 1.0)) * width
-            if not (flat_free[y0 + x0] and flat_free[y0 + x1] and flat_free[y1 + x0] and flat_free[y1 + x1]):
-                ok = False
-                break
-        out[e] = ok
+        out[e] = _segment_clear(flat_free, width, height, ax[e], ay[e], dx[e], dy[e], t, half)
     return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _segment_clear(
+    flat_free: np.ndarray,
+    width: int,
+    height: int,
+    ax: float,
+    ay: float,
+    dx: float,
+    dy: float,
+    t: np.ndarray,
+    half: float,
+) -> bool:  # pragma: no cover - compiled
+    """:func:`segments_clear` of one segment."""
+    for k in range(t.size):
+        x = ax + t[k] * dx
+        y = ay + t[k] * dy
+        x0 = int(min(max(np.rint(x - half), 0.0), width - 1.0))
+        x1 = int(min(max(np.rint(x + half), 0.0), width - 1.0))
+        y0 = int(min(max(np.rint(y - half), 0.0), height - 1.0)) * width
+        y1 = int(min(max(np.rint(y + half), 0.0), height - 1.0)) * width
+        if not (flat_free[y0 + x0] and flat_free[y0 + x1] and flat_free[y1 + x0] and flat_free[y1 + x1]):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def lazy_bfs(
+    num_nodes: int,
+    nbr: np.ndarray,
+    edge_of: np.ndarray,
+    indptr: np.ndarray,
+    root: int,
+    target: int,
+    known: np.ndarray,
+    flat_free: np.ndarray,
+    width: int,
+    height: int,
+    ax: np.ndarray,
+    ay: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    t: np.ndarray,
+    half: float,
+) -> np.ndarray:
+    """:func:`plugin.guidance.region._bfs_parents` compiled: the same level-synchronous BFS, links
+    tested when reached (:func:`_segment_clear`), the last frontier node of a level linking a node
+    its parent.
+
+    Args:
+        num_nodes: nodes.
+        nbr, edge_of: ``(2E,)`` int64, every node's neighbours and their links, node by node.
+        indptr: ``(num_nodes + 1,)`` int64, where each node's entries start.
+        root, target: the BFS's start and goal.
+        known: ``(E,)`` int8, 1 = free, 2 = blocked, 0 = to be sampled (updated in place).
+        flat_free, width, height, ax, ay, dx, dy, t, half: the links' samples, as
+            :func:`segments_clear` takes them.
+
+    Returns:
+        ``(num_nodes,)`` int64 parents, -1 = unreached, the root its own.
+    """
+    parent = np.full(num_nodes, -1, np.int64)
+    level_of = np.full(num_nodes, -1, np.int64)
+    parent[root] = root
+    level_of[root] = 0
+    frontier = np.array([root], np.int64)
+    level = 0
+    while frontier.size and parent[target] < 0:
+        level += 1
+        reached = np.empty(num_nodes, np.int64)
+        n_reached = 0
+        for u in frontier:
+            for p in range(indptr[u], indptr[u + 1]):
+                c = nbr[p]
+                if parent[c] >= 0 and level_of[c] != level:  # reached before this level
+                    continue
+                e = edge_of[p]
+                if known[e] == 0:
+                    known[e] = 1 if _segment_clear(flat_free, width, height, ax[e], ay[e], dx[e], dy[e], t, half) else 2
+                if known[e] == 1:
+                    if level_of[c] != level:
+                        reached[n_reached] = c
+                        n_reached += 1
+                    parent[c] = u  # the last frontier node to link it wins
+                    level_of[c] = level
+        frontier = np.sort(reached[:n_reached])
+    return parent
+
+
+@numba.njit(cache=True, nogil=True)
+def close_pairs(
+    xy: np.ndarray, cell: np.ndarray, ncx: int, ncy: int, order: np.ndarray, first: np.ndarray, r2: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of :func:`plugin.guidance.region._close_pairs`, in its order: for each of the
+    offsets (0, 0), (1, 0), (-1, 1), (0, 1), (1, 1), every point ``i`` in index order against the
+    points ``j`` of the offset cell in ``order``; kept when ``|xy[j] - xy[i]|^2 <= r2`` (and ``j > i``
+    in the own cell).
+
+    Args:
+        xy: ``(P, 2)`` float64 points.
+        cell: ``(P, 2)`` int64 bucket of each point.
+        ncx, ncy: buckets along x and y.
+        order: ``(P,)`` int64 points sorted by bucket id (stably).
+        first: ``(ncx * ncy + 1,)`` int64, where each bucket's points start in ``order``.
+        r2: the squared radius.
+
+    Returns:
+        ``(src, dst)`` int64.
+    """
+    n = xy.shape[0]
+    src = np.empty(4 * n + 16, np.int64)
+    dst = np.empty(4 * n + 16, np.int64)
+    count = 0
+    for offset in range(5):
+        ox = (0, 1, -1, 0, 1)[offset]
+        oy = (0, 0, 1, 1, 1)[offset]
+        for i in range(n):
+            nx, ny = cell[i, 0] + ox, cell[i, 1] + oy
+            if nx < 0 or nx >= ncx or ny >= ncy:
+                continue
+            target = ny * ncx + nx
+            for p in range(first[target], first[target + 1]):
+                j = order[p]
+                d0 = xy[j, 0] - xy[i, 0]
+                d1 = xy[j, 1] - xy[i, 1]
+                if d0 * d0 + d1 * d1 <= r2 and (offset > 0 or j > i):
+                    if count == src.size:
+                        src = _grown(src, count, count + 1)
+                        dst = _grown(dst, count, count + 1)
+                    src[count] = i
+                    dst[count] = j
+                    count += 1
+    return src[:count].copy(), dst[:count].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def segments_to_sample(
+    ax: np.ndarray,
+    ay: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    width: int,
+    height: int,
+    clearance: np.ndarray,
+    margin: float,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """What :class:`plugin.guidance.region._SegmentPlan` decides before sampling, with the same
+    float operations: ``(out, todo, longest)``, ``(E,)`` bool whether both ends lie on the map,
+    the int64 indices of those not covered by the two clearance discs of their ends (every one
+    when ``clearance`` is empty), and the longest of those (-1 when none).
+
+    Args:
+        ax, ay, dx, dy: ``(E,)`` float64 segment starts and extents, px.
+        width, height: the map's size.
+        clearance: ``(H, W)`` the map's clearance, px, or ``(0, 0)`` for none.
+        margin: the discs' margin, px.
+    """
+    n = ax.size
+    out = np.empty(n, np.bool_)
+    todo = np.empty(n, np.int64)
+    count = 0
+    longest = -1.0
+    use_discs = clearance.shape[0] > 0
+    for e in range(n):
+        bx, by = ax[e] + dx[e], ay[e] + dy[e]
+        on = (ax[e] >= -0.5) and (ax[e] < width - 0.5) and (ay[e] >= -0.5) and (ay[e] < height - 0.5)
+        on = on and (bx >= -0.5) and (bx < width - 0.5) and (by >= -0.5) and (by < height - 0.5)
+        out[e] = on
+        if not on:
+            continue
+        length = np.sqrt(dx[e] * dx[e] + dy[e] * dy[e])
+        if use_discs:
+            reach = 0.0
+            for px, py in ((ax[e], ay[e]), (bx, by)):
+                cx, cy = np.rint(px), np.rint(py)
+                off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+                reach += max(clearance[int(cy), int(cx)] - off - margin, 0.0)
+            if reach > length:
+                continue
+        todo[count] = e
+        count += 1
+        longest = max(longest, length)
+    return out, todo[:count].copy(), longest

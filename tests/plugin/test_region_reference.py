@@ -118,3 +118,51 @@ def test_compiled_segment_samples_equal_numpy_ones(monkeypatch: pytest.MonkeyPat
         monkeypatch.setattr(compiled, "_module", None)
         np.testing.assert_array_equal(got, plan.sample(plan.todo))
         monkeypatch.undo()
+
+
+def test_compiled_close_pairs_equal_numpy_ones(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The candidate links, compiled and in numpy: the same pairs in the same order (the order of a
+    node's links decides the BFS's parents)."""
+    from plugin.world import compiled
+
+    if compiled.kernels() is None:
+        pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    rng = np.random.default_rng(8)
+    for k in range(40):
+        n = int(rng.integers(1, 1500))
+        xy = rng.uniform(0, rng.uniform(5, 300), (n, 2))
+        if k % 3 == 0:
+            xy = np.round(xy)  # integer pixels: pairs at exactly the radius
+        radius = float(rng.choice([1.0, 4.0, 7.5, 12.0]))
+        got = region._close_pairs(xy, radius)
+        monkeypatch.setattr(compiled, "_module", None)
+        want = region._close_pairs(xy, radius)
+        monkeypatch.undo()
+        for g, w in zip(got, want):
+            assert g.dtype == w.dtype
+            np.testing.assert_array_equal(g, w)
+
+
+def test_compiled_segment_plan_and_answers_equal_numpy_ones(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``segments_free`` compiled (the plan's decisions and the samples) and in numpy: the same
+    answers, with and without the clearance discs, ends off the map and on half-pixels included."""
+    from plugin.world import compiled
+
+    if compiled.kernels() is None:
+        pytest.skip("numba is not installed (or NAMR_NUMBA=0)")
+    rng = np.random.default_rng(6)
+    for free in _maps(rng):
+        h, w = free.shape
+        a = rng.uniform(-3, [w + 2, h + 2], (500, 2))
+        b = a + rng.normal(0, 10, (500, 2))
+        a[:80] = np.round(a[:80] * 2) / 2
+        clearance = clearance_map(free)
+        for clr in (clearance, None):
+            plan = region._SegmentPlan(free, a, b, region.SEGMENT_STEP_PX, clr)
+            got = (plan.out.copy(), plan.todo.copy(), plan.t.copy(), segments_free(free, a, b, clearance=clr))
+            monkeypatch.setattr(compiled, "_module", None)
+            plan = region._SegmentPlan(free, a, b, region.SEGMENT_STEP_PX, clr)
+            want = (plan.out, plan.todo, plan.t, segments_free(free, a, b, clearance=clr))
+            monkeypatch.undo()
+            for g, x in zip(got, want):
+                np.testing.assert_array_equal(g, x)
