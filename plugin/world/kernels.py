@@ -8,9 +8,12 @@ operations in the same order, so the results are bit-identical (the tests run bo
   the numpy loop on a 300 x 300 map (that loop pays ~25 calls a round, one round per cell of the
   largest cost; ``tests/plugin/test_geodesic_reference.py``);
 - :func:`farthest_points`: the farthest point sampling of :mod:`plugin.guidance.pointnet_indices`,
-  with numpy's float32 complex ``abs`` reproduced (``tests/plugin/test_pointnet_indices_reference.py``).
+  with numpy's float32 complex ``abs`` reproduced (``tests/plugin/test_pointnet_indices_reference.py``);
+- :func:`close_pairs`, :func:`segments_to_sample`, :func:`segments_clear` and :func:`lazy_bfs`:
+  the candidate links, the link tests and the search of :func:`plugin.guidance.region.region_bfs`
+  (``tests/plugin/test_region_reference.py``).
 
-Both release the GIL (``nogil``), so the heuristic's background inference runs beside the
+All release the GIL (``nogil``), so the heuristic's background inference runs beside the
 planning cycle.
 """
 
@@ -19,7 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["band_search", "farthest_points"]
+__all__ = ["band_search", "close_pairs", "farthest_points", "lazy_bfs", "segments_clear", "segments_to_sample"]
 
 
 @numba.njit(cache=True, nogil=True)
