@@ -7,6 +7,7 @@ records every attempt, so even an import guarded by ``try/except ImportError`` i
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -81,12 +82,14 @@ SCRIPT = textwrap.dedent(
 def test_plugin_runs_without_torch(tmp_path: Path, repo_root: Path, optional: tuple[str, ...]) -> None:
     """Also with numba blocked: the plugin's only optional import (its compiled search) falls back."""
     path = build_test_model(tmp_path / "disc.onnx")
+    env = {k: v for k, v in os.environ.items() if k != "NAMR_NUMBA"}  # the plugin tries numba itself
     proc = subprocess.run(
         [sys.executable, "-c", SCRIPT, str(path), json.dumps(FORBIDDEN + optional)],
         cwd=repo_root,
         capture_output=True,
         text=True,
         timeout=120,
+        env=env,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = next(row for row in proc.stdout.splitlines() if row.startswith("REPORT "))
