@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plugin.params import param, validate
+from plugin.world import compiled
 from plugin.world.learned import WalkerModel, load_walker_model, predict_tracks
 from plugin.world.occupancy import OccupancyMap
 
@@ -345,17 +346,36 @@ class _FreeSpace:
         the velocity component into it (keeping the walking speed along it); once anyone is near,
         whoever would end off the map or within ``radius / 2`` of an obstacle stops. The cell
         tests are lookups in a padded grid (:meth:`_code`) and the gradient is evaluated for the
-        near people only: the same values as testing every person's cell and gradient.
+        near people only: the same values as testing every person's cell and gradient. Where
+        numba imports, the steps run compiled (:func:`plugin.world.kernels.crowd_walk`, the same
+        values: tested).
         """
         m, t = ahead.shape
         code = self._code(margin, radius)
         wp = self._w + 2
         x, y = np.array(start[:, 0], dtype=np.float64), np.array(start[:, 1], dtype=np.float64)
         vx, vy = np.array(vel[:, 0], dtype=np.float64), np.array(vel[:, 1], dtype=np.float64)
-        speed = np.hypot(vx, vy)
-        moving = speed > 0
         out = np.empty((m, t, 2))
         steps = np.diff(ahead, axis=1, prepend=0.0)  # ahead[:, k] - ahead[:, k - 1]
+        module = compiled.kernels()
+        if module is not None:  # the same steps compiled (plugin.world.kernels.crowd_walk)
+            ox, oy = self._map.origin
+            module.crowd_walk(
+                x,
+                y,
+                vx,
+                vy,
+                np.ascontiguousarray(steps, dtype=np.float64),
+                code,
+                self._field,
+                float(ox),
+                float(oy),
+                float(self._map.resolution),
+                out,
+            )
+            return out
+        speed = np.hypot(vx, vy)
+        moving = speed > 0
         for k in range(t):
             step = steps[:, k]
             nx, ny = x + vx * step, y + vy * step

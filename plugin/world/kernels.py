@@ -12,6 +12,8 @@ operations in the same order, so the results are bit-identical (the tests run bo
 - :func:`close_pairs`, :func:`segments_to_sample`, :func:`segments_clear` and :func:`lazy_bfs`:
   the candidate links, the link tests and the search of :func:`plugin.guidance.region.region_bfs`
   (``tests/plugin/test_region_reference.py``).
+- :func:`crowd_walk`: the crowd's map-aware walk of :mod:`plugin.world.crowd`, every planning
+  cycle's prediction (``tests/plugin/test_crowd_walk_compiled.py``).
 
 All release the GIL (``nogil``), so the heuristic's background inference runs beside the
 planning cycle.
@@ -22,7 +24,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["band_search", "close_pairs", "farthest_points", "lazy_bfs", "segments_clear", "segments_to_sample"]
+__all__ = [
+    "band_search",
+    "close_pairs",
+    "crowd_walk",
+    "farthest_points",
+    "lazy_bfs",
+    "segments_clear",
+    "segments_to_sample",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -347,3 +357,79 @@ def segments_to_sample(
         count += 1
         longest = max(longest, length)
     return out, todo[:count].copy(), longest
+
+
+@numba.njit(cache=True, nogil=True)
+def crowd_walk(
+    x: np.ndarray,
+    y: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    steps: np.ndarray,
+    code: np.ndarray,
+    field: np.ndarray,
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    out: np.ndarray,
+) -> None:
+    """:meth:`plugin.world.crowd.MapFlow.walk`'s steps compiled, person by person within each step
+    (whoever would end blocked stops only in a step where anyone moving is near an obstacle, as
+    there), with the same float operations. ``x, y, vx, vy`` ``(M,)`` float64 are updated in
+    place; ``steps`` ``(M, T)`` s; ``code`` the flat padded cell codes; ``field`` ``(H, W)``
+    float32 the distance field, m; ``out`` ``(M, T, 2)`` is filled."""
+    m, t = steps.shape
+    h, w = field.shape
+    wp = w + 2
+    speed = np.empty(m)
+    for i in range(m):
+        speed[i] = np.hypot(vx[i], vy[i])
+    nx = np.empty(m)
+    ny = np.empty(m)
+    cell = np.empty(m, np.int64)
+    for k in range(t):
+        any_near = False
+        for i in range(m):
+            nx[i] = x[i] + vx[i] * steps[i, k]
+            ny[i] = y[i] + vy[i] * steps[i, k]
+            cell[i] = _padded_cell(nx[i], ny[i], origin_x, origin_y, resolution, h, w)
+            if (code[cell[i]] & 1) and speed[i] > 0:
+                any_near = True
+                row, col = cell[i] // wp - 1, cell[i] % wp - 1
+                c0, c1 = max(col - 1, 0), min(col + 1, w - 1)
+                r0, r1 = max(row - 1, 0), min(row + 1, h - 1)
+                d_col = (field[row, c1] - field[row, c0]) / max(c1 - c0, 1)
+                d_row = (field[r1, col] - field[r0, col]) / max(r1 - r0, 1)
+                g0, g1 = d_col, -d_row
+                norm = max(np.hypot(g0, g1), 1e-6)
+                n0, n1 = g0 / norm, g1 / norm
+                vn = vx[i] * n0 + vy[i] * n1
+                if vn < 0:
+                    vx[i] -= vn * n0
+                    vy[i] -= vn * n1
+                    along = np.hypot(vx[i], vy[i])
+                    if along > 0.3 * speed[i]:
+                        scale = speed[i] / max(along, 1e-9)
+                        vx[i] *= scale
+                        vy[i] *= scale
+                    nx[i] = x[i] + vx[i] * steps[i, k]
+                    ny[i] = y[i] + vy[i] * steps[i, k]
+                    cell[i] = _padded_cell(nx[i], ny[i], origin_x, origin_y, resolution, h, w)
+        for i in range(m):
+            if any_near and code[cell[i]] >= 2:
+                nx[i], ny[i] = x[i], y[i]
+                vx[i] = 0.0
+                vy[i] = 0.0
+            x[i], y[i] = nx[i], ny[i]
+            out[i, k, 0] = x[i]
+            out[i, k, 1] = y[i]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _padded_cell(x: float, y: float, ox: float, oy: float, res: float, h: int, w: int) -> int:  # pragma: no cover
+    """:meth:`plugin.world.crowd.MapFlow._padded_cells` of one point."""
+    col = np.rint((x - ox) / res - 0.5)
+    row = np.rint(h - 0.5 - (y - oy) / res)
+    col = min(max(col + 1.0, 0.0), w + 1.0)
+    row = min(max(row + 1.0, 0.0), h + 1.0)
+    return int(row * (w + 2) + col)
