@@ -188,11 +188,11 @@ class _SegmentPlan:
         else:
             out, todo, longest = _segments_to_sample(ax, ay, dx, dy, width, height, clearance, margin)
         self.out, self.todo = out, todo
-        self._ax, self._ay, self._dx, self._dy = ax, ay, dx, dy
-        self._half, self._shape = half, (height, width)
-        self._flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
         samples = int(np.ceil(longest / step)) + 1 if todo.size else 2
         self.t = np.linspace(0.0, 1.0, max(samples, 2))[:, None]
+        flat_free = np.ascontiguousarray(free, dtype=bool).ravel()
+        #: the links as the compiled kernels take them (:data:`plugin.world.kernels.Segments`)
+        self.segments = (flat_free, width, height, ax, ay, dx, dy, self.t[:, 0], half)
         #: segments per :meth:`sample` call that keep its arrays within ``_SEGMENT_CHUNK`` samples
         self.chunk = max(1, _SEGMENT_CHUNK // self.t.size)
 
@@ -200,31 +200,18 @@ class _SegmentPlan:
         """``(len(sel),)`` bool: whether segments ``sel`` (indices into ``todo``'s batch) are free.
         Compiled where numba imports (:func:`plugin.world.kernels.segments_clear`: the same
         samples, each segment up to its first blocked one), else in numpy."""
-        height, width = self._shape
-        half, t = self._half, self.t
         module = compiled.kernels()
         if module is not None:
-            return np.asarray(
-                module.segments_clear(
-                    self._flat_free,
-                    width,
-                    height,
-                    self._ax[sel],
-                    self._ay[sel],
-                    self._dx[sel],
-                    self._dy[sel],
-                    t[:, 0],
-                    half,
-                )
-            )
-        x = self._ax[sel] + t * self._dx[sel]  # (samples, E): reductions run over the long axis
-        y = self._ay[sel] + t * self._dy[sel]
+            return np.asarray(module.segments_clear(self.segments, np.asarray(sel, dtype=np.int64)))
+        flat_free, width, height, ax, ay, dx, dy, _, half = self.segments
+        t = self.t
+        x = ax[sel] + t * dx[sel]  # (samples, E): reductions run over the long axis
+        y = ay[sel] + t * dy[sel]
         # cells overlapped by the step-wide square around each sample: columns x0..x1, rows y0..y1
         x0 = np.clip(np.rint(x - half), 0, width - 1).astype(np.int64)
         x1 = np.clip(np.rint(x + half), 0, width - 1).astype(np.int64)
         y0 = np.clip(np.rint(y - half), 0, height - 1).astype(np.int64) * width
         y1 = np.clip(np.rint(y + half), 0, height - 1).astype(np.int64) * width
-        flat_free = self._flat_free
         ok = flat_free[y0 + x0] & flat_free[y0 + x1] & flat_free[y1 + x0] & flat_free[y1 + x1]
         return np.asarray(np.logical_and.reduce(ok, axis=0))
 
@@ -358,27 +345,7 @@ def _bfs_parents(
     if module is not None:  # the same search compiled, each link sampled when reached
         known = np.where(links.out, 1, 2).astype(np.int8)
         known[links.todo] = 0
-        height, width = links._shape
-        return np.asarray(
-            module.lazy_bfs(
-                num_nodes,
-                nbr,
-                edge_of,
-                indptr,
-                root,
-                target,
-                known,
-                links._flat_free,
-                width,
-                height,
-                links._ax,
-                links._ay,
-                links._dx,
-                links._dy,
-                links.t[:, 0],
-                links._half,
-            )
-        )
+        return np.asarray(module.lazy_bfs(num_nodes, nbr, edge_of, indptr, root, target, known, links.segments))
     free = links.out.copy()  # decided: off the map (False) or covered by the clearance discs (True)
     pending = np.zeros(src.size, dtype=bool)
     pending[links.todo] = True  # to be sampled when first needed

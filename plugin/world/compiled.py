@@ -4,8 +4,8 @@ numba is not a plugin dependency (``pip install 'namr-rrt[fast]'`` or ``[full]``
 kernel computes exactly what the numpy code beside its caller computes (the tests run both), so
 the compiled kernels change run times, never results; without numba, or with ``NAMR_NUMBA=0`` in
 the environment, the numpy code runs. :func:`kernels` imports numba and the cached machine code on
-its first call in a process (~0.6 s and ~120 MB once; the first compile after an install ~1.5-5 s,
-cached on disk), not when the plugin is imported.
+its first call in a process (~0.6 s and ~120 MB once, docs/world.md; the first compile after an
+install takes a few seconds more, then it is cached on disk), not when the plugin is imported.
 """
 
 from __future__ import annotations

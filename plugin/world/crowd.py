@@ -352,7 +352,6 @@ class _FreeSpace:
         """
         m, t = ahead.shape
         code = self._code(margin, radius)
-        wp = self._w + 2
         x, y = np.array(start[:, 0], dtype=np.float64), np.array(start[:, 1], dtype=np.float64)
         vx, vy = np.array(vel[:, 0], dtype=np.float64), np.array(vel[:, 1], dtype=np.float64)
         out = np.empty((m, t, 2))
@@ -374,6 +373,7 @@ class _FreeSpace:
                 out,
             )
             return out
+        wp = self._w + 2
         speed = np.hypot(vx, vy)
         moving = speed > 0
         for k in range(t):

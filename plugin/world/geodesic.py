@@ -20,7 +20,8 @@ calls on front-sized arrays, so their constant matters: ``intp`` indices with ``
 move-major with ``inf`` for the moves it may not make (no mask to compress), and the allowed moves
 packed by one OpenCV 3 x 3 filter and a table (issue 13: 2000 x 2000 reset 0.53 -> 0.34 s).
 Where numba imports (``[fast]`` or ``[full]``, not a plugin dependency), the rounds run compiled
-instead (:func:`compiled_search`, :mod:`plugin.world.compiled`): the same sums, ~10 x faster.
+instead (:func:`compiled_search`, :mod:`plugin.world.compiled`): the same sums, several times
+faster (docs/heuristic.md, docs/world.md).
 """
 
 from __future__ import annotations

@@ -4,9 +4,9 @@ numba is not a plugin dependency (``pip install 'namr-rrt[fast]'`` or ``[full]``
 kernel is the numpy code's algorithm written element by element, with the same floating-point
 operations in the same order, so the results are bit-identical (the tests run both):
 
-- :func:`band_search`: the banded Dijkstra's rounds of :mod:`plugin.world.geodesic`, about 10 x
-  the numpy loop on a 300 x 300 map (that loop pays ~25 calls a round, one round per cell of the
-  largest cost; ``tests/plugin/test_geodesic_reference.py``);
+- :func:`band_search`: the banded Dijkstra's rounds of :mod:`plugin.world.geodesic` (the numpy
+  loop pays ~25 calls a round, one round per cell of the largest cost;
+  ``tests/plugin/test_geodesic_reference.py``);
 - :func:`farthest_points`: the farthest point sampling of :mod:`plugin.guidance.pointnet_indices`,
   with numpy's float32 complex ``abs`` reproduced (``tests/plugin/test_pointnet_indices_reference.py``);
 - :func:`close_pairs`, :func:`segments_to_sample`, :func:`segments_clear` and :func:`lazy_bfs`:
@@ -143,54 +143,31 @@ def farthest_points(xs: np.ndarray, ys: np.ndarray, dist: np.ndarray) -> tuple[n
     return fps, nearest[far]
 
 
+#: The links of :class:`plugin.guidance.region._SegmentPlan` as the kernels take them:
+#: ``(flat_free, width, height, ax, ay, dx, dy, t, half)``, the ``(H * W,)`` row-major bool map and
+#: its size, ``(E,)`` float64 segment starts and extents (px), ``(T,)`` float64 sample positions
+#: in [0, 1] and half the side of the square tested around a sample (px).
+Segments = tuple
+
+
 @numba.njit(cache=True, nogil=True)
-def segments_clear(
-    flat_free: np.ndarray,
-    width: int,
-    height: int,
-    ax: np.ndarray,
-    ay: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    t: np.ndarray,
-    half: float,
-) -> np.ndarray:
-    """Whether each segment ``(ax, ay) + t * (dx, dy)`` keeps the step-wide square around every
-    sample ``t`` on free cells: :class:`plugin.guidance.region._SegmentPlan`'s samples, one segment
-    at a time, stopping at its first blocked sample.
-
-    Args:
-        flat_free: ``(H * W,)`` bool map, row-major.
-        width, height: the map's size.
-        ax, ay, dx, dy: ``(E,)`` float64 segment starts and extents, px.
-        t: ``(T,)`` float64 sample positions in [0, 1].
-        half: half the square's side, px.
-
-    Returns:
-        ``(E,)`` bool.
-    """
-    out = np.empty(ax.size, np.bool_)
-    for e in range(ax.size):
-        out[e] = _segment_clear(flat_free, width, height, ax[e], ay[e], dx[e], dy[e], t, half)
+def segments_clear(segments: Segments, sel: np.ndarray) -> np.ndarray:
+    """Whether each segment ``sel`` of ``segments`` (see :data:`Segments`) keeps the square around
+    every sample on free cells: :class:`plugin.guidance.region._SegmentPlan`'s samples, one segment
+    at a time, stopping at its first blocked sample. Returns ``(len(sel),)`` bool."""
+    out = np.empty(sel.size, np.bool_)
+    for i in range(sel.size):
+        out[i] = _segment_clear(segments, sel[i])
     return out
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _segment_clear(
-    flat_free: np.ndarray,
-    width: int,
-    height: int,
-    ax: float,
-    ay: float,
-    dx: float,
-    dy: float,
-    t: np.ndarray,
-    half: float,
-) -> bool:  # pragma: no cover - compiled
-    """:func:`segments_clear` of one segment."""
+def _segment_clear(segments: Segments, e: int) -> bool:  # pragma: no cover - compiled
+    """:func:`segments_clear` of segment ``e``."""
+    flat_free, width, height, ax, ay, dx, dy, t, half = segments
     for k in range(t.size):
-        x = ax + t[k] * dx
-        y = ay + t[k] * dy
+        x = ax[e] + t[k] * dx[e]
+        y = ay[e] + t[k] * dy[e]
         x0 = int(min(max(np.rint(x - half), 0.0), width - 1.0))
         x1 = int(min(max(np.rint(x + half), 0.0), width - 1.0))
         y0 = int(min(max(np.rint(y - half), 0.0), height - 1.0)) * width
@@ -209,15 +186,7 @@ def lazy_bfs(
     root: int,
     target: int,
     known: np.ndarray,
-    flat_free: np.ndarray,
-    width: int,
-    height: int,
-    ax: np.ndarray,
-    ay: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    t: np.ndarray,
-    half: float,
+    segments: Segments,
 ) -> np.ndarray:
     """:func:`plugin.guidance.region._bfs_parents` compiled: the same level-synchronous BFS, links
     tested when reached (:func:`_segment_clear`), the last frontier node of a level linking a node
@@ -229,8 +198,7 @@ def lazy_bfs(
         indptr: ``(num_nodes + 1,)`` int64, where each node's entries start.
         root, target: the BFS's start and goal.
         known: ``(E,)`` int8, 1 = free, 2 = blocked, 0 = to be sampled (updated in place).
-        flat_free, width, height, ax, ay, dx, dy, t, half: the links' samples, as
-            :func:`segments_clear` takes them.
+        segments: the links' samples (:data:`Segments`).
 
     Returns:
         ``(num_nodes,)`` int64 parents, -1 = unreached, the root its own.
@@ -252,7 +220,7 @@ def lazy_bfs(
                     continue
                 e = edge_of[p]
                 if known[e] == 0:
-                    known[e] = 1 if _segment_clear(flat_free, width, height, ax[e], ay[e], dx[e], dy[e], t, half) else 2
+                    known[e] = 1 if _segment_clear(segments, e) else 2
                 if known[e] == 1:
                     if level_of[c] != level:
                         reached[n_reached] = c
