@@ -65,6 +65,14 @@ def counting_extends(counts: dict[str, Any]) -> Iterator[None]:
         Growth.extend_many, Growth.extend, Growth._nearest = many, one, nearest  # type: ignore[method-assign]
 
 
+def candidates_left(growth: Growth, node: int) -> int:
+    """How many controls Extend could still add to ``node``: its candidates that pass every check
+    (``Growth.candidates``) and are not the control of a child it has."""
+    controls, _, ok, _, _ = growth.candidates(node)
+    used = growth._used_controls(np.array([node]), controls[None])[0]
+    return int((ok & ~used).sum())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planner", default="risk_rrt")
@@ -90,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def hook(rec: CycleRecord) -> None:
         tree, growth = rec.planner.tree, rec.planner.growth
-        left = np.array([int(growth.candidates(i)[2].sum()) for i in range(tree.size)])
+        left = np.array([candidates_left(growth, i) for i in range(tree.size)])
         top = int(tree.depths.max(initial=0))
         live = np.bincount(tree.depths[left > 0], minlength=top + 1)
         started = np.bincount(np.array(counts["depths"], dtype=np.int64), minlength=1)
