@@ -33,6 +33,10 @@ class CandidateStore:
     node and the crowd prediction: they are checked once and looked up afterwards. The store is
     valid for one :attr:`plugin.planners.tree.TimeTree.version` and one prediction (the very
     ``means`` / ``sigmas`` arrays); anything else starts it over.
+
+    A node whose every candidate is rejected or already taken by a child is *dead* (Extend can add
+    nothing to it while the store is valid): :meth:`Growth._nearest` passes over it, so a sample
+    goes to the nearest node that can still grow instead of being lost on a closed frontier.
     """
 
     def __init__(self) -> None:
@@ -40,13 +44,27 @@ class CandidateStore:
         self.means: np.ndarray | None = None
         self.sigmas: np.ndarray | None = None
         self.done = np.zeros(0, dtype=bool)
+        self.dead = np.zeros(0, dtype=bool)
         self.arrays: list[np.ndarray] = []  # controls, ends, ok, P_collision, P_static: (cap, K, ...)
 
     def start(self, version: int, means: np.ndarray, sigmas: np.ndarray) -> None:
         """Forget everything unless already valid for ``version`` and this prediction."""
-        if self.version != version or self.means is not means or self.sigmas is not sigmas:
+        if not self.valid_for(version, means, sigmas):
             self.version, self.means, self.sigmas = version, means, sigmas
             self.done[:] = False
+            self.dead[:] = False
+
+    def valid_for(self, version: int, means: np.ndarray, sigmas: np.ndarray) -> bool:
+        """Whether the store holds ``version``'s candidates under this very prediction."""
+        return self.version == version and self.means is means and self.sigmas is sigmas
+
+    def dead_mask(self, size: int) -> np.ndarray:
+        """``(n,)`` bool, ``n = min(size, capacity)``: the first nodes, True where dead."""
+        return self.dead[:size]
+
+    def mark_dead(self, nodes: np.ndarray | int) -> None:
+        """Extend can add nothing more to ``nodes`` (already checked, so within the capacity)."""
+        self.dead[nodes] = True
 
     def missing(self, nodes: np.ndarray, size: int) -> np.ndarray:
         """The distinct ``nodes`` (of a tree of ``size`` nodes) not checked yet, ascending."""
@@ -54,6 +72,9 @@ class CandidateStore:
             done = np.zeros(max(2 * self.done.shape[0], size, 64), dtype=bool)
             done[: self.done.shape[0]] = self.done
             self.done = done
+            dead = np.zeros(done.shape[0], dtype=bool)
+            dead[: self.dead.shape[0]] = self.dead
+            self.dead = dead
         todo = nodes[~self.done[nodes]]
         return np.unique(todo) if todo.size > 1 else todo
 
@@ -269,6 +290,7 @@ class Growth:
         gap[~ok] = np.inf
         k = int(np.argmin(gap))
         if not np.isfinite(gap[k]):
+            self._candidates.mark_dead(i)
             return -1
         return tree.add(i, ends[k], controls[k], float(risk[k]), float(static[k]))
 
@@ -302,7 +324,9 @@ class Growth:
         gap = np.hypot(ends[..., 0] - targets[idx, 0, None], ends[..., 1] - targets[idx, 1, None])
         gap[~ok | self._used_controls(parent, controls)] = np.inf
         best = np.argmin(gap, axis=1)  # the first of the nearest: a stable sort's first
-        rows = np.flatnonzero(np.isfinite(gap[np.arange(idx.size), best]))  # rows that add a node
+        adds = np.isfinite(gap[np.arange(idx.size), best])
+        self._candidates.mark_dead(parent[~adds])
+        rows = np.flatnonzero(adds)  # rows that add a node
         repeated = len(set(parent[rows].tolist())) < rows.size
         added: dict[int, list[np.ndarray]] = {}  # controls given to a parent earlier in this batch
         for j in rows.tolist():
@@ -313,6 +337,7 @@ class Growth:
                     row[np.abs(controls[j] - c).max(axis=1) < 1e-9] = np.inf
                 k = int(np.argmin(row))
                 if not np.isfinite(row[k]):
+                    self._candidates.mark_dead(i)
                     continue
             if repeated:
                 added.setdefault(i, []).append(controls[j, k])
@@ -321,11 +346,14 @@ class Growth:
 
     def _nearest(self, targets: np.ndarray) -> np.ndarray:
         """``(b,)`` the node of least eq.-5 cost (:func:`plugin.world.risk.transition_cost`) to each
-        of ``targets`` ``(b, 2)`` among the nodes below the horizon depth (the first such node
-        among equal costs), -1 where there is none."""
-        cfg, tree = self.config, self.tree
+        of ``targets`` ``(b, 2)`` among the nodes below the horizon depth that are not dead
+        (:class:`CandidateStore`; the first such node among equal costs), -1 where there is none."""
+        cfg, tree, store = self.config, self.tree, self._candidates
         cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
         cost[:, tree.depths >= cfg.horizon_steps] = np.inf
+        if store.valid_for(tree.version, self.means, self.sigmas):
+            dead = store.dead_mask(tree.size)
+            cost[:, : dead.shape[0]][:, dead] = np.inf
         parent = np.argmin(cost, axis=1)
         return np.where(np.isfinite(cost[np.arange(targets.shape[0]), parent]), parent, -1)
 
