@@ -9,7 +9,9 @@ refactor that must not change behaviour can be checked with one command (docs/AR
 ``--paired`` compares two settings instead (the same crowds, a changed parameter): per planner
 and over all runs both sides hold, the paired difference AFTER - BEFORE of success and of a
 contact with the robot moving (mean ± standard error of the per-run differences, in percentage
-points, :func:`bench.metrics.paired_difference`), and the counts on each side; exits 0.
+points, :func:`bench.metrics.paired_difference`), and the counts on each side; exits 0. ``--by
+crowd|map|scene`` adds the same lines per planner and group (``scene``: the recording file a run
+of a recorded crowd drew, so a held-out scene can be read apart).
 """
 
 from __future__ import annotations
@@ -63,18 +65,42 @@ PAIRED = {
 }
 
 
-def paired_lines(before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]]) -> list[str]:
-    """``--paired``: one line per planner (and ``all``) and outcome of :data:`PAIRED`."""
+#: ``--by``: what a record is grouped by besides its planner
+GROUPS = {
+    "crowd": lambda r: str(r["crowd"]),
+    "map": lambda r: str(r["map"]),
+    "scene": lambda r: str((r.get("recorded_crowd") or {}).get("file", r["crowd"])),  # the recording a run drew
+}
+
+
+def paired_lines(
+    before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]], by: str | None = None
+) -> list[str]:
+    """``--paired``: one line per planner (and ``all``) and outcome of :data:`PAIRED`; with ``by``
+    (a key of :data:`GROUPS`, read from the before record) one line per planner and group too."""
     keys = sorted(before.keys() & after.keys())
     planners = sorted({before[k]["planner"] for k in keys})
+    group = GROUPS[by] if by else None
+    cells: list[tuple[str, str | None]] = [(p, None) for p in [*planners, "all"]]
+    if group is not None:
+        values = sorted({group(before[k]) for k in keys})
+        cells = [(p, v) for p in [*planners, "all"] for v in [*values, None]]
     lines = []
     for name, value in PAIRED.items():
-        for planner in [*planners, "all"]:
-            ks = [k for k in keys if planner == "all" or before[k]["planner"] == planner]
+        for planner, g in cells:
+            ks = [
+                k
+                for k in keys
+                if (planner == "all" or before[k]["planner"] == planner)
+                and (g is None or group is None or group(before[k]) == g)
+            ]
+            if not ks:
+                continue
             a, b = [value(after[k]) for k in ks], [value(before[k]) for k in ks]
             d = paired_difference(a, b)
+            label = planner if g is None else f"{planner}, {g}"
             lines.append(
-                f"{name}, {planner}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})"
+                f"{name}, {label}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})"
             )
     return lines
 
@@ -86,10 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--paired", action="store_true", help="paired differences of success and moving contacts (two settings)"
     )
+    parser.add_argument("--by", choices=sorted(GROUPS), help="--paired: also per crowd, map or recorded scene")
     args = parser.parse_args(argv)
     before, after = load_results(args.before), load_results(args.after)
     if args.paired:
-        print("\n".join(paired_lines(before, after)))
+        print("\n".join(paired_lines(before, after, args.by)))
         return 0
     problems = compare(before, after)
     for line in problems:
