@@ -35,8 +35,9 @@ class CandidateStore:
     ``means`` / ``sigmas`` arrays); anything else starts it over.
 
     A node whose every candidate is rejected or already taken by a child is *dead* (Extend can add
-    nothing to it while the store is valid): :meth:`Growth._nearest` passes over it, so a sample
-    goes to the nearest node that can still grow instead of being lost on a closed frontier.
+    nothing to it while the store is valid). In cycles whose crowd prediction is empty
+    :meth:`Growth._nearest` passes over dead nodes, so a sample goes to the nearest node that can
+    still grow instead of being lost on a frontier closed by walls (docs/planners.md).
     """
 
     def __init__(self) -> None:
@@ -346,12 +347,14 @@ class Growth:
 
     def _nearest(self, targets: np.ndarray) -> np.ndarray:
         """``(b,)`` the node of least eq.-5 cost (:func:`plugin.world.risk.transition_cost`) to each
-        of ``targets`` ``(b, 2)`` among the nodes below the horizon depth that are not dead
-        (:class:`CandidateStore`; the first such node among equal costs), -1 where there is none."""
+        of ``targets`` ``(b, 2)`` among the nodes below the horizon depth, not dead
+        (:class:`CandidateStore`) while nobody is predicted (the first such node among equal
+        costs), -1 where there is none. Among people dead nodes stay eligible: passing over them
+        gained nothing there and lost runs in the densest recorded crowds (docs/planners.md)."""
         cfg, tree, store = self.config, self.tree, self._candidates
         cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
         cost[:, tree.depths >= cfg.horizon_steps] = np.inf
-        if store.valid_for(tree.version, self.means, self.sigmas):
+        if self.means.shape[0] == 0 and store.valid_for(tree.version, self.means, self.sigmas):
             dead = store.dead_mask(tree.size)
             cost[:, : dead.shape[0]][:, dead] = np.inf
         parent = np.argmin(cost, axis=1)

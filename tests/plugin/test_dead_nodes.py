@@ -1,4 +1,5 @@
-"""Dead nodes: a root-tree node Extend can add nothing to is passed over by the nearest-node search."""
+"""Dead nodes: while nobody is predicted, a root-tree node Extend can add nothing to is passed over
+by the nearest-node search; among people it stays eligible."""
 
 from __future__ import annotations
 
@@ -47,3 +48,18 @@ def test_a_new_prediction_revives_the_dead() -> None:
     assert growth._candidates.dead[0]
     growth.set_prediction(growth.means.copy(), growth.sigmas.copy())  # new arrays: a new prediction
     assert int(growth._nearest(tree.states[None, 0, :2])[0]) == 0
+
+
+def test_among_people_a_dead_node_stays_the_nearest() -> None:
+    m = OccupancyMap(np.ones((60, 80), bool), 0.05)
+    planner = make_planner("risk_rrt", m, rng=0, config={"initial_iterations": 0, "iterations_per_cycle": 5})
+    assert isinstance(planner, TreePlanner)
+    planner.reset(np.array([0.5, 1.5, 0.0]), np.array([3.5, 1.5]))
+    planner.step(0.0, np.array([0.5, 1.5, 0.0]), np.array([[0.0, 3.5, 0.3]]))  # someone far ahead
+    growth, tree = planner.growth, planner.tree
+    assert growth.means.shape[0] == 1
+    at_root = tree.states[0, :2].copy()
+    added = [growth.extend(at_root) for _ in range(_left(planner, 0))]
+    assert added and min(added) >= 0 and set(tree.parents[added].tolist()) == {0}
+    assert growth.extend(at_root) == -1 and growth._candidates.dead[0]
+    assert growth.extend(at_root) == -1  # the root is still every such sample's nearest node
