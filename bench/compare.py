@@ -9,7 +9,8 @@ refactor that must not change behaviour can be checked with one command (docs/AR
 ``--paired`` compares two settings instead (the same crowds, a changed parameter): per planner
 and over all runs both sides hold, the paired difference AFTER - BEFORE of success and of a
 contact with the robot moving (mean ± standard error of the per-run differences, in percentage
-points, :func:`bench.metrics.paired_difference`), and the counts on each side; exits 0. ``--by
+points, :func:`bench.metrics.paired_difference`), the counts on each side and how many runs went
+up and down (a one-shot ``mode=oneshot`` record's success is ``solved``); exits 0. ``--by
 crowd|map|scene`` adds the same lines per planner and group (``scene``: the recording file a run
 of a recorded crowd drew, so a held-out scene can be read apart).
 """
@@ -99,8 +100,10 @@ def paired_lines(
             a, b = [value(after[k]) for k in ks], [value(before[k]) for k in ks]
             d = paired_difference(a, b)
             label = planner if g is None else f"{planner}, {g}"
+            up, down = sum(x > y for x, y in zip(a, b)), sum(x < y for x, y in zip(a, b))
             lines.append(
-                f"{name}, {label}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs ({int(sum(b))} -> {int(sum(a))})"
+                f"{name}, {label}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs"
+                f" ({int(sum(b))} -> {int(sum(a))}; +{up} / -{down} runs)"
             )
     return lines
 

@@ -61,8 +61,8 @@ def test_paired_differences_of_two_settings_from_gzipped_records(tmp_path, capsy
     assert main([*paths, "--paired"]) == 0
     out = capsys.readouterr().out
     # run 4 has no partner; success diffs (0, 1, 0, 0): +25.0 ± 25.0 pp; moving (-1, -1, 0, 0): -50.0 ± 28.9
-    assert "success, all: after - before +25.0 ± 25.0 pp over 4 paired runs (1 -> 2)" in out
-    assert "contact with the robot moving, namr_rrt: after - before -50.0 ± 28.9 pp over 4 paired runs (2 -> 0)" in out
+    assert "success, all: after - before +25.0 ± 25.0 pp over 4 paired runs (1 -> 2; +1 / -0 runs)" in out
+    assert "contact with the robot moving, namr_rrt: after - before -50.0 ± 28.9 pp over 4 paired runs (2 -> 0; +0 / -2 runs)" in out
 
 
 def test_paired_by_scene_reads_each_recording_apart(tmp_path, capsys):
@@ -86,6 +86,6 @@ def test_paired_by_scene_reads_each_recording_apart(tmp_path, capsys):
         paths.append(str(path))
     assert main([*paths, "--paired", "--by", "scene"]) == 0
     out = capsys.readouterr().out
-    assert "success, risk_rrt, a.txt: after - before +50.0 ± 50.0 pp over 2 paired runs (0 -> 1)" in out
-    assert "success, risk_rrt, b.txt: after - before -100.0 ± nan pp over 1 paired runs (1 -> 0)" in out
-    assert "success, all: after - before +0.0 ± 57.7 pp over 3 paired runs (1 -> 1)" in out
+    assert "success, risk_rrt, a.txt: after - before +50.0 ± 50.0 pp over 2 paired runs (0 -> 1; +1 / -0 runs)" in out
+    assert "success, risk_rrt, b.txt: after - before -100.0 ± nan pp over 1 paired runs (1 -> 0; +0 / -1 runs)" in out
+    assert "success, all: after - before +0.0 ± 57.7 pp over 3 paired runs (1 -> 1; +1 / -1 runs)" in out
