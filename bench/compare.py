@@ -10,7 +10,8 @@ refactor that must not change behaviour can be checked with one command (docs/AR
 and over all runs both sides hold, the paired difference AFTER - BEFORE of success and of a
 contact with the robot moving (mean ± standard error of the per-run differences, in percentage
 points, :func:`bench.metrics.paired_difference`), the counts on each side and how many runs went
-up and down (a one-shot ``mode=oneshot`` record's success is ``solved``); exits 0. ``--by
+up and down (a one-shot ``mode=oneshot`` record's success is ``solved``), and over the runs both
+sides reached the paired difference of time to goal and trajectory length; exits 0. ``--by
 crowd|map|scene`` adds the same lines per planner and group (``scene``: the recording file a run
 of a recorded crowd drew, so a held-out scene can be read apart).
 """
@@ -65,6 +66,12 @@ PAIRED = {
     "contact with the robot moving": lambda r: float(bool(r.get("contact_robot_moving"))),
 }
 
+#: per-run measures :func:`paired_lines` compares over the runs both sides reached: (field, unit)
+PAIRED_REACHED = {
+    "time to goal": ("execution_time_s", "s"),
+    "trajectory length": ("trajectory_length_m", "m"),
+}
+
 
 #: ``--by``: what a record is grouped by besides its planner
 GROUPS = {
@@ -77,8 +84,9 @@ GROUPS = {
 def paired_lines(
     before: dict[str, dict[str, Any]], after: dict[str, dict[str, Any]], by: str | None = None
 ) -> list[str]:
-    """``--paired``: one line per planner (and ``all``) and outcome of :data:`PAIRED`; with ``by``
-    (a key of :data:`GROUPS`, read from the before record) one line per planner and group too."""
+    """``--paired``: one line per planner (and ``all``) and outcome of :data:`PAIRED`, then per
+    measure of :data:`PAIRED_REACHED`; with ``by`` (a key of :data:`GROUPS`, read from the before
+    record) one line per planner and group too."""
     keys = sorted(before.keys() & after.keys())
     planners = sorted({before[k]["planner"] for k in keys})
     group = GROUPS[by] if by else None
@@ -86,26 +94,47 @@ def paired_lines(
     if group is not None:
         values = sorted({group(before[k]) for k in keys})
         cells = [(p, v) for p in [*planners, "all"] for v in [*values, None]]
+
+    def cell_keys(planner: str, g: str | None) -> list[str]:
+        return [
+            k
+            for k in keys
+            if (planner == "all" or before[k]["planner"] == planner)
+            and (g is None or group is None or group(before[k]) == g)
+        ]
+
     lines = []
     for name, value in PAIRED.items():
         for planner, g in cells:
-            ks = [
-                k
-                for k in keys
-                if (planner == "all" or before[k]["planner"] == planner)
-                and (g is None or group is None or group(before[k]) == g)
-            ]
+            ks = cell_keys(planner, g)
             if not ks:
                 continue
             a, b = [value(after[k]) for k in ks], [value(before[k]) for k in ks]
             d = paired_difference(a, b)
-            label = planner if g is None else f"{planner}, {g}"
             up, down = sum(x > y for x, y in zip(a, b)), sum(x < y for x, y in zip(a, b))
             lines.append(
-                f"{name}, {label}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs"
+                f"{name}, {_label(planner, g)}: after - before {100 * d.mean:+.1f} ± {100 * d.se:.1f} pp over {d.n} paired runs"
                 f" ({int(sum(b))} -> {int(sum(a))}; +{up} / -{down} runs)"
             )
+    for name, (field, unit) in PAIRED_REACHED.items():
+        for planner, g in cells:
+            ks = [
+                k
+                for k in cell_keys(planner, g)
+                if before[k].get("success")
+                and after[k].get("success")
+                and None not in (before[k].get(field), after[k].get(field))
+            ]
+            if ks:
+                d = paired_difference([float(after[k][field]) for k in ks], [float(before[k][field]) for k in ks])
+                lines.append(
+                    f"{name}, {_label(planner, g)}: after - before {d.mean:+.2f} ± {d.se:.2f} {unit} over {d.n} runs both reached"
+                )
     return lines
+
+
+def _label(planner: str, group: str | None) -> str:
+    return planner if group is None else f"{planner}, {group}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -62,7 +62,10 @@ def test_paired_differences_of_two_settings_from_gzipped_records(tmp_path, capsy
     out = capsys.readouterr().out
     # run 4 has no partner; success diffs (0, 1, 0, 0): +25.0 ± 25.0 pp; moving (-1, -1, 0, 0): -50.0 ± 28.9
     assert "success, all: after - before +25.0 ± 25.0 pp over 4 paired runs (1 -> 2; +1 / -0 runs)" in out
-    assert "contact with the robot moving, namr_rrt: after - before -50.0 ± 28.9 pp over 4 paired runs (2 -> 0; +0 / -2 runs)" in out
+    assert (
+        "contact with the robot moving, namr_rrt: after - before -50.0 ± 28.9 pp over 4 paired runs (2 -> 0; +0 / -2 runs)"
+        in out
+    )
 
 
 def test_paired_by_scene_reads_each_recording_apart(tmp_path, capsys):
@@ -79,13 +82,29 @@ def test_paired_by_scene_reads_each_recording_apart(tmp_path, capsys):
 
     before = [run(0, "a.txt", False), run(1, "a.txt", False), run(2, "b.txt", True)]
     after = [run(0, "a.txt", True), run(1, "a.txt", False), run(2, "b.txt", False)]
-    paths = []
-    for name, rows in (("before", before), ("after", after)):
-        path = tmp_path / f"{name}.jsonl"
-        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
-        paths.append(str(path))
+    paths = [str(_write(tmp_path / "before", before)), str(_write(tmp_path / "after", after))]
     assert main([*paths, "--paired", "--by", "scene"]) == 0
     out = capsys.readouterr().out
     assert "success, risk_rrt, a.txt: after - before +50.0 ± 50.0 pp over 2 paired runs (0 -> 1; +1 / -0 runs)" in out
     assert "success, risk_rrt, b.txt: after - before -100.0 ± nan pp over 1 paired runs (1 -> 0; +0 / -1 runs)" in out
     assert "success, all: after - before +0.0 ± 57.7 pp over 3 paired runs (1 -> 1; +1 / -1 runs)" in out
+
+
+def test_paired_time_and_length_over_the_runs_both_reached(tmp_path, capsys):
+    def run(i: int, success: bool, time_s: float, length: float) -> dict:
+        return {
+            "key": f"map1/300/static/risk_rrt/{i}",
+            "planner": "risk_rrt",
+            "success": success,
+            "execution_time_s": time_s,
+            "trajectory_length_m": length,
+        }
+
+    before = [run(0, True, 20.0, 10.0), run(1, True, 30.0, 12.0), run(2, False, 99.0, 50.0)]
+    after = [run(0, True, 21.0, 10.5), run(1, True, 33.0, 12.5), run(2, True, 25.0, 11.0)]
+    paths = [str(_write(tmp_path / "before", before)), str(_write(tmp_path / "after", after))]
+    assert main([*paths, "--paired"]) == 0
+    out = capsys.readouterr().out
+    # run 2 is left out (reached on one side only): time diffs (1, 3), length diffs (0.5, 0.5)
+    assert "time to goal, risk_rrt: after - before +2.00 ± 1.00 s over 2 runs both reached" in out
+    assert "trajectory length, all: after - before +0.50 ± 0.00 m over 2 runs both reached" in out
