@@ -2,6 +2,7 @@
 
     python -m studies.family_oneshot --out DIR [--families rooms offices maze] [--size 600]
         [--maps 2] [--first 0] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
+        [--robot-clearance]
 
 Writes ``--maps`` maps of each family from index ``--first`` on
 (:func:`studies.budget_curves.family_map_configs`: map ``k`` from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
@@ -61,6 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         metavar="PLANNER.FIELD=VALUE",
         help="planner config overrides, e.g. namr_rrt.region_window=2 (values as YAML/JSON)",
     )
+    ap.add_argument(
+        "--robot-clearance",
+        action="store_true",
+        help="the network sees where the robot fits (heuristic.robot_clearance)",
+    )
     args = ap.parse_args(argv)
     overrides: dict[str, dict[str, object]] = {}
     for item in args.set:
@@ -80,7 +86,11 @@ def main(argv: list[str] | None = None) -> int:
             "sizes": [300],  # a file map runs at its own size
             "runs": args.runs,
             "workers": args.workers,
-            "heuristic": {"kind": "onnx", "model_path": "shipped:namr_pointnet2_geodesic.onnx"},
+            "heuristic": {
+                "kind": "onnx",
+                "model_path": "shipped:namr_pointnet2_geodesic.onnx",
+                "robot_clearance": args.robot_clearance,
+            },
             "pictures": {"bars": False, "trajectories": False, "snapshots": False},
             "out_dir": str(out / "oneshot"),
             **({"planner_configs": overrides} if overrides else {}),
