@@ -36,7 +36,7 @@ from datagen.config import ConfigError, DatagenConfig, config_differences
 from plugin.filelock import FileLock, LockHeldError
 from datagen.sampling import SampleSpec, make_sample
 from datagen.schema import FORMAT, GENERATOR_VERSION, MERGED_NAME, shard_bounds, shard_name
-from datagen.writer import TMP_SUFFIX, ShardWriter, merge_shards, no_space_as
+from datagen.writer import TMP_SUFFIX, ShardWriter, direct_level, encode_sample, merge_shards, no_space_as
 from executors import INSTALL_HINT, ray_available, ray_session
 
 log = logging.getLogger(__name__)
@@ -177,7 +177,7 @@ def _produce(out_dir: Path, config: DatagenConfig, shards: list[int]) -> int:
         return total
     indices = (i for begin, end in bounds for i in range(begin, end))
     workers = min(config.num_workers(), total)
-    with _results(spec, config.seed, indices, workers, config.chunksize) as results:
+    with _results(spec, config.seed, indices, workers, config.chunksize, direct_level(config)) as results:
         for shard in shards:
             final = _write_shard(out_dir, config, shard, results, lambda: bar.update(1))
             log.info("wrote %s", final.name)
@@ -189,7 +189,7 @@ def _write_shard(
     out_dir: Path,
     config: DatagenConfig,
     shard: int,
-    samples: Iterator[dict[str, np.ndarray]],
+    samples: Iterator[dict[str, Any]],
     on_sample: Callable[[], object] | None = None,
 ) -> Path:
     """Write shard ``shard`` into ``out_dir`` from the next samples of ``samples``; returns its path."""
@@ -292,18 +292,25 @@ def sample_spec(config: DatagenConfig) -> SampleSpec:
 
 
 class _results:
-    """Context manager yielding samples in index order, from a spawn pool or in-process."""
+    """Context manager yielding samples in index order, from a spawn pool or in-process.
 
-    def __init__(self, spec: SampleSpec, seed: int, indices: Iterator[int], workers: int, chunksize: int) -> None:
+    With ``level`` (gzip), the pool's workers also encode each sample's compressed rows
+    (:func:`datagen.writer.encode_sample`), so that the writer's process does not deflate them:
+    the file's bytes are the same either way.
+    """
+
+    def __init__(
+        self, spec: SampleSpec, seed: int, indices: Iterator[int], workers: int, chunksize: int, level: int | None
+    ) -> None:
         self.spec, self.seed, self.indices = spec, seed, indices
-        self.workers, self.chunksize = workers, chunksize
+        self.workers, self.chunksize, self.level = workers, chunksize, level
         self.pool: Any = None
 
     def __enter__(self) -> Iterator[dict[str, np.ndarray]]:
         if self.workers <= 1:
             return (make_sample(self.spec, self.seed, i) for i in self.indices)
         ctx = mp.get_context("spawn")
-        self.pool = ctx.Pool(self.workers, initializer=_init_worker, initargs=(self.spec, self.seed))
+        self.pool = ctx.Pool(self.workers, initializer=_init_worker, initargs=(self.spec, self.seed, self.level))
         return self.pool.imap(_worker_sample, self.indices, chunksize=self.chunksize)
 
     def __exit__(self, *exc: object) -> None:
@@ -315,11 +322,14 @@ class _results:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(spec: SampleSpec, seed: int) -> None:
+def _init_worker(spec: SampleSpec, seed: int, level: int | None) -> None:
     cv2.setNumThreads(1)  # the pool already uses every core; OpenCV threads would oversubscribe
     _WORKER["spec"] = spec
     _WORKER["seed"] = seed
+    _WORKER["level"] = level
 
 
-def _worker_sample(index: int) -> dict[str, np.ndarray]:
-    return make_sample(_WORKER["spec"], _WORKER["seed"], index)
+def _worker_sample(index: int) -> dict[str, Any]:
+    sample = make_sample(_WORKER["spec"], _WORKER["seed"], index)
+    level = _WORKER["level"]
+    return sample if level is None else encode_sample(sample, level)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -45,6 +46,42 @@ TMP_SUFFIX = ".tmp"
 #: Datasets stored compressed, one chunk per sample; the small per-sample scalars are contiguous.
 #: Multi-byte ones get the byte-shuffle filter (points: 8.2 -> 5.2 kB per sample with gzip-1).
 COMPRESSED = frozenset({"maps", "points", "labels", "path"})
+#: With ``compression: gzip``, the chunks of these datasets are encoded in Python
+#: (:func:`encode_chunk`: the bytes HDF5's shuffle and deflate filters write) and written with
+#: ``write_direct_chunk``, so that a worker process can encode them beside the sample it made.
+#: ``path`` is not among them: its chunks are padded to the shard's longest path, known at commit.
+DIRECT = ("maps", "points", "labels")
+
+
+class EncodedChunk(bytes):
+    """One sample's chunk of a :data:`DIRECT` dataset, as :func:`encode_chunk` made it."""
+
+
+def encode_chunk(row: np.ndarray, level: int) -> EncodedChunk:
+    """HDF5's filter pipeline for one chunk, in Python: byte shuffle (items wider than a byte), then
+    deflate (zlib format) at ``level``. Byte for byte what h5py writes for the same chunk with
+    ``compression="gzip"``, ``shuffle=itemsize > 1`` (a test checks it)."""
+    data = np.ascontiguousarray(row)
+    if data.dtype.itemsize > 1:
+        raw = data.view(np.uint8).reshape(-1, data.dtype.itemsize).T.tobytes()
+    else:
+        raw = data.tobytes()
+    return EncodedChunk(zlib.compress(raw, level))
+
+
+def direct_level(cfg: DatagenConfig) -> int | None:
+    """The gzip level at which :data:`DIRECT` chunks are encoded outside HDF5 (None: HDF5's
+    filters do it, for ``lzf`` and ``none``)."""
+    return cfg.compression_level if cfg.compression == "gzip" else None
+
+
+def encode_sample(sample: dict[str, np.ndarray], level: int) -> dict[str, Any]:
+    """``sample`` with its :data:`DIRECT` rows encoded (:func:`encode_chunk`, at the field's stored
+    dtype): what a worker sends to the writer, ~30 x smaller than the arrays."""
+    out: dict[str, Any] = dict(sample)
+    for name in DIRECT:
+        out[name] = encode_chunk(np.asarray(sample[name]).astype(DTYPES[name], copy=False), level)
+    return out
 
 
 class NoSpaceError(RuntimeError):
@@ -115,9 +152,11 @@ def file_attrs(cfg: DatagenConfig, num_samples: int, shard: int) -> dict[str, An
 class ShardWriter:
     """Collects the samples of one shard, in index order, into ``<out_dir>/<shard name>.tmp``.
 
-    Rows are buffered in blocks and written per block; ``path`` (padded to the shard's longest
-    path) is written at :meth:`commit`, which renames the file into place. Use as a context
-    manager: leaving it without :meth:`commit` deletes the temporary file.
+    Rows are buffered in blocks and written per block; with gzip the :data:`DIRECT` rows are
+    written as each sample comes (as chunks encoded here, or already encoded by the worker:
+    :func:`encode_sample`); ``path`` (padded to the shard's longest path) is written at
+    :meth:`commit`, which renames the file into place. Use as a context manager: leaving it
+    without :meth:`commit` deletes the temporary file.
     """
 
     def __init__(self, out_dir: Path, cfg: DatagenConfig, shard: int, block: int = 64) -> None:
@@ -128,7 +167,9 @@ class ShardWriter:
         self.tmp = self.final.with_name(self.final.name + TMP_SUFFIX)
         self.block = block
         self._paths: list[np.ndarray] = []
-        self._buffer: dict[str, list[np.ndarray]] = {name: [] for name in FIELDS if name != "path"}
+        self._level = direct_level(cfg)
+        direct = DIRECT if self._level is not None else ()
+        self._buffer: dict[str, list[np.ndarray]] = {n: [] for n in FIELDS if n != "path" and n not in direct}
         self._rows = 0
         self._flushed = 0
         self.tmp.unlink(missing_ok=True)
@@ -148,6 +189,7 @@ class ShardWriter:
             "index": (),
             "family": (),
         }
+        self._row_shapes = shapes
         compression: dict[str, Any] = {}
         if cfg.compression == "gzip":
             compression = {"compression": "gzip", "compression_opts": cfg.compression_level}
@@ -170,11 +212,14 @@ class ShardWriter:
             return {}
         return dict(self._compression, chunks=chunks, shuffle=DTYPES[name].itemsize > 1)
 
-    def add(self, sample: dict[str, np.ndarray]) -> None:
+    def add(self, sample: dict[str, Any]) -> None:
         """Append the next sample (global index ``begin + rows so far``)."""
         expected = self.begin + self._rows
         if int(sample["index"]) != expected:
             raise ValueError(f"shard {self.shard} expects sample {expected}, got {int(sample['index'])}")
+        if self._level is not None:
+            for name in DIRECT:
+                self._write_chunk(name, sample[name])
         for name, rows in self._buffer.items():
             if name != "split":
                 rows.append(sample[name])
@@ -182,6 +227,18 @@ class ShardWriter:
         self._rows += 1
         if self._rows - self._flushed >= self.block:
             self._flush()
+
+    def _write_chunk(self, name: str, row: np.ndarray | EncodedChunk) -> None:
+        """Write this sample's chunk of :data:`DIRECT` dataset ``name`` (encoding it unless it is)."""
+        dataset = self._datasets[name]
+        shape = self._row_shapes[name]
+        if not isinstance(row, EncodedChunk):
+            row = np.asarray(row)
+            if row.shape != shape:
+                raise ValueError(f"{name} of sample {self.begin + self._rows} has shape {row.shape}, expected {shape}")
+            assert self._level is not None
+            row = encode_chunk(row.astype(DTYPES[name], copy=False), self._level)
+        dataset.id.write_direct_chunk((self._rows,) + (0,) * len(shape), row)
 
     @property
     def complete(self) -> bool:

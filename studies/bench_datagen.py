@@ -3,6 +3,7 @@
     .venv/bin/python -m studies.bench_datagen                 # stages + 300/500/700 px runs
     .venv/bin/python -m studies.bench_datagen --full          # + the full default run (10000 maps)
     .venv/bin/python -m studies.bench_datagen --versus DIR    # the full default run, this checkout and DIR's
+    .venv/bin/python -m studies.bench_datagen --profile 15    # the full run's writer process under cProfile
 
 ``--full`` writes the default dataset to ``--out`` (default ``data/dataset``, refused if a
 different dataset is there, resumed if the same). Prints a Markdown table; figures depend on the
@@ -14,15 +15,18 @@ process in this checkout and in the checkout ``DIR`` (e.g. a ``git worktree`` of
 and its workers) of each next to a reference op timed just before it: 300 OpenCV exact distance
 transforms of a default 300 px map, one thread. The ratios to that reference, and the ratio of
 the two checkouts' medians, are what survive the load of a shared machine; the shard files of
-the two checkouts are compared byte for byte.
+the two checkouts are compared byte for byte and dataset by dataset (:func:`same_datasets`: a
+writer that lays the same chunks out in another order passes the second test, not the first).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import filecmp
 import json
 import os
+import pstats
 import resource
 import statistics
 import subprocess
@@ -33,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import h5py
+import numpy as np
 from hydra import compose, initialize_config_dir
 
 from datagen.config import DatagenConfig
@@ -121,11 +127,46 @@ def run_process(root: Path, out_dir: Path, overrides: list[str]) -> dict[str, fl
     return {"wall_s": wall, "cpu_s": cpu}
 
 
+def profile_writer(top: int) -> dict[str, float]:
+    """The full default run in this process under cProfile (the workers are not profiled): prints
+    the ``top`` functions of the main process by own time, and returns its wall and CPU seconds
+    beside the workers' (their CPU seconds, from ``RUSAGE_CHILDREN``)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    with tempfile.TemporaryDirectory() as tmp:
+        profiler = cProfile.Profile()
+        t0, c0 = time.perf_counter(), time.process_time()
+        profiler.enable()
+        generate(config(f"out_dir={tmp}", "progress=false"))
+        profiler.disable()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    workers = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    print(f"wall {wall:.1f} s, main process CPU {cpu:.1f} s (profiled), workers' CPU {workers:.1f} s\n")
+    pstats.Stats(profiler).sort_stats("tottime").print_stats(top)
+    return {"wall_s": wall, "main_cpu_s": cpu, "workers_cpu_s": workers}
+
+
+def same_datasets(a: Path, b: Path) -> bool:
+    """Whether HDF5 files ``a`` and ``b`` hold the same datasets: names, values, dtypes, shapes,
+    chunks and filters, and the same file attributes (their byte layout may differ)."""
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        if set(fa) != set(fb) or set(fa.attrs) != set(fb.attrs):
+            return False
+        if any(not np.array_equal(fa.attrs[k], fb.attrs[k]) for k in fa.attrs):
+            return False
+        props = ("dtype", "shape", "chunks", "compression", "compression_opts", "shuffle")
+        for name in fa:
+            x, y = fa[name], fb[name]
+            if any(getattr(x, p) != getattr(y, p) for p in props) or not np.array_equal(x[()], y[()]):
+                return False
+    return True
+
+
 def versus(other: Path, repeat: int, overrides: list[str]) -> dict[str, Any]:
     """The full run of this checkout and of ``other``, alternately; see the module docstring."""
     roots = {"this": Path(__file__).resolve().parents[1], "versus": other.resolve()}
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in roots}
-    identical = True
+    identical = same = True
     print(f"python -m datagen {' '.join(overrides)} (this = {roots['this']}, versus = {roots['versus']})\n")
     print("| run | checkout | wall s | CPU s | reference s | wall / reference | load |")
     print("|---|---|---|---|---|---|---|")
@@ -141,9 +182,9 @@ def versus(other: Path, repeat: int, overrides: list[str]) -> dict[str, Any]:
                     f"{run['wall_s'] / ref:.1f} | {run['load']:.1f} |"
                 )
             shards = sorted(p.name for p in (Path(tmp) / "versus").glob("shard-*.h5"))
-            identical &= bool(shards) and all(
-                filecmp.cmp(Path(tmp) / "this" / n, Path(tmp) / "versus" / n, shallow=False) for n in shards
-            )
+            pairs = [(Path(tmp) / "this" / n, Path(tmp) / "versus" / n) for n in shards]
+            identical &= bool(shards) and all(filecmp.cmp(x, y, shallow=False) for x, y in pairs)
+            same &= bool(shards) and all(same_datasets(x, y) for x, y in pairs)
     med = {name: {k: statistics.median(run[k] for run in runs[name]) for k in ("wall_s", "cpu_s")} for name in roots}
     rel = {name: statistics.median(run["wall_s"] / run["reference_s"] for run in runs[name]) for name in roots}
     print(
@@ -151,9 +192,10 @@ def versus(other: Path, repeat: int, overrides: list[str]) -> dict[str, Any]:
         f"(ratio {med['this']['wall_s'] / med['versus']['wall_s']:.2f}); median CPU: this "
         f"{med['this']['cpu_s']:.1f} s, versus {med['versus']['cpu_s']:.1f} s "
         f"(ratio {med['this']['cpu_s'] / med['versus']['cpu_s']:.2f}); wall / reference: this "
-        f"{rel['this']:.1f}, versus {rel['versus']:.1f}; shard files byte-identical: {identical}"
+        f"{rel['this']:.1f}, versus {rel['versus']:.1f}; shard files byte-identical: {identical}; same datasets (values, "
+        f"dtypes, chunks, filters, attributes): {same}"
     )
-    return {"runs": runs, "median": med, "wall_per_reference": rel, "identical": identical}
+    return {"runs": runs, "median": med, "wall_per_reference": rel, "identical": identical, "same_datasets": same}
 
 
 def main() -> None:
@@ -167,7 +209,13 @@ def main() -> None:
     parser.add_argument("--versus", type=Path, help="another checkout: full runs of both (only that)")
     parser.add_argument("--repeat", type=int, default=2, help="--versus: runs of each checkout")
     parser.add_argument("--versus-overrides", nargs="*", default=[], help="--versus: datagen overrides")
+    parser.add_argument(
+        "--profile", type=int, metavar="TOP", help="the full run's main process under cProfile (only that)"
+    )
     args = parser.parse_args()
+    if args.profile:
+        profile_writer(args.profile)
+        return
     if args.versus:
         figures = versus(args.versus, args.repeat, args.versus_overrides)
         if args.json:
