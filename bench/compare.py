@@ -11,7 +11,9 @@ and over all runs both sides hold, the paired difference AFTER - BEFORE of succe
 contact with the robot moving (mean ± standard error of the per-run differences, in percentage
 points, :func:`bench.metrics.paired_difference`), the counts on each side and how many runs went
 up and down (a one-shot ``mode=oneshot`` record's success is ``solved``), and over the runs both
-sides reached the paired difference of time to goal and trajectory length; exits 0. ``--by
+sides reached the paired difference of time to goal and trajectory length, and for one-shot
+records the growth iterations of every pair (an unsolved run at its cap): the median of the
+paired ratios and the mean difference; exits 0. ``--by
 crowd|map|scene`` adds the same lines per planner and group (``scene``: the recording file a run
 of a recorded crowd drew, so a held-out scene can be read apart).
 """
@@ -24,6 +26,8 @@ import json
 import sys
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from bench.metrics import paired_difference
 
@@ -130,6 +134,16 @@ def paired_lines(
                 lines.append(
                     f"{name}, {_label(planner, g)}: after - before {d.mean:+.2f} ± {d.se:.2f} {unit} over {d.n} runs both reached"
                 )
+    for planner, g in cells:  # one-shot records: growth iterations of every pair (an unsolved run at its cap)
+        ks = [k for k in cell_keys(planner, g) if before[k].get("iterations") and after[k].get("iterations")]
+        if ks:
+            a, b = [float(after[k]["iterations"]) for k in ks], [float(before[k]["iterations"]) for k in ks]
+            d = paired_difference(a, b)
+            ratio = float(np.median(np.divide(a, b)))
+            lines.append(
+                f"iterations, {_label(planner, g)}: median of paired ratios after / before {ratio:.2f}, "
+                f"after - before {d.mean:+.0f} ± {d.se:.0f} over {d.n} paired runs"
+            )
     return lines
 
 

@@ -108,3 +108,22 @@ def test_paired_time_and_length_over_the_runs_both_reached(tmp_path, capsys):
     # run 2 is left out (reached on one side only): time diffs (1, 3), length diffs (0.5, 0.5)
     assert "time to goal, risk_rrt: after - before +2.00 ± 1.00 s over 2 runs both reached" in out
     assert "trajectory length, all: after - before +0.50 ± 0.00 m over 2 runs both reached" in out
+
+
+def test_paired_one_shot_records_compare_their_iterations(tmp_path, capsys):
+    def run(i: int, iterations: int) -> dict:
+        return {
+            "key": f"rooms0_600/300/static/namr_rrt/{i}",
+            "planner": "namr_rrt",
+            "success": True,
+            "iterations": iterations,
+        }
+
+    a = _write(tmp_path / "a", [run(0, 1000), run(1, 4000), run(2, 20000)])
+    b = _write(tmp_path / "b", [run(0, 1000), run(1, 2000), run(2, 5000)])
+    assert main([str(a), str(b), "--paired"]) == 0
+    # ratios 1, 0.5, 0.25: median 0.5; differences 0, -2000, -15000: mean -5667, SE 8144 / sqrt(3) = 4702
+    assert (
+        "iterations, namr_rrt: median of paired ratios after / before 0.50, after - before -5667 ± 4702 over 3 paired runs"
+        in capsys.readouterr().out
+    )
