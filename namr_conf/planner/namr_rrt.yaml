@@ -12,3 +12,4 @@ delta: 0.5  # robot within delta of a waypoint: bias 1 and re-inference, m [0.00
 waypoint_radius: 0.4  # a root node this close to a waypoint ahead is progress, m [0.001, 100]
 stray_radius: 1.0  # robot this far from the waypoint path: bias 1 and re-inference, m [0.001, 1e+06]
 region_window: 2  # while nobody is predicted, region samples: points at the next this many waypoints past the farthest the tree reaches (0: all) [0, 10000]
+stall_reinfer: 2000  # while nobody is predicted, this many growth iterations without progress: netInfer again from the robot (0: never) [0, 1e+06]

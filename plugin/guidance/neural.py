@@ -234,7 +234,13 @@ class AdaptiveNeuralGuide(NeuralGuide):
         stray_radius: float = float("inf"),
         reach: float = float("inf"),
         window: int = 0,
+        stall_reinfer: int = 0,
     ) -> None:
+        if stall_reinfer < 0:
+            raise ValueError(f"stall_reinfer must be >= 0 iterations, got {stall_reinfer}")
+        self.stall_reinfer = int(stall_reinfer)
+        self.stall_requests = 0
+        self._robot_xy: np.ndarray | None = None
         if window < 0:
             raise ValueError(f"window must be >= 0 waypoints, got {window}")
         self.window = int(window)
@@ -365,6 +371,15 @@ class AdaptiveNeuralGuide(NeuralGuide):
                 self._best_gap = float(d[0])
                 progressed = True
         self._history.append(self.bias_state.record_growth(progressed))
+        if (
+            self.stall_reinfer
+            and self.focused
+            and not self.pending
+            and self._robot_xy is not None
+            and self.bias_state.stall >= self.stall_reinfer
+        ):
+            self.stall_requests += 1
+            self._request(self._robot_xy)
 
     def stray_distance(self, robot_xy: np.ndarray) -> float:
         """Metres from ``robot_xy`` to the polyline through the last query point and the waypoints."""
@@ -380,6 +395,7 @@ class AdaptiveNeuralGuide(NeuralGuide):
         if res is not None:
             self._apply(res)
         robot_xy = np.asarray(robot_xy, float)
+        self._robot_xy = robot_xy
         d = np.hypot(*(self._waypoints - robot_xy).T)
         hit = np.flatnonzero((d < self.delta) & ~self._consumed)
         hit = hit[hit < self._waypoints.shape[0] - 1]  # the goal itself never triggers
@@ -389,8 +405,12 @@ class AdaptiveNeuralGuide(NeuralGuide):
             return False
         else:
             self.stray_requests += 1
+        self._request(robot_xy)
+        return True
+
+    def _request(self, from_xy: np.ndarray) -> None:
+        """Bias back to 1 and netInfer from ``from_xy`` (the result swaps in at a later poll)."""
         self.bias_state.reset()
-        self.heuristic.request(robot_xy, self.goal)
+        self.heuristic.request(from_xy, self.goal)
         self.inference_count += 1
         self.pending = True
-        return True

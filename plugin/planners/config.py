@@ -180,6 +180,12 @@ class NAMRRRTConfig(NeuralConfig):
         10_000,
         "while nobody is predicted, region samples: points at the next this many waypoints past the farthest the tree reaches (0: all)",
     )
+    stall_reinfer: int = _f(
+        2000,
+        0,
+        1_000_000,
+        "while nobody is predicted, this many growth iterations without progress: netInfer again from the robot (0: never)",
+    )
 
 
 def _validate(cfg: RiskRRTConfig) -> None:

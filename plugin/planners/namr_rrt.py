@@ -46,4 +46,5 @@ class NAMRRRT(NeuralPlanner):
             stray_radius=cfg.stray_radius,
             reach=self.robot.v_max * cfg.horizon_steps * cfg.dt,
             window=cfg.region_window,
+            stall_reinfer=cfg.stall_reinfer,
         )

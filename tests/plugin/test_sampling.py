@@ -339,3 +339,31 @@ def test_sampler_protocol_is_narrow_and_introspection_optional() -> None:
     assert isinstance(heuristic, HeuristicStats)
     heuristic.infer(np.array([0.5, 0.5]), np.array([3.5, 0.5]))
     assert heuristic.stats() == {"network_passes": 1.0}
+
+
+def test_a_long_stall_without_people_reinfers_from_the_robot() -> None:
+    g, h = _guide(adaptive=True, window=2, stall_reinfer=3)
+    g.observe_robot(np.array([0.0, 0.0]))  # the robot at the origin, nothing triggered
+    g.update_frontier(np.array([[0.0, 0.0]]))
+    for _ in range(2):
+        g.record_growth(None)
+    assert h.requests == [] and g.stall_requests == 0
+    g.record_growth(None)  # the third iteration without progress: netInfer again from the robot
+    assert g.stall_requests == 1 and g.pending and g.bias == 1.0 and g.bias_state.stall == 0
+    np.testing.assert_allclose(h.requests[-1], [0.0, 0.0])
+    for _ in range(5):
+        g.record_growth(None)  # a request is pending: no second one
+    assert g.stall_requests == 1
+    assert not g.observe_robot(np.array([0.0, 0.0])) and not g.pending  # the new region swaps in
+    with pytest.raises(ValueError, match="stall_reinfer"):
+        _guide(adaptive=True, stall_reinfer=-1)
+
+
+def test_with_people_predicted_or_without_a_window_a_stall_does_not_reinfer() -> None:
+    for people, window in ((2, 2), (0, 0)):
+        g, h = _guide(adaptive=True, window=window, stall_reinfer=3)
+        g.people = people
+        g.observe_robot(np.array([0.0, 0.0]))
+        for _ in range(10):
+            g.record_growth(None)
+        assert h.requests == [] and g.stall_requests == 0
