@@ -306,7 +306,7 @@ class _results:
         self.workers, self.chunksize, self.level = workers, chunksize, level
         self.pool: Any = None
 
-    def __enter__(self) -> Iterator[dict[str, np.ndarray]]:
+    def __enter__(self) -> Iterator[dict[str, Any]]:
         if self.workers <= 1:
             return (make_sample(self.spec, self.seed, i) for i in self.indices)
         ctx = mp.get_context("spawn")

@@ -11,8 +11,9 @@
   when the tree reaches a waypoint; re-inference (``heuristic.request``) from
   the robot position when the robot comes within ``delta`` of a waypoint, or (a fallback the
   paper does not need, since its robot stays on the region) when it strays farther than
-  ``stray_radius`` from the waypoint path, e.g. on a detour around people; the new region and
-  waypoints swap in when ``heuristic.poll()`` returns them.
+  ``stray_radius`` from the waypoint path, e.g. on a detour around people, or (with
+  ``stall_reinfer``, while the window applies) when the tree stalls that many iterations; the new
+  region and waypoints swap in when ``heuristic.poll()`` returns them.
 
 The region comes from an injected :class:`plugin.interfaces.RegionHeuristic`; nothing here knows
 ONNX exists.
@@ -212,11 +213,16 @@ class AdaptiveNeuralGuide(NeuralGuide):
             the next ``window`` waypoints beyond :attr:`frontier` (all of the region when none
             is), and the progress rules of :meth:`record_growth` widen; 0 (the default): the
             whole region and progress only at waypoints, as the paper reads.
+        stall_reinfer: while :attr:`focused`, this many growth iterations in a row without
+            progress reset the bias and re-infer from the robot's last observed position (a new
+            cloud, so new waypoints for the same tree: a door waypoint beside the jamb gets a
+            second draw); once per pending request; 0 (the default): never.
 
     Attributes:
         bias_history: the bias after each :meth:`record_growth` (for pictures and tests; the
             newest :data:`HISTORY_LIMIT` values).
-        stray_requests: re-inferences triggered by straying (the rest: ``delta``).
+        stray_requests: re-inferences triggered by straying (the rest: ``delta`` and stalls).
+        stall_requests: re-inferences triggered by ``stall_reinfer``.
     """
 
     def __init__(

@@ -7,7 +7,8 @@ iteration after ``bias_patience``, floored at ``bias_floor``) while the root tre
 progress toward the waypoints; when the robot comes within ``delta`` of a waypoint (or strays
 ``stray_radius`` from the waypoint path) the bias resets to 1 and netInfer runs again from the
 robot's position, asynchronously, so the region follows the robot. While the crowd prediction is
-empty, region samples come from the region ahead of the tree (``region_window``, issue 24).
+empty, region samples come from the region ahead of the tree (``region_window``, issue 24), and
+a tree stalled ``stall_reinfer`` iterations asks the network again from the robot.
 """
 
 from __future__ import annotations
