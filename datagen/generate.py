@@ -28,7 +28,6 @@ from typing import Any
 
 import cv2
 import h5py
-import numpy as np
 from tqdm import tqdm
 
 from datagen.cli import writable_dir
