@@ -80,8 +80,13 @@ def encode_sample(sample: dict[str, np.ndarray], level: int) -> dict[str, Any]:
     dtype): what a worker sends to the writer, ~30 x smaller than the arrays."""
     out: dict[str, Any] = dict(sample)
     for name in DIRECT:
-        out[name] = encode_chunk(np.asarray(sample[name]).astype(DTYPES[name], copy=False), level)
+        out[name] = encode_field(name, sample[name], level)
     return out
+
+
+def encode_field(name: str, row: np.ndarray, level: int) -> EncodedChunk:
+    """:func:`encode_chunk` of one sample's ``row`` of field ``name``, cast to its stored dtype."""
+    return encode_chunk(np.asarray(row).astype(DTYPES[name], copy=False), level)
 
 
 class NoSpaceError(RuntimeError):
@@ -237,7 +242,7 @@ class ShardWriter:
             if row.shape != shape:
                 raise ValueError(f"{name} of sample {self.begin + self._rows} has shape {row.shape}, expected {shape}")
             assert self._level is not None
-            row = encode_chunk(row.astype(DTYPES[name], copy=False), self._level)
+            row = encode_field(name, row, self._level)
         dataset.id.write_direct_chunk((self._rows,) + (0,) * len(shape), row)
 
     @property
