@@ -2,15 +2,17 @@
 
     python -m studies.budget_curves --out DIR [--budgets 10 25 50 150] [--sizes 300 500 700]
         [--runs 4] [--families rooms offices maze] [--family-sizes 300 600] [--family-maps 2]
-        [--planners risk_rrt ...] [--workers 1] [--report-only]
+        [--first-map 0] [--planners risk_rrt ...] [--workers 1] [--report-only]
 
 For each budget ``B`` every planner runs with ``iterations_per_cycle = B`` (``budget: iterations``,
 the benchmark's default; everything else at its default) on static maps, through
 ``bench.run_benchmark`` (so the records are the benchmark's, resumable: an interrupted study
 picks up where it stopped):
 
-* the paper's Map-1/2/3 at ``--sizes`` with the benchmark's default network, into ``DIR/b<B>/paper``;
-* ``--family-maps`` maps of each data-stage family (``studies.family_maps.family_problem``: map
+* the paper's Map-1/2/3 at ``--sizes`` with the benchmark's default network, into ``DIR/b<B>/paper``
+  (``--sizes`` with no value leaves them out);
+* ``--family-maps`` maps of each data-stage family from map ``--first-map`` on
+  (``studies.family_maps.family_problem``: map
   ``k`` drawn from seed ``k + 10``, start and goal the most open cells of its left and right fifths)
   at ``--family-sizes``, written as PNG files into ``DIR/maps`` and run as the benchmark's file maps
   with the geodesic network (the one ``docs/benchmark.md`` gives for maps of one's own), into
@@ -76,7 +78,11 @@ def family_and_size(map_name: str) -> tuple[str, str]:
 def run(args: argparse.Namespace) -> None:
     """Run (or resume) every budget's two sweeps."""
     out = Path(args.out)
-    families = family_map_configs(out, args.families, args.family_sizes, args.family_maps) if args.families else {}
+    families = (
+        family_map_configs(out, args.families, args.family_sizes, args.family_maps, args.first_map)
+        if args.families
+        else {}
+    )
     for budget in args.budgets:
         common = {
             "planners": args.planners,
@@ -87,14 +93,15 @@ def run(args: argparse.Namespace) -> None:
             "pictures": dict(_QUIET),
             "planner_configs": {p: {"iterations_per_cycle": int(budget)} for p in args.planners},
         }
-        run_benchmark(
-            {
-                **common,
-                "maps": ["map1", "map2", "map3"],
-                "sizes": args.sizes,
-                "out_dir": str(out / f"b{budget}" / "paper"),
-            }
-        )
+        if args.sizes:
+            run_benchmark(
+                {
+                    **common,
+                    "maps": ["map1", "map2", "map3"],
+                    "sizes": args.sizes,
+                    "out_dir": str(out / f"b{budget}" / "paper"),
+                }
+            )
         if families:
             run_benchmark(
                 {
@@ -195,11 +202,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--budgets", type=int, nargs="+", default=[10, 25, 50, 150])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[300, 500, 700])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[300, 500, 700], help="Map-1/2/3 sizes (none: left out)")
     ap.add_argument("--runs", type=int, default=4)
     ap.add_argument("--families", nargs="*", default=["rooms", "offices", "maze"])
     ap.add_argument("--family-sizes", type=int, nargs="+", default=[300, 600])
     ap.add_argument("--family-maps", type=int, default=2)
+    ap.add_argument("--first-map", type=int, default=0, help="the first family map (seed k + 10 for map k)")
     ap.add_argument("--planners", nargs="+", default=list(PLANNER_NAMES))
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--report-only", action="store_true")
