@@ -25,6 +25,7 @@ __all__ = [
     "SearchSnapshot",
     "SnapshotRecorder",
     "VideoRecorder",
+    "capture_planner",
     "capture_search",
     "draw_pedestrians",
     "draw_points",
@@ -314,9 +315,40 @@ class SearchSnapshot:
 
 
 def capture_search(record: Any, goal_xy: np.ndarray, executed: np.ndarray) -> SearchSnapshot:
-    """A :class:`SearchSnapshot` of a :class:`bench.sim.CycleRecord`, via the planner's
-    introspection (``root_tree()``, ``subtrees()``, ``region``, ``waypoints``; missing parts empty)."""
-    planner = record.planner
+    """A :class:`SearchSnapshot` of a :class:`bench.sim.CycleRecord` (:func:`capture_planner` of its
+    planner at the cycle's instant, pose, plan and crowd)."""
+    return capture_planner(
+        record.planner,
+        goal_xy,
+        now=float(record.now),
+        pose=record.pose,
+        planned=record.result.trajectory,
+        executed=executed,
+        pedestrians=record.pedestrians,
+        bias=record.result.info.bias,
+    )
+
+
+def capture_planner(
+    planner: Any,
+    goal_xy: np.ndarray,
+    *,
+    now: float,
+    pose: np.ndarray,
+    planned: np.ndarray | None = None,
+    executed: np.ndarray | None = None,
+    pedestrians: np.ndarray | None = None,
+    bias: float | None = None,
+) -> SearchSnapshot:
+    """A :class:`SearchSnapshot` of ``planner``'s search as it stands, via its introspection
+    (``root_tree()``, ``subtrees()``, ``region``, ``waypoints``; missing parts empty).
+
+    Args:
+        goal_xy: ``(2,)`` m. now: s. pose: ``(3,)`` robot pose (m, rad).
+        planned: ``(T, >= 2)`` the chosen branch (m); None: none. executed: ``(K, 2)`` driven
+            path (m); None: the pose alone. pedestrians: ``(M, >= 3)`` ``[id, x, y]``; None: nobody.
+        bias: the guide's bias, for the title.
+    """
     if hasattr(planner, "root_tree"):
         root_pos, root_par = planner.root_tree()
     else:
@@ -324,19 +356,21 @@ def capture_search(record: Any, goal_xy: np.ndarray, executed: np.ndarray) -> Se
     subtrees = list(planner.subtrees()) if hasattr(planner, "subtrees") else []
     region = getattr(planner, "region", None)
     waypoints = getattr(planner, "waypoints", None)
-    bias = record.result.info.bias
+    pose_arr = np.asarray(pose, dtype=np.float64).copy()
     return SearchSnapshot(
-        now=float(record.now),
-        pose=np.asarray(record.pose, dtype=np.float64).copy(),
+        now=float(now),
+        pose=pose_arr,
         goal=np.asarray(goal_xy, dtype=np.float64).copy(),
         root_positions=np.asarray(root_pos, dtype=np.float64).copy(),
         root_parents=np.asarray(root_par).copy(),
         subtrees=[(np.asarray(a, float).copy(), np.asarray(b, float).copy()) for a, b in subtrees],
         region=None if region is None else np.asarray(region, dtype=np.float64).copy(),
         waypoints=None if waypoints is None else np.asarray(waypoints, dtype=np.float64).copy(),
-        planned=np.asarray(record.result.trajectory, dtype=np.float64).copy(),
-        executed=np.asarray(executed, dtype=np.float64).reshape(-1, 2).copy(),
-        pedestrians=np.asarray(record.pedestrians, dtype=np.float64).copy(),
+        planned=np.zeros((0, 3)) if planned is None else np.asarray(planned, dtype=np.float64).copy(),
+        executed=(pose_arr[None, :2] if executed is None else np.asarray(executed, dtype=np.float64))
+        .reshape(-1, 2)
+        .copy(),
+        pedestrians=np.zeros((0, 3)) if pedestrians is None else np.asarray(pedestrians, dtype=np.float64).copy(),
         bias=None if bias is None else float(bias),
     )
 

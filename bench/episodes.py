@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from bench.config import BenchConfig
-from bench.oneshot import oneshot_config, plan_once
+from bench.oneshot import OneShotResult, oneshot_config, plan_once, unsolved_picture_name
 from plugin.interfaces import CrowdPredictor, HeuristicStats
 from plugin.world.crowd import CrowdConfig
 from plugin.world.occupancy import OccupancyMap
@@ -473,7 +473,8 @@ class EpisodeFactory:
         """``mode: oneshot``: plan run ``job`` once from a standing start (:func:`bench.oneshot.plan_once`
         with :func:`bench.oneshot.oneshot_config`); its ``results.jsonl`` line (``outcome``
         ``solved`` / ``unsolved`` / the reset status, ``iterations``, ``planning_time_s``, ``nodes``,
-        ``trajectory_length_m``)."""
+        ``trajectory_length_m``). With ``pictures.snapshots`` an unsolved run's search is drawn to
+        ``<out_dir>/pictures/`` (:func:`bench.oneshot.unsolved_picture_name`)."""
         sc = self.scenario(job.map, job.size, job.run)
         heuristic = self.heuristic(job, sc.map)
         overrides = dict(self.cfg.planner_configs.get(job.planner, {}))
@@ -487,6 +488,8 @@ class EpisodeFactory:
                 rng=np.random.default_rng(self.planner_seed(job)),
             )
             result = plan_once(planner, sc.start_pose, sc.goal_xy, self.cfg.oneshot_iterations)
+            if not result.solved and result.status == "running" and self.cfg.pictures.snapshots:
+                self._draw_unsolved(job, sc, planner, result)
         finally:
             if heuristic is not None:
                 heuristic.close()
@@ -498,6 +501,24 @@ class EpisodeFactory:
         if heuristic is not None:
             rec["heuristic"] = self.heuristic_label()
         return rec
+
+    def _draw_unsolved(self, job: Job, sc: Scenario, planner: Any, result: OneShotResult) -> Path:
+        """The search picture of an unsolved one-shot run: the tree, sub-trees, region and
+        waypoints as they stood when the budget ran out."""
+        from bench import draw  # pictures are optional extras
+
+        snap = draw.capture_planner(planner, sc.goal_xy, now=0.0, pose=sc.start_pose)
+        img = draw.search_snapshot(
+            sc.map,
+            snap,
+            sc.start_pose[:2],
+            robot_size=(self.robot.length, self.robot.width),
+            pedestrian_radius=self.pedestrian_radius,
+            scale=self.cfg.pictures.scale,
+            title=f"unsolved: {result.iterations} iterations, {result.nodes} nodes",
+        )
+        name = unsolved_picture_name(job.planner, job.map, job.size, job.run)
+        return draw.write_image(Path(self.cfg.out_dir) / "pictures" / name, draw.with_legend(img, draw.SEARCH_LEGEND))
 
     def record(self, job: Job, result: EpisodeResult, extra: dict[str, Any]) -> dict[str, Any]:
         """The ``results.jsonl`` line of a run (trajectory ``[t, x, y]`` rounded to mm / ms)."""

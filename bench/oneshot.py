@@ -36,7 +36,14 @@ ONESHOT_LIMITS: dict[str, Any] = {"horizon_steps": 1000, "max_nodes": 200_000, "
 #: Growth iterations per step while planning once (the stopping check runs after each step).
 ONESHOT_CHUNK = 50
 
-__all__ = ["ONESHOT_LIMITS", "OneShotResult", "oneshot_config", "plan_once", "render_oneshot_report"]
+__all__ = [
+    "ONESHOT_LIMITS",
+    "OneShotResult",
+    "oneshot_config",
+    "plan_once",
+    "render_oneshot_report",
+    "unsolved_picture_name",
+]
 
 
 @dataclass(frozen=True)
@@ -107,6 +114,11 @@ def plan_once(planner: TreePlanner, start_pose: np.ndarray, goal_xy: np.ndarray,
     return OneShotResult(False, iterations, elapsed, nodes, None, status.value)
 
 
+def unsolved_picture_name(planner: str, map_name: str, size: int, run: int) -> str:
+    """File name (under ``<out_dir>/pictures``) of the search picture of an unsolved one-shot run."""
+    return f"oneshot_unsolved_{planner}_{map_name}_{size}_run{run}.png"
+
+
 #: The planner every other is paired with in the report (NAMR-RRT is Multi-Risk-RRT plus guidance).
 _REFERENCE = "namr_rrt"
 
@@ -125,11 +137,13 @@ def render_oneshot_report(
     command: str | None = None,
     budget: int | None = None,
     map_labels: Mapping[tuple[str, int], str] | None = None,
+    pictures: Mapping[str, str] | None = None,
 ) -> str:
     """The Markdown report of a ``mode: oneshot`` sweep: per map and size, each planner's solved
     runs and medians (iterations, planning time, nodes, length over the shortest path), then
     NAMR-RRT paired with each other planner run by run (the median ratio of iterations, and of
-    planning time, over the runs both solved; an unsolved run counts at the budget)."""
+    planning time, over the runs both solved; an unsolved run counts at the budget), then the
+    unsolved runs with their search pictures (``pictures``: run key -> path relative to the report)."""
     lines = [f"# {title}", ""]
     if command:
         lines += ["Command:", "", "```", command, "```", ""]
@@ -174,4 +188,23 @@ def render_oneshot_report(
                 tm = [ref[k]["planning_time_s"] / max(by_planner[planner][k]["planning_time_s"], 1e-9) for k in both]
                 lines.append(f"| {planner} | {len(both)} | {_fmt(_median(it), 2)} | {_fmt(_median(tm), 2)} |")
             lines.append("")
+    unsolved = [r for r in records if r.get("outcome") == "unsolved"]
+    if unsolved:
+        lines += [
+            "## Unsolved runs",
+            "",
+            "Each picture shows the search as it stood when the budget ran out: root tree (blue), sub-trees, "
+            "the network's region (yellow) and waypoints (red).",
+            "",
+            "| planner | map | size | run | iterations | nodes | search |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in unsolved:
+            pic = (pictures or {}).get(str(r["key"]))
+            lines.append(
+                f"| {r['planner']} | {r['map']} | {r['size']} | {r['run']} | {r['iterations']} | {r['nodes']} | "
+                + (f"[picture]({pic})" if pic else "-")
+                + " |"
+            )
+        lines.append("")
     return "\n".join(lines)

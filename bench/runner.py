@@ -38,7 +38,7 @@ from executors import INSTALL_HINT, ExecutorError, RaySession, ray_available, ra
 from plugin.filelock import FileLock, LockHeldError, OutputLocationError, writable_dir
 from plugin.models import SHIPPED_PREFIX, shipped_names
 from bench.metrics import CellKey, CellStats, aggregate
-from bench.oneshot import render_oneshot_report
+from bench.oneshot import render_oneshot_report, unsolved_picture_name
 from bench.report import recorded_crowd_notes, render_report, write_report, write_summary_csv
 
 __all__ = ["BenchResult", "enumerate_jobs", "load_results", "run_benchmark"]
@@ -338,7 +338,14 @@ def _run_locked(config: BenchConfig, factory: EpisodeFactory, out_dir: Path, com
     records = [by_key[j.key] for j in jobs if j.key in by_key]
     if config.mode == "oneshot":
         labels = {(r["map"], r["size"]): factory.map_label(r["map"], r["size"]) for r in records}
-        text = render_oneshot_report(records, config.title, command, config.oneshot_iterations, labels)
+        drawn = {
+            str(r["key"]): f"pictures/{name}"
+            for r in records
+            if (
+                out_dir / "pictures" / (name := unsolved_picture_name(r["planner"], r["map"], r["size"], r["run"]))
+            ).exists()
+        }
+        text = render_oneshot_report(records, config.title, command, config.oneshot_iterations, labels, drawn)
         files = [results_path, write_report(text, out_dir / "report.md")]
         return BenchResult(out_dir, records, {}, len(fresh), wall, files)
     stats = aggregate(records)

@@ -2,7 +2,7 @@
 
     python -m studies.family_oneshot --out DIR [--families rooms offices maze] [--size 600]
         [--maps 2] [--first 0] [--runs 5] [--planners multi_risk_rrt namr_rrt] [--workers 2]
-        [--robot-clearance]
+        [--robot-clearance] [--pictures]
 
 Writes ``--maps`` maps of each family from index ``--first`` on
 (:func:`studies.budget_curves.family_map_configs`: map ``k`` from seed ``k + 10``) as PNG files into ``DIR/maps`` and runs ``python -m bench mode=oneshot`` on
@@ -67,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="the network sees where the robot fits (heuristic.robot_clearance)",
     )
+    ap.add_argument(
+        "--pictures",
+        action="store_true",
+        help="draw each unsolved run's search into OUT/oneshot/pictures (listed in the report)",
+    )
     args = ap.parse_args(argv)
     overrides: dict[str, dict[str, object]] = {}
     for item in args.set:
@@ -91,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 "model_path": "shipped:namr_pointnet2_geodesic.onnx",
                 "robot_clearance": args.robot_clearance,
             },
-            "pictures": {"bars": False, "trajectories": False, "snapshots": False},
+            "pictures": {"bars": False, "trajectories": False, "snapshots": args.pictures},
             "out_dir": str(out / "oneshot"),
             **({"planner_configs": overrides} if overrides else {}),
         }

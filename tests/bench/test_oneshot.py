@@ -50,20 +50,15 @@ def test_oneshot_config_keeps_the_sweeps_settings_but_raises_the_limits() -> Non
     assert "bias_decay" not in oneshot_config("risk_rrt", {"bias_decay": 0.9})
 
 
-def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> None:
-    import json
-
+def _room_sweep(conf_dir, tmp_path, *overrides: str) -> dict:
+    """``python -m bench mode=oneshot`` on :func:`room` saved as a ROS map file, as a config mapping."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from bench import run_benchmark
-
     room().save_ros_yaml(tmp_path / "room.yaml")
-    overrides = [
+    base = [
         "mode=oneshot",
-        "planners=[risk_rrt,namr_rrt]",
         "heuristic.kind=standin",
-        "runs=2",
         "workers=1",
         "progress=false",
         "+map@map_configs.room=file",
@@ -74,8 +69,18 @@ def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> 
         f"out_dir={tmp_path / 'out'}",
     ]
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
-        cfg = OmegaConf.to_container(compose("bench", overrides=overrides), resolve=True)
-    res = run_benchmark(cfg)  # type: ignore[arg-type]
+        cfg = OmegaConf.to_container(compose("bench", overrides=base + list(overrides)), resolve=True)
+    assert isinstance(cfg, dict)
+    return cfg
+
+
+def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> None:
+    import json
+
+    from bench import run_benchmark
+
+    cfg = _room_sweep(conf_dir, tmp_path, "planners=[risk_rrt,namr_rrt]", "runs=2")
+    res = run_benchmark(cfg)
     assert len(res.records) == 4 and {r["crowd"] for r in res.records} == {"static"}  # crowds ignored: no people
     for rec in res.records:
         assert rec["mode"] == "oneshot" and rec["outcome"] == "solved" and rec["iterations"] > 0
@@ -88,3 +93,27 @@ def test_python_m_bench_mode_oneshot_records_and_reports(conf_dir, tmp_path) -> 
         and "| risk_rrt | 2/2 |" in report
         and "Paired with namr_rrt" in report
     )
+
+
+def test_an_unsolved_oneshot_run_is_drawn_and_listed_in_the_report(conf_dir, tmp_path) -> None:
+    import cv2
+
+    from bench import run_benchmark
+    from bench.oneshot import unsolved_picture_name
+
+    # far too few iterations to get round the wall
+    cfg = _room_sweep(conf_dir, tmp_path, "oneshot_iterations=50", "planners=[namr_rrt]", "runs=1")
+    res = run_benchmark(cfg)
+    (rec,) = res.records
+    assert rec["outcome"] == "unsolved"
+    name = unsolved_picture_name("namr_rrt", "room", rec["size"], 0)
+    img = cv2.imread(str(tmp_path / "out" / "pictures" / name))
+    assert img is not None and img.shape[0] > 80 and img.shape[1] >= 240  # the map at 2 px a cell, the legend
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## Unsolved runs" in report and f"[picture](pictures/{name})" in report
+
+    cfg["pictures"]["snapshots"] = False
+    cfg["out_dir"] = str(tmp_path / "quiet")
+    run_benchmark(cfg)
+    assert not (tmp_path / "quiet" / "pictures").exists()
+    assert "| namr_rrt | room |" in (tmp_path / "quiet" / "report.md").read_text()  # listed, no picture
