@@ -19,7 +19,7 @@ from plugin.planners.config import RiskRRTConfig
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
 from plugin.planners.tree import TimeTree
 from plugin.planners.validity import MotionChecker
-from plugin.world.risk import transition_cost
+from plugin.world.risk import least_cost_nodes
 from plugin.world.robot import RobotModel
 
 __all__ = ["CandidateStore", "Growth"]
@@ -352,13 +352,11 @@ class Growth:
         costs), -1 where there is none. Among people dead nodes stay eligible: passing over them
         gained nothing there and lost runs in the densest recorded crowds (docs/planners.md)."""
         cfg, tree, store = self.config, self.tree, self._candidates
-        cost = transition_cost(tree.states[None, :, :], targets[:, None, :], cfg.w_dist, cfg.w_angle)  # (b, n)
-        cost[:, tree.depths >= cfg.horizon_steps] = np.inf
+        eligible = tree.depths < cfg.horizon_steps
         if self.means.shape[0] == 0 and store.valid_for(tree.version, self.means, self.sigmas):
             dead = store.dead_mask(tree.size)
-            cost[:, : dead.shape[0]][:, dead] = np.inf
-        parent = np.argmin(cost, axis=1)
-        return np.where(np.isfinite(cost[np.arange(targets.shape[0]), parent]), parent, -1)
+            eligible[: dead.shape[0]] &= ~dead
+        return least_cost_nodes(tree.states, eligible, targets, cfg.w_dist, cfg.w_angle)
 
     def _checked(self, nodes: np.ndarray) -> list[np.ndarray]:
         """Extend's candidates of ``nodes`` ``(b,)``: controls ``(b, K, 2)``, end poses ``(b, K, 3)``,

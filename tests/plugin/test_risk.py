@@ -16,6 +16,7 @@ from plugin.world.risk import (
     combine_risk,
     pedestrian_risk,
     static_risk,
+    least_cost_nodes,
     transition_cost,
 )
 
@@ -133,3 +134,31 @@ def test_transition_cost_hand_values() -> None:
     assert transition_cost(x1[0], np.array([1.0, 0.0, 9.0]), 1.0, 1.0) == pytest.approx(1.0)
     with pytest.raises(ValueError, match="x1"):
         transition_cost(np.zeros(2), np.zeros(2), 1.0, 1.0)
+
+
+def _argmin_reference(poses, eligible, targets, w1, w2):
+    """Extend's nearest node as it was computed before :func:`least_cost_nodes`: the full cost."""
+    cost = transition_cost(poses[None, :, :], targets[:, None, :], w1, w2)
+    cost[:, ~eligible] = np.inf
+    best = np.argmin(cost, axis=1)
+    return np.where(np.isfinite(cost[np.arange(targets.shape[0]), best]), best, -1)
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.3), (1.0, 5.0), (0.0, 1.0), (2.0, 0.0)])
+def test_least_cost_nodes_is_the_full_argmin(weights) -> None:
+    w1, w2 = weights
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        n = int(rng.integers(1, 400))
+        b = int(rng.integers(1, 20))
+        poses = np.c_[rng.uniform(0, 12, (n, 2)), rng.uniform(-4, 4, n)]
+        if n > 3 and trial % 3 == 0:  # exact ties: repeated poses, and a target on a node
+            poses[n // 2] = poses[0]
+        eligible = rng.random(n) < (1.0 if trial % 4 == 0 else 0.7)
+        targets = rng.uniform(-2, 14, (b, 2))
+        if trial % 5 == 0:
+            targets[0] = poses[0, :2]
+        got = least_cost_nodes(poses, eligible, targets, w1, w2)
+        np.testing.assert_array_equal(got, _argmin_reference(poses, eligible, targets, w1, w2))
+    none = least_cost_nodes(poses, np.zeros(n, bool), targets, w1, w2)
+    assert (none == -1).all() and none.dtype == np.int64
