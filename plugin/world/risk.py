@@ -213,6 +213,9 @@ def transition_cost(x1: np.ndarray, x2: np.ndarray, w1: float, w2: float) -> np.
     return w1 * length + w2 * np.arccos(np.minimum(np.maximum(cos_angle, -1.0), 1.0))  # np.clip, cheaper
 
 
+#: Below this many target x node pairs :func:`least_cost_nodes` computes every cost (the bound's
+#: extra steps cost more than they save; measured on this machine: equal at ~1100 pairs).
+PRUNE_MIN_PAIRS = 1024
 #: Relative and absolute slack of :func:`least_cost_nodes`' pruning bound: far above float64
 #: rounding (~1e-16 relative), so a pruned node's cost is always strictly above the least one.
 _PRUNE_SLACK = 1e-9
@@ -226,7 +229,8 @@ def least_cost_nodes(poses: np.ndarray, eligible: np.ndarray, targets: np.ndarra
     computed for fewer pairs: a node's cost is at least ``w1`` times its distance, and the nearest
     eligible node's is at most ``w1`` times its distance + ``w2 * pi``, so a node farther than that
     bound (with :data:`_PRUNE_SLACK`) cannot be the least and its cost is not computed. The pairs
-    that are computed take exactly the operations of :func:`transition_cost`.
+    that are computed take exactly the operations of :func:`transition_cost`. Below
+    :data:`PRUNE_MIN_PAIRS` pairs, or without a distance term, every cost is computed.
 
     Args:
         poses: ``(n, 3)`` node poses ``(x, y, theta)``, metres and radians.
@@ -241,18 +245,18 @@ def least_cost_nodes(poses: np.ndarray, eligible: np.ndarray, targets: np.ndarra
     cols = np.flatnonzero(eligible)
     if cols.size == 0:
         return np.full(b, -1, dtype=np.int64)
-    px, py = poses[cols, 0], poses[cols, 1]
-    dx = targets[:, 0, None] - px[None, :]  # (b, m)
-    dy = targets[:, 1, None] - py[None, :]
-    dist_sq = dx * dx + dy * dy
-    if w1 > 0.0:
+    if w1 <= 0.0 or b * cols.size < PRUNE_MIN_PAIRS:  # no distance bound, or too few pairs to pay
+        cost = transition_cost(poses[None, :, :], targets[:, None, :], w1, w2)  # (b, n)
+        cost[:, ~eligible] = np.inf
+    else:
+        dx = targets[:, 0, None] - poses[cols, 0][None, :]  # (b, m)
+        dy = targets[:, 1, None] - poses[cols, 1][None, :]
+        dist_sq = dx * dx + dy * dy
         reach = w1 * np.sqrt(dist_sq.min(axis=1)) + w2 * math.pi  # >= the nearest node's cost
         reach = reach * (1.0 + _PRUNE_SLACK) + _PRUNE_SLACK
         rows, keep = np.nonzero(w1 * w1 * dist_sq * (1.0 - _PRUNE_SLACK) <= (reach * reach)[:, None])
-    else:  # no distance term: every pair can be the least
-        rows, keep = np.divmod(np.arange(dist_sq.size), cols.size)
-    cost = np.full((b, poses.shape[0]), np.inf)
-    nodes = cols[keep]
-    cost[rows, nodes] = transition_cost(poses[nodes], targets[rows], w1, w2)
+        cost = np.full((b, poses.shape[0]), np.inf)
+        nodes = cols[keep]
+        cost[rows, nodes] = transition_cost(poses[nodes], targets[rows], w1, w2)
     best = np.argmin(cost, axis=1)
     return np.where(np.isfinite(cost[np.arange(b), best]), best, -1)

@@ -144,8 +144,13 @@ def _argmin_reference(poses, eligible, targets, w1, w2):
     return np.where(np.isfinite(cost[np.arange(targets.shape[0]), best]), best, -1)
 
 
+@pytest.mark.parametrize("min_pairs", [0, None])  # every call pruned / the default switch
 @pytest.mark.parametrize("weights", [(1.0, 0.3), (1.0, 5.0), (0.0, 1.0), (2.0, 0.0)])
-def test_least_cost_nodes_is_the_full_argmin(weights) -> None:
+def test_least_cost_nodes_is_the_full_argmin(weights, min_pairs, monkeypatch) -> None:
+    import plugin.world.risk as risk_module
+
+    if min_pairs is not None:
+        monkeypatch.setattr(risk_module, "PRUNE_MIN_PAIRS", min_pairs)
     w1, w2 = weights
     rng = np.random.default_rng(7)
     for trial in range(300):
