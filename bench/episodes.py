@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 import zlib
 from pathlib import Path
 from collections import OrderedDict
@@ -489,7 +490,10 @@ class EpisodeFactory:
             )
             result = plan_once(planner, sc.start_pose, sc.goal_xy, self.cfg.oneshot_iterations)
             if not result.solved and result.status == "running" and self.cfg.pictures.snapshots:
-                self._draw_unsolved(job, sc, planner, result)
+                try:
+                    self._draw_unsolved(job, sc, planner, result)
+                except OSError as exc:  # a picture is an extra: the run's record is kept
+                    warnings.warn(f"{job.key}: the unsolved run's picture was not written ({exc})", stacklevel=1)
         finally:
             if heuristic is not None:
                 heuristic.close()

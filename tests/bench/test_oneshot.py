@@ -117,3 +117,15 @@ def test_an_unsolved_oneshot_run_is_drawn_and_listed_in_the_report(conf_dir, tmp
     run_benchmark(cfg)
     assert not (tmp_path / "quiet" / "pictures").exists()
     assert "| namr_rrt | room |" in (tmp_path / "quiet" / "report.md").read_text()  # listed, no picture
+
+
+def test_an_unwritable_picture_keeps_the_unsolved_run(conf_dir, tmp_path) -> None:
+    from bench import run_benchmark
+
+    cfg = _room_sweep(conf_dir, tmp_path, "oneshot_iterations=50", "planners=[namr_rrt]", "runs=1")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "pictures").write_text("a file where the pictures folder would go")
+    with pytest.warns(UserWarning, match="picture was not written"):
+        res = run_benchmark(cfg)
+    assert [r["outcome"] for r in res.records] == ["unsolved"]
+    assert "| namr_rrt | room |" in (tmp_path / "out" / "report.md").read_text()
