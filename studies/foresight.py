@@ -91,23 +91,45 @@ def true_people(crowd: CrowdSource, clearance: float) -> PeopleAt:
 class OracleTracker(CrowdTracker):
     """The planners' tracker, but its :meth:`predict` returns the crowd's true future positions
     (the last sighting for anyone no longer present) with a constant ``sigma``: a diagnostic of
-    what the tree planners do with a perfect prediction (never available to a real planner)."""
+    what the tree planners do with a perfect prediction (never available to a real planner).
 
-    def __init__(self, config: CrowdConfig, occupancy_map: OccupancyMap, truth: CrowdSource, sigma: float) -> None:
+    With ``truth_horizon`` (s) the truth ends that far ahead: later look-aheads walk on from the
+    true position at ``now + truth_horizon`` with the true velocity there (the last ``dt``), which
+    tells how far ahead a predictor must be right."""
+
+    def __init__(
+        self,
+        config: CrowdConfig,
+        occupancy_map: OccupancyMap,
+        truth: CrowdSource,
+        sigma: float,
+        truth_horizon: float | None = None,
+    ) -> None:
         super().__init__(config, occupancy_map)
         self.truth, self.sigma = truth, float(sigma)
+        self.truth_horizon = truth_horizon
 
     def predict(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ts = np.asarray(times, dtype=np.float64)
         ids = self.ids
         means = np.repeat(self.positions[:, None, :], ts.size, axis=1)
-        for j, t in enumerate(ts):
-            now = np.asarray(self.truth.positions(float(t)), dtype=np.float64).reshape(-1, 3)
+        cut = ts.size
+        if self.truth_horizon is not None and ts.size > 1:
+            cut = min(ts.size, int(np.searchsorted(ts, ts[0] + self.truth_horizon + 1e-9)))
+            cut = max(cut, 2)  # a velocity needs two true instants
+        present = np.zeros((ids.size, cut), dtype=bool)
+        for j in range(cut):
+            now = np.asarray(self.truth.positions(float(ts[j])), dtype=np.float64).reshape(-1, 3)
             rows = {int(pid): k for k, pid in enumerate(now[:, 0])}
             for i, pid in enumerate(ids):
                 k = rows.get(int(pid))
                 if k is not None:
                     means[i, j] = now[k, 1:]
+                    present[i, j] = True
+        if cut < ts.size:  # on from the last true instant at its true velocity (0 for anyone absent)
+            velocity = (means[:, cut - 1] - means[:, cut - 2]) / (ts[cut - 1] - ts[cut - 2])
+            velocity[~(present[:, cut - 1] & present[:, cut - 2])] = 0.0
+            means[:, cut:] = means[:, cut - 1, None] + velocity[:, None] * (ts[cut:] - ts[cut - 1])[None, :, None]
         return means, np.full((ids.size, ts.size), self.sigma)
 
 
@@ -408,7 +430,7 @@ def foresight_run(factory: EpisodeFactory, job: Job, args: argparse.Namespace) -
             config = factory.crowd_config
             if args.oracle_radius is not None:  # the planners' contact radius, robot disc + this
                 config = replace(config, pedestrian_radius=args.oracle_radius)
-            return OracleTracker(config, sc.map, truth, args.sigma)
+            return OracleTracker(config, sc.map, truth, args.sigma, args.truth_horizon)
 
         result, _ = factory.run(job, predictor=oracle)
         extra = {"planner": args.planner, "found": result.success}
@@ -476,6 +498,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--planner", default="namr_rrt", help="tree-truth: the plugin planner given the true future")
     parser.add_argument("--sigma", type=float, default=0.1, help="tree-truth: the oracle prediction's sigma, m")
+    parser.add_argument(
+        "--truth-horizon",
+        type=float,
+        default=None,
+        help="tree-truth: the truth ends this far ahead, s; later look-aheads walk on at the true velocity",
+    )
     parser.add_argument(
         "--oracle-radius",
         type=float,

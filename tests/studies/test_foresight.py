@@ -87,6 +87,18 @@ def test_oracle_tracker_predicts_the_true_future_and_the_last_sighting_after_a_p
     np.testing.assert_allclose(sigmas, 0.1)
 
 
+def test_oracle_tracker_with_a_truth_horizon_walks_on_at_the_true_velocity() -> None:
+    # the person walks +x at 1 m/s until t = 2 s, then turns to +y at 1 m/s
+    crowd = TrajectoryCrowd([0], [(np.array([0.0, 2.0, 6.0]), np.array([[1.0, 1.0], [3.0, 1.0], [3.0, 5.0]]))])
+    tracker = OracleTracker(CrowdConfig(), CORRIDOR, crowd, sigma=0.1, truth_horizon=0.4)
+    tracker.update(1.0, crowd.positions(1.0))
+    means, _ = tracker.predict(1.0 + 0.2 * np.arange(11))  # 0 .. 2 s ahead
+    np.testing.assert_allclose(means[0, :3], [[2.0, 1.0], [2.2, 1.0], [2.4, 1.0]])  # the truth up to 0.4 s
+    np.testing.assert_allclose(means[0, -1], [4.0, 1.0])  # then on along x: the turn at 2 s is not known
+    full, _ = OracleTracker(CrowdConfig(), CORRIDOR, crowd, sigma=0.1).predict(1.0 + 0.2 * np.arange(11))
+    assert full.shape == (0, 11, 2)  # nobody observed yet: nobody predicted
+
+
 def test_main_composes_the_shipped_config_and_reports_a_run(tmp_path, capsys) -> None:
     """The command line as the docs give it (from any folder: the configs come from ``namr_conf``)."""
     from studies.foresight import main
