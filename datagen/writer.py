@@ -77,7 +77,7 @@ def direct_level(cfg: DatagenConfig) -> int | None:
 
 def encode_sample(sample: dict[str, np.ndarray], level: int) -> dict[str, Any]:
     """``sample`` with its :data:`DIRECT` rows encoded (:func:`encode_chunk`, at the field's stored
-    dtype): what a worker sends to the writer, ~30 x smaller than the arrays."""
+    dtype): what a worker sends to the writer (a default sample: 8 kB against 100 kB of arrays)."""
     out: dict[str, Any] = dict(sample)
     for name in DIRECT:
         out[name] = encode_field(name, sample[name], level)

@@ -214,7 +214,7 @@ def transition_cost(x1: np.ndarray, x2: np.ndarray, w1: float, w2: float) -> np.
 
 
 #: Below this many target x node pairs :func:`least_cost_nodes` computes every cost (the bound's
-#: extra steps cost more than they save; measured on this machine: equal at ~1100 pairs).
+#: extra steps cost more than they save there; docs/planners.md, issue 26).
 PRUNE_MIN_PAIRS = 1024
 #: Relative and absolute slack of :func:`least_cost_nodes`' pruning bound: far above float64
 #: rounding (~1e-16 relative), so a pruned node's cost is always strictly above the least one.
