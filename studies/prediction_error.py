@@ -25,6 +25,7 @@ time constant: the mean future of someone who may stop). None uses the map.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 from collections import defaultdict
@@ -32,8 +33,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from bench.recorded import TrajectoryCrowd
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from bench.config import bench_config_from_mapping
 from bench.crowds import make_crowd
+from bench.episodes import EpisodeFactory, Job
+from bench.placement import RECORDED_CROWDS
+from bench.sim import CrowdSource
+from namr_conf import CONF_DIR
 from bench.scenarios import make_scenario
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 
@@ -51,7 +59,7 @@ ORACLE = "oracle_velocity"
 class _TrueVelocityTracker(CrowdTracker):
     """Constant velocity from the crowd's true velocities at each update (for :data:`ORACLE`)."""
 
-    def __init__(self, people: TrajectoryCrowd, config: CrowdConfig) -> None:
+    def __init__(self, people: CrowdSource, config: CrowdConfig) -> None:
         super().__init__(replace(config, model="constant_velocity"))
         self._people = people
 
@@ -130,36 +138,59 @@ def errors(
     config: CrowdConfig,
     model: str | None = None,
     spec: dict[str, object] | None = None,
+    horizons: tuple[float, ...] = HORIZONS,
 ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
     """Per look-ahead: ``(errors (E,) m, sigmas (E,) m)`` over one crowd's walk (``model``
-    :data:`ORACLE`: the true-velocity extrapolation; ``spec``: crowd overrides)."""
-    sc = make_scenario(map_name)
-    people = make_crowd(crowd, sc, seed=seed, **(spec or {}))
+    :data:`ORACLE`: the true-velocity extrapolation; ``spec``: crowd overrides). A recorded crowd
+    (``recorded1/2/3``, from the folder ``NAMR_ETHUCY_DIR`` names) is run ``seed`` of the
+    benchmark's cell, placed on the map as ``python -m bench`` places it."""
+    if crowd in RECORDED_CROWDS:  # placed as the benchmark places them: run ``seed`` of the cell
+        factory = _factory()
+        job = Job(map_name, 300, crowd, seed, "risk_rrt")
+        sc = factory.scenario(map_name, 300, seed)
+        people = factory.crowd(job)
+    else:
+        sc = make_scenario(map_name)
+        people = make_crowd(crowd, sc, seed=seed, **(spec or {}))
     if model == ORACLE:
         tracker: CrowdTracker = _TrueVelocityTracker(people, config)
     elif model in KINEMATIC:
         tracker = _KinematicTracker(config, model)
     else:
         tracker = CrowdTracker(config, sc.map)
-    return replay_errors(tracker, people, 0.0, int(round(duration / DT)))
+    return replay_errors(tracker, people, 0.0, int(round(duration / DT)), horizons)
+
+
+@functools.cache
+def _factory() -> EpisodeFactory:
+    """The benchmark's episode factory on its default config (the recorded crowds' placement)."""
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        composed = compose("bench")
+    container = OmegaConf.to_container(composed, resolve=True)
+    assert isinstance(container, dict)
+    return EpisodeFactory(bench_config_from_mapping({str(k): v for k, v in container.items()}))
 
 
 def replay_errors(
-    tracker: CrowdTracker, people: TrajectoryCrowd, t_start: float, steps: int
+    tracker: CrowdTracker,
+    people: CrowdSource,
+    t_start: float,
+    steps: int,
+    horizons: tuple[float, ...] = HORIZONS,
 ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
-    """Per look-ahead of :data:`HORIZONS`: ``(errors (E,) m, sigmas (E,) m)`` of ``tracker``
+    """Per look-ahead of ``horizons`` (s): ``(errors (E,) m, sigmas (E,) m)`` of ``tracker``
     observing ``people`` every :data:`DT` s from ``t_start`` for ``steps`` steps and predicting from
     every whole second after a 5 s warm-up (people gone by then are skipped)."""
-    out: dict[float, tuple[list[float], list[float]]] = {h: ([], []) for h in HORIZONS}
+    out: dict[float, tuple[list[float], list[float]]] = {h: ([], []) for h in horizons}
     every = int(round(1.0 / DT))
     for k in range(steps + 1):
         t = t_start + k * DT
         tracker.update(t, people.positions(t))
         if k * DT < 5.0 or k % every or len(tracker) == 0:
             continue
-        means, sigmas = tracker.predict(t + np.array(HORIZONS))
+        means, sigmas = tracker.predict(t + np.array(horizons))
         ids = tracker.ids
-        for j, h in enumerate(HORIZONS):
+        for j, h in enumerate(horizons):
             truth = people.positions(t + h)
             where = {int(r[0]): r[1:] for r in truth}
             for i, pid in enumerate(ids):
@@ -210,10 +241,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar=("S0", "GROWTH", "ACCEL"),
         help="sigma model to evaluate (default: CrowdConfig's)",
     )
+    parser.add_argument("--horizons", nargs="+", type=float, default=list(HORIZONS), help="look-aheads, s")
     parser.add_argument("--fit", action="store_true", help="print the sigma parameters that calibrate each model")
     parser.add_argument("--json", help="write the table as JSON here")
     args = parser.parse_args(argv)
     spec: dict[str, object] = {k: float(v) for k, v in (item.split("=", 1) for item in args.spec)}
+    horizons = tuple(args.horizons)
     rows = []
     print(
         "| crowd | model | look-ahead (s) | errors | median (m) | p90 (m) | RMS per axis (m) | sigma (m) | within 90 % radius |"
@@ -230,10 +263,10 @@ def main(argv: list[str] | None = None) -> int:
             pooled: dict[float, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
             for map_name in args.maps:
                 for seed in args.seeds:
-                    for h, pair in errors(map_name, crowd, seed, args.duration, cfg, model, spec).items():
+                    for h, pair in errors(map_name, crowd, seed, args.duration, cfg, model, spec, horizons).items():
                         pooled[h].append(pair)
             p90s = {}
-            for h in HORIZONS:
+            for h in horizons:
                 e = np.concatenate([p[0] for p in pooled[h]])
                 s = np.concatenate([p[1] for p in pooled[h]])
                 if e.size == 0:

@@ -17,6 +17,9 @@ seconds. The predictor uses only what a robot has: these observations and the st
   field's gradient) is removed and the walking speed kept along it, so a person heading for a
   wall or a corridor's end follows the free space; a person whose way is blocked stands.
   People slower than ``stop_speed`` are predicted standing.
+* ``model: walk_round`` (needs the map): each person keeps their heading, and where a block stands
+  in it they walk the shortest way round to where their line comes out behind it
+  (:mod:`plugin.world.walkround`); without a way round, straight on.
 * ``model: constant_velocity``: ``mean = p + v t`` (the paper's Risk-RRT predictor).
 
 Either way the prediction is an isotropic Gaussian with ``sigma = sigma0 + sigma_growth t +
@@ -36,6 +39,7 @@ from plugin.params import param, validate
 from plugin.world import compiled
 from plugin.world.learned import WalkerModel, load_walker_model, predict_tracks
 from plugin.world.occupancy import OccupancyMap
+from plugin.world.walkround import WalkRound
 
 
 #: ``2**63``: pedestrian ids must lie in ``[-2**63, 2**63)`` (int64), exact in float64.
@@ -98,7 +102,7 @@ class CrowdConfig:
         history: most observations kept per pedestrian, >= 2.
         forget_after: a pedestrian unseen for longer than this is dropped, s.
         max_speed: velocity estimates are clipped to this speed (outlier guard), m/s.
-        model: ``learned``, ``map_aware`` or ``constant_velocity`` (see the module docstring).
+        model: ``learned``, ``map_aware``, ``walk_round`` or ``constant_velocity`` (see the module docstring).
         sigma_accel: quadratic growth of the standard deviation, m/s^2.
         wall_margin: the map-aware predictor turns a person along an obstacle this close, m.
         stop_speed: estimated speeds below this are predicted standing, m/s.
@@ -111,7 +115,9 @@ class CrowdConfig:
     history: int = param(10, 2, 10_000, "most observations kept per pedestrian (learned: at least its past span)")
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
-    model: str = param("map_aware", doc="prediction model", choices=("map_aware", "learned", "constant_velocity"))
+    model: str = param(
+        "map_aware", doc="prediction model", choices=("map_aware", "walk_round", "learned", "constant_velocity")
+    )
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
     stop_speed: float = param(0.1, 0.0, None, "estimated speeds below this are predicted standing, m/s")
@@ -144,6 +150,11 @@ class CrowdTracker:
         self._flow = (
             _FreeSpace(occupancy_map)
             if occupancy_map is not None and self.config.model in ("map_aware", "learned")
+            else None
+        )
+        self._round = (
+            WalkRound(occupancy_map, self.config.pedestrian_radius)
+            if occupancy_map is not None and self.config.model == "walk_round"
             else None
         )
         self._walker: WalkerModel | None = None
@@ -264,6 +275,10 @@ class CrowdTracker:
             means[rest] = self._last[rest, None, 1:] + vel[rest, None, :] * ahead[rest, :, None]
             if self._flow is not None:  # nobody walks into an obstacle or off the map: they stand there
                 means = self._flow.stop_at_obstacles(means, cfg.wall_margin, cfg.pedestrian_radius)
+        elif self._round is not None and ts.size and self._ids.size:
+            means, _ = self._round.predict(self._last[:, 1:], vel, ahead)
+            # (no way round the block ahead: left at constant velocity, which is closer on recorded
+            # walkers than map_aware's walk along the block, docs/prediction.md)
         elif self._flow is None or ts.size == 0:
             means = self._last[:, None, 1:] + vel[:, None, :] * ahead[..., None]
         else:

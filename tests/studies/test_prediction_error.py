@@ -9,6 +9,7 @@ import pytest
 
 from studies.prediction_error import KINEMATIC, R90, _KinematicTracker, fit_sigma
 from plugin.world.crowd import CrowdConfig, CrowdTracker
+from tests.bench.test_recorded_crowds import data_dir  # noqa: F401  (the synthetic recordings)
 
 DT = 0.2
 
@@ -79,3 +80,22 @@ def test_fit_sigma_recovers_a_linear_growth() -> None:
     p90 = {h: R90 * (0.1 + 0.3 * h) for h in (1.0, 2.0, 4.0)}
     s0, growth, accel = fit_sigma(p90)
     assert (s0, growth, accel) == (0.1, pytest.approx(0.3, abs=0.005), pytest.approx(0.0, abs=1e-3))
+
+
+@pytest.mark.usefixtures("data_dir")
+def test_recorded_crowds_are_scored_as_the_benchmark_places_them() -> None:
+    from studies import prediction_error
+
+    prediction_error._factory.cache_clear()  # the folder is this test's
+    try:
+        scored = {
+            m: prediction_error.errors("map2", "recorded1", 0, 30.0, CrowdConfig(model=m), m, horizons=(1.0, 6.0))
+            for m in ("constant_velocity", "walk_round")
+        }
+    finally:
+        prediction_error._factory.cache_clear()
+    for model, per_h in scored.items():
+        assert set(per_h) == {1.0, 6.0}
+        assert per_h[1.0][0].size > 50 and np.isfinite(per_h[1.0][0]).all(), model
+    # the same people at the same instants, whatever the model
+    assert scored["walk_round"][6.0][0].size == scored["constant_velocity"][6.0][0].size
