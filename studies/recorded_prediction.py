@@ -41,7 +41,7 @@ from plugin.world.occupancy import OccupancyMap
 from studies.prediction_error import DT, HORIZONS, replay_errors
 from studies.walker_model import load_scene, split_time
 
-MODELS = ("constant_velocity", "map_aware", "learned")
+MODELS = ("constant_velocity", "map_aware", "walk_round", "learned")
 MAP_MARGIN_M = 3.0
 MAP_RESOLUTION = 0.054
 
@@ -101,8 +101,10 @@ def error_table(
 
 
 def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -> dict[str, float]:
-    """Median ``predict`` time, µs, of the three predictors on the same observations (the map: 300 px,
-    16.2 m square, a 3.2 m block in its middle; constant velocity does not use it)."""
+    """Median ``predict`` time, µs, of the predictors on the same observations (the map: 300 px,
+    16.2 m square, a 3.2 m block in its middle; constant velocity does not use it). ``walk_round``
+    twice: as the planners run it (its routes memoised from the call before) and cold (the memo
+    emptied before every call: every way round searched afresh)."""
     rng = np.random.default_rng(seed)
     start = rng.uniform(0.5, 15.5, (people, 2))
     heading = rng.uniform(-np.pi, np.pi, people)
@@ -113,8 +115,12 @@ def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -
     trackers = {
         "constant_velocity": CrowdTracker(CrowdConfig(model="constant_velocity")),
         "map_aware": CrowdTracker(CrowdConfig(model="map_aware"), occ),
+        "walk_round": CrowdTracker(CrowdConfig(model="walk_round"), occ),
+        "walk_round_cold": CrowdTracker(CrowdConfig(model="walk_round"), occ),
         "learned": CrowdTracker(CrowdConfig(model="learned"), occ, walker_model=walker),
     }
+    cold = trackers["walk_round_cold"]._round
+    assert cold is not None
     now = 0.0
     for k in range(21):  # 4 s at 0.2 s
         now = k * DT
@@ -127,6 +133,8 @@ def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -
     spent: dict[str, list[float]] = {k: [] for k in trackers}
     for _ in range(calls):
         for name, tr in trackers.items():
+            if name == "walk_round_cold":
+                cold.forget_routes()
             t0 = time.perf_counter()
             tr.predict(times)
             spent[name].append(time.perf_counter() - t0)
@@ -153,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
         res = timing(args.people, args.calls, walker)
         print(
             f"predict, {args.people} people, 31 times: constant_velocity {res['constant_velocity_us']:.0f} us, "
-            f"map_aware {res['map_aware_us']:.0f} us, learned {res['learned_us']:.0f} us "
+            f"map_aware {res['map_aware_us']:.0f} us, walk_round {res['walk_round_us']:.0f} us "
+            f"(cold {res['walk_round_cold_us']:.0f} us), learned {res['learned_us']:.0f} us "
             f"(x{res['ratio']:.1f} constant velocity, x{res['ratio_map_aware']:.2f} map_aware)"
         )
         if args.json:

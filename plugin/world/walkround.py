@@ -19,8 +19,9 @@ person's goal is unknown, so the line of their current velocity stands for it:
    the straight distance plus ``slack_m``: ``None`` for that person (the caller falls back, e.g.
    to ``map_aware``'s walk along the wall).
 
-Routes are memoised per (``a`` node, ``b`` node): a person walking straight at a block asks for
-the same way round cycle after cycle.
+Routes are memoised per (``a`` node, ``b`` node), the node nearest a point within 2 nodes: a
+person walking straight at a block asks for the same way round cycle after cycle, so a cycle costs
+the line tests and one memo lookup per person in front of a block.
 """
 
 from __future__ import annotations
@@ -36,6 +37,24 @@ from plugin.world.occupancy import OccupancyMap
 RAY_STEP_M = 0.2
 #: routes kept in the memo
 ROUTE_MEMO = 256
+
+
+def _nearest_within(passable: np.ndarray, reach: int) -> np.ndarray:
+    """``(R, C, 2)`` int ``(row, col)`` of the passable cell nearest each cell within ``reach``
+    cells (the first of equally near ones in row-major offset order), ``-1`` where none is."""
+    rows, cols = passable.shape
+    best = np.full((rows, cols), np.inf)
+    out = np.full((rows, cols, 2), -1, dtype=np.int64)
+    r_idx, c_idx = np.indices((rows, cols))
+    offsets = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1)]
+    for dr, dc in sorted(offsets, key=lambda o: o[0] ** 2 + o[1] ** 2):
+        rr, cc = r_idx + dr, c_idx + dc
+        inside = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        ok = inside & passable[np.clip(rr, 0, rows - 1), np.clip(cc, 0, cols - 1)]
+        take = ok & (dr * dr + dc * dc < best)
+        best[take] = dr * dr + dc * dc
+        out[take, 0], out[take, 1] = rr[take], cc[take]
+    return out
 
 
 class WalkRound:
@@ -73,7 +92,12 @@ class WalkRound:
         gx, gy = np.meshgrid(xs, ys)
         self._nodes = np.stack([gx, gy], axis=-1)  # (R, C, 2) metres
         self._passable = np.ascontiguousarray(occupancy_map.is_free_m(self._nodes, self.radius))
+        self._nearest = _nearest_within(self._passable, 2)
         self._routes: OrderedDict[tuple[tuple[int, int], tuple[int, int]], np.ndarray | None] = OrderedDict()
+
+    def forget_routes(self) -> None:
+        """Empty the route memo (the next query for every way round searches afresh)."""
+        self._routes.clear()
 
     def _blocked(self, pts: np.ndarray) -> np.ndarray:
         """``(...)`` bool: the point lies on the map and a person's disc there is not free."""
@@ -82,25 +106,14 @@ class WalkRound:
         return on & ~self._map.is_free_m(pts, self.radius)
 
     def _node(self, p: np.ndarray) -> tuple[int, int] | None:
-        """``(col, row)`` of the passable node nearest ``p`` within 2 nodes whose straight line to
-        ``p`` is clear, or None."""
+        """``(col, row)`` of the passable node nearest ``p`` within 2 nodes (:attr:`_nearest`), or None."""
         x_min, _, _, y_max = self._bounds
-        c0 = int(np.floor((p[0] - x_min) / self.spacing))
-        r0 = int(np.floor((y_max - p[1]) / self.spacing))
         rows, cols = self._passable.shape
-        r_lo, r_hi = max(r0 - 2, 0), min(r0 + 3, rows)
-        c_lo, c_hi = max(c0 - 2, 0), min(c0 + 3, cols)
-        if r_lo >= r_hi or c_lo >= c_hi:
+        c = int(np.floor((p[0] - x_min) / self.spacing))
+        r = int(np.floor((y_max - p[1]) / self.spacing))
+        if not (0 <= r < rows and 0 <= c < cols) or self._nearest[r, c, 0] < 0:
             return None
-        rr, cc = np.nonzero(self._passable[r_lo:r_hi, c_lo:c_hi])
-        if rr.size == 0:
-            return None
-        rr, cc = rr + r_lo, cc + c_lo
-        centres = self._nodes[rr, cc]
-        order = np.argsort(np.hypot(*(centres - p).T), kind="stable")
-        ok = self._map.segment_free_m(np.repeat(p[None], order.size, 0), centres[order], self.radius)
-        hit = np.flatnonzero(ok)
-        return None if hit.size == 0 else (int(cc[order[hit[0]]]), int(rr[order[hit[0]]]))
+        return int(self._nearest[r, c, 1]), int(self._nearest[r, c, 0])
 
     def _shorten(self, pts: np.ndarray) -> np.ndarray:
         """Greedy line-of-sight shortcut of a route ``(K, 2)`` m: from each kept point to the farthest
@@ -117,28 +130,31 @@ class WalkRound:
             keep.append(i)
         return pts[keep]
 
-    def around(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-        """``(K, 2)`` metres of the shortest clear walk from ``a`` to ``b`` (``(2,)`` m, ends
-        included), or None when none fits the length limit (memoised per node pair)."""
-        na, nb = self._node(a), self._node(b)
-        if na is None or nb is None:
-            return None
+    def _route(self, na: tuple[int, int], nb: tuple[int, int]) -> np.ndarray | None:
+        """``(K, 2)`` metres of the shortest node route from node ``na`` to node ``nb`` (``(col,
+        row)``), shortened by line of sight, or None when unreachable (memoised)."""
         key = (na, nb)
         if key in self._routes:
             self._routes.move_to_end(key)
-            route = self._routes[key]
-        else:
-            cost = cost_to_go(self._passable, nb)
-            cells = descend(cost, na)
-            route = None
-            if cells.shape[0]:
-                route = self._nodes[cells[:, 1], cells[:, 0]]
-            self._routes[key] = route
-            if len(self._routes) > ROUTE_MEMO:
-                self._routes.popitem(last=False)
+            return self._routes[key]
+        cells = descend(cost_to_go(self._passable, nb), na)
+        route = self._shorten(self._nodes[cells[:, 1], cells[:, 0]]) if cells.shape[0] else None
+        self._routes[key] = route
+        if len(self._routes) > ROUTE_MEMO:
+            self._routes.popitem(last=False)
+        return route
+
+    def around(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """``(K, 2)`` metres of the shortest walk from ``a`` to ``b`` (``(2,)`` m, ends included)
+        via the route between their nearest nodes, or None when there is none or it is longer than
+        the limit (``max_ratio``, ``slack_m``)."""
+        na, nb = self._node(a), self._node(b)
+        if na is None or nb is None:
+            return None
+        route = self._route(na, nb)
         if route is None:
             return None
-        path = self._shorten(np.vstack([a, route, b]))
+        path = np.vstack([a, route, b])
         length = float(np.hypot(*np.diff(path, axis=0).T).sum())
         if length > self.max_ratio * float(np.hypot(*(b - a))) + self.slack_m:
             return None
