@@ -171,7 +171,8 @@ class RegionHeuristic(Protocol):
 class CrowdPredictor(Protocol):
     """The planner's crowd slot: what it knows of the people and where it expects them.
 
-    :class:`plugin.world.crowd.CrowdTracker` (learned, map-aware, constant velocity) fills it by default; pass
+    :class:`plugin.world.crowd.CrowdTracker` fills it by default (walk-round prediction; map-aware,
+    learned and constant velocity are options); pass
     another object with these members to ``make_planner(..., crowd=...)`` (an oracle that knows
     the true future, a learned predictor) without touching the planner's internals.
     """

@@ -11,15 +11,17 @@ seconds. The predictor uses only what a robot has: these observations and the st
   ``stop_speed`` standing). With a map, a predicted path stops where it would come within half
   a person's radius of an obstacle or leave the map: the person is predicted standing there
   (no turn along the wall, which is ``map_aware``'s; that walk costs more than the 1 ms budget).
-* ``model: map_aware`` (default; needs the map): each person walks on at the estimated velocity,
+* ``model: map_aware`` (needs the map): each person walks on at the estimated velocity,
   but people do not walk through walls or shelves: where the predicted position comes within
   ``wall_margin`` of an obstacle, the velocity component into the obstacle (along the distance
   field's gradient) is removed and the walking speed kept along it, so a person heading for a
   wall or a corridor's end follows the free space; a person whose way is blocked stands.
   People slower than ``stop_speed`` are predicted standing.
-* ``model: walk_round`` (needs the map): each person keeps their heading, and where a block stands
-  in it they walk the shortest way round to where their line comes out behind it
-  (:mod:`plugin.world.walkround`); without a way round, straight on.
+* ``model: walk_round`` (default; needs the map, without one it is constant velocity): each person
+  keeps their heading, and where a block stands in it they walk the shortest way round to where
+  their line comes out behind it (:mod:`plugin.world.walkround`); without a way round, straight
+  on. People slower than ``stop_speed`` are predicted standing. On recorded walkers it is the
+  closest of the four at every look-ahead (docs/prediction.md, "The walk-round predictor").
 * ``model: constant_velocity``: ``mean = p + v t`` (the paper's Risk-RRT predictor).
 
 Either way the prediction is an isotropic Gaussian with ``sigma = sigma0 + sigma_growth t +
@@ -116,7 +118,7 @@ class CrowdConfig:
     forget_after: float = param(1.0, 0.0, None, "a pedestrian unseen this long is dropped, s")
     max_speed: float = param(3.0, 0.0, None, "velocity estimates are clipped to this speed, m/s")
     model: str = param(
-        "map_aware", doc="prediction model", choices=("map_aware", "walk_round", "learned", "constant_velocity")
+        "walk_round", doc="prediction model", choices=("walk_round", "map_aware", "learned", "constant_velocity")
     )
     sigma_accel: float = param(0.0, 0.0, None, "quadratic growth of the prediction std, m/s^2")
     wall_margin: float = param(0.45, 0.0, None, "map-aware: turn a person along an obstacle this close, m")
