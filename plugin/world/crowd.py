@@ -21,7 +21,8 @@ seconds. The predictor uses only what a robot has: these observations and the st
   keeps their heading, and where a block stands in it they walk the shortest way round to where
   their line comes out behind it (:mod:`plugin.world.walkround`); without a way round, straight
   on. People slower than ``stop_speed`` are predicted standing. On recorded walkers it is the
-  closest of the four at every look-ahead (docs/prediction.md, "The walk-round predictor").
+  closest of constant velocity, map-aware and walk-round at every look-ahead (docs/prediction.md,
+  "The walk-round predictor").
 * ``model: constant_velocity``: ``mean = p + v t`` (the paper's Risk-RRT predictor).
 
 Either way the prediction is an isotropic Gaussian with ``sigma = sigma0 + sigma_growth t +
