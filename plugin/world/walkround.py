@@ -13,15 +13,17 @@ person's goal is unknown, so the line of their current velocity stands for it:
 3. a block: from the last clear point before it (``a``) to the first clear point behind it
    (``b``, searched up to ``exit_search_m`` beyond the look-ahead) they walk the shortest way round
    on a coarse grid (``spacing`` m, nodes with the person's radius free: :func:`cost_to_go` /
-   :func:`descend` of :mod:`plugin.world.geodesic`), shortened by line of sight, then straight on
-   along their line, at their estimated speed throughout;
+   :func:`descend` of :mod:`plugin.world.geodesic`; the node route shortened by line of sight,
+   joined straight to ``a`` and ``b``), then straight on along their line, at their estimated
+   speed throughout;
 4. no clear point behind the block within reach, or a way round longer than ``max_ratio`` times
-   the straight distance plus ``slack_m``: ``None`` for that person (the caller falls back, e.g.
-   to ``map_aware``'s walk along the wall).
+   the straight distance plus ``slack_m``: the person is not covered and stays at constant
+   velocity (:meth:`WalkRound.predict` says which).
 
-Routes are memoised per (``a`` node, ``b`` node), the node nearest a point within 2 nodes: a
-person walking straight at a block asks for the same way round cycle after cycle, so a cycle costs
-the line tests and one memo lookup per person in front of a block.
+Routes are memoised per (``a`` node, ``b`` node), the passable node nearest a point within 2
+nodes. A person who walks on changes their node pair now and then, and each new pair costs a
+descent and a shortening: in a 60-cycle closed loop with 20 people, 332 of 572 queries missed
+(docs/planners.md, "The cycle with the walk-round prediction").
 """
 
 from __future__ import annotations
@@ -170,7 +172,7 @@ class WalkRound:
 
         Returns:
             ``means (M, T, 2)`` metres and ``covered (M,)`` bool; rows not covered (a block without
-            a predicted way round) are left at constant velocity for the caller to replace.
+            a predicted way round) are left at constant velocity (the tracker keeps them so).
         """
         start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
         vel = np.asarray(vel, dtype=np.float64).reshape(-1, 2)
