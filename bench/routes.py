@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from bench.routespec import RouteSpec
+from plugin.world.geodesic import shortcut
 from plugin.world.occupancy import OccupancyMap
 
 _SHORTCUT_WINDOW = 48  # route points searched ahead for a line-of-sight shortcut
@@ -134,18 +135,7 @@ class CoarseRouter:
         clearance drops by at most ``spacing / 4`` (the distance field is 1-Lipschitz). Candidates
         are looked for among the next :data:`_SHORTCUT_WINDOW` route points.
         """
-        keep = [0]
-        i = 0
-        last = pts.shape[0] - 1
-        while i < last:
-            later = np.arange(i + 1, min(i + _SHORTCUT_WINDOW, last) + 1)
-            visible = self.occ.segment_free_m(
-                np.repeat(pts[i][None], later.size, 0), pts[later], self.clearance, step=self.spacing / 2
-            )
-            visible[0] = True  # neighbouring nodes: clear by construction (class docstring)
-            i = int(later[np.flatnonzero(visible)[-1]])
-            keep.append(i)
-        return pts[keep]
+        return shortcut(self.occ, pts, self.clearance, self.spacing / 2, _SHORTCUT_WINDOW)
 
 
 class RouteNetwork:

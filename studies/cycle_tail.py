@@ -23,14 +23,12 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from bench.config import bench_config_from_mapping
+from studies.bench_values import bench_values
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CycleRecord
-from namr_conf import CONF_DIR
 from studies.bench_planner_cycle import reference_us
 
 
@@ -108,11 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 0.0 < args.share < 1.0:
         raise SystemExit(f"--share must lie in (0, 1), got {args.share}")
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        composed = compose("bench", overrides=list(args.overrides))
-    values = OmegaConf.to_container(composed, resolve=True)
-    assert isinstance(values, dict)
-    values = {str(k): v for k, v in values.items()}
+    values = bench_values(args.overrides)
     values.update(planners=args.planners, maps=args.maps, crowds=args.crowds)
     factory = EpisodeFactory(bench_config_from_mapping(values))
     print(f"reference: {reference_us():.2f} us for a numpy add of 150 floats (about 0.7 us on an idle core)\n")

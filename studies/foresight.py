@@ -49,12 +49,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from bench.config import bench_config_from_mapping
-from namr_conf import CONF_DIR
+from studies.bench_values import bench_values
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CrowdSource, run_episode
 from plugin.interfaces import Status, StepResult
@@ -528,11 +526,7 @@ def main(argv: list[str] | None = None) -> int:
     default = FORESIGHT if args.mode == "foresight" else RECEDING
     given = {"beam": args.beam, "substeps": args.substeps, "per_place": args.per_place, "margin": args.margin}
     args.settings = replace(default, **{k: v for k, v in given.items() if v is not None})
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        composed = compose("bench", overrides=list(args.overrides))
-    container = OmegaConf.to_container(composed, resolve=True)
-    assert isinstance(container, dict)
-    values = {str(k): v for k, v in container.items()}
+    values = bench_values(args.overrides)
     values.update(
         planners=[args.planner if args.mode == "tree-truth" else "risk_rrt"], maps=args.maps, crowds=args.crowds
     )

@@ -33,15 +33,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from bench.config import bench_config_from_mapping
+from studies.bench_values import bench_values
 from bench.crowds import make_crowd
 from bench.episodes import EpisodeFactory, Job
 from bench.placement import RECORDED_CROWDS
 from bench.sim import CrowdSource
-from namr_conf import CONF_DIR
 from bench.scenarios import make_scenario
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 
@@ -164,11 +162,7 @@ def errors(
 @functools.cache
 def _factory() -> EpisodeFactory:
     """The benchmark's episode factory on its default config (the recorded crowds' placement)."""
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        composed = compose("bench")
-    container = OmegaConf.to_container(composed, resolve=True)
-    assert isinstance(container, dict)
-    return EpisodeFactory(bench_config_from_mapping({str(k): v for k, v in container.items()}))
+    return EpisodeFactory(bench_config_from_mapping(bench_values()))
 
 
 def replay_errors(

@@ -38,6 +38,7 @@ from bench.recorded import TrajectoryCrowd
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 from plugin.world.learned import SHIPPED_WEIGHTS, WalkerModel, load_walker_model
 from plugin.world.occupancy import OccupancyMap
+from plugin.world.walkround import WalkRound
 from studies.prediction_error import DT, HORIZONS, replay_errors
 from studies.walker_model import load_scene, split_time
 
@@ -103,8 +104,9 @@ def error_table(
 def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -> dict[str, float]:
     """Median ``predict`` time, µs, of the predictors on the same observations (the map: 300 px,
     16.2 m square, a 3.2 m block in its middle; constant velocity does not use it). ``walk_round``
-    twice: as the planners run it (its routes memoised from the call before) and cold (the memo
-    emptied before every call: every way round searched afresh)."""
+    as the planners run it (its routes memoised from the call before), and ``walk_round_cold``:
+    :meth:`plugin.world.walkround.WalkRound.predict` alone on the same people, its memo emptied
+    before every call (every way round searched afresh)."""
     rng = np.random.default_rng(seed)
     start = rng.uniform(0.5, 15.5, (people, 2))
     heading = rng.uniform(-np.pi, np.pi, people)
@@ -116,11 +118,9 @@ def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -
         "constant_velocity": CrowdTracker(CrowdConfig(model="constant_velocity")),
         "map_aware": CrowdTracker(CrowdConfig(model="map_aware"), occ),
         "walk_round": CrowdTracker(CrowdConfig(model="walk_round"), occ),
-        "walk_round_cold": CrowdTracker(CrowdConfig(model="walk_round"), occ),
         "learned": CrowdTracker(CrowdConfig(model="learned"), occ, walker_model=walker),
     }
-    cold = trackers["walk_round_cold"]._round
-    assert cold is not None
+    cold = WalkRound(occ, CrowdConfig().pedestrian_radius)
     now = 0.0
     for k in range(21):  # 4 s at 0.2 s
         now = k * DT
@@ -130,14 +130,20 @@ def timing(people: int, calls: int, walker: WalkerModel | None, seed: int = 0) -
         for tr in trackers.values():
             tr.update(now, obs)
     times = now + DT * np.arange(31)
-    spent: dict[str, list[float]] = {k: [] for k in trackers}
+    walkers = trackers["walk_round"]
+    vel = walkers.velocities
+    vel[np.hypot(vel[:, 0], vel[:, 1]) < walkers.config.stop_speed] = 0.0  # standing, as the tracker has it
+    ahead = np.repeat((times - now)[None, :], len(walkers), axis=0)
+    spent: dict[str, list[float]] = {k: [] for k in [*trackers, "walk_round_cold"]}
     for _ in range(calls):
         for name, tr in trackers.items():
-            if name == "walk_round_cold":
-                cold.forget_routes()
             t0 = time.perf_counter()
             tr.predict(times)
             spent[name].append(time.perf_counter() - t0)
+        cold.forget_routes()
+        t0 = time.perf_counter()
+        cold.predict(walkers.positions, vel, ahead)
+        spent["walk_round_cold"].append(time.perf_counter() - t0)
     out = {f"{k}_us": 1e6 * float(np.median(v)) for k, v in spent.items()}
     out["ratio"] = out["learned_us"] / out["constant_velocity_us"]
     out["ratio_map_aware"] = out["learned_us"] / out["map_aware_us"]

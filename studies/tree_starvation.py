@@ -24,13 +24,11 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from bench.config import bench_config_from_mapping
+from studies.bench_values import bench_values
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CrowdSource, CycleRecord
-from namr_conf import CONF_DIR
 from plugin.planners.growth import Growth
 from studies.foresight import OracleTracker
 
@@ -84,11 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--last", type=int, default=12, help="cycles printed, counted back from the episode's end")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/bench.yaml (key=value)")
     args = parser.parse_args(argv)
-    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        composed = compose("bench", overrides=["progress=false", *args.overrides])
-    container = OmegaConf.to_container(composed, resolve=True)
-    assert isinstance(container, dict)
-    values = {str(k): v for k, v in container.items()}
+    values = bench_values(["progress=false", *args.overrides])
     values.update(planners=[args.planner], maps=[args.map], crowds=[args.crowd])
     factory = EpisodeFactory(bench_config_from_mapping(values))
     job = Job(args.map, 300, args.crowd, args.run, args.planner)

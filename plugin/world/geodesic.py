@@ -3,7 +3,8 @@
 * :func:`inflated_free`: cells whose robot disc is free (distance field >= radius).
 * :func:`connected`: start and goal in one 8-connected component of the inflated map (a cv2
   flood fill from the start), the cheap reset-time test behind ``Status.GOAL_UNREACHABLE``.
-* :func:`cost_to_go` / :func:`descend`: octile Dijkstra from the goal and steepest descent on it.
+* :func:`cost_to_go` / :func:`descend`: octile Dijkstra from the goal and steepest descent on it;
+  :func:`shortcut` shortens a route by line of sight.
 * :class:`GoalDistance`: the cost-to-go in metres looked up at world points, used to rank branch
   ends (``selection: geodesic``); one field per (map, radius, goal), memoised.
 
@@ -46,6 +47,7 @@ __all__ = [
     "descend",
     "inflated_free",
     "nearest_cell",
+    "shortcut",
 ]
 
 
@@ -386,6 +388,29 @@ def descend(cost: np.ndarray, start: tuple[int, int]) -> np.ndarray:
         x, y = bx, by
         path.append((x, y))
     return np.array(path, dtype=np.int64)
+
+
+def shortcut(
+    occupancy_map: OccupancyMap, pts: np.ndarray, radius: float, step: float, window: int | None = None
+) -> np.ndarray:
+    """A route ``pts`` ``(K, 2)`` m shortened by line of sight: from each kept point on, jump to the
+    farthest later point (of the next ``window``, or of all) whose straight segment keeps a disc of
+    ``radius`` m free (:meth:`OccupancyMap.segment_free_m`, sampled every ``step`` m or closer).
+    The next point is always kept (neighbouring route points are clear by construction).
+
+    Returns:
+        ``(K', 2)`` the kept points, ends included, in route order.
+    """
+    keep = [0]
+    i, last = 0, pts.shape[0] - 1
+    while i < last:
+        end = last if window is None else min(i + window, last)
+        later = np.arange(i + 1, end + 1)
+        visible = occupancy_map.segment_free_m(np.repeat(pts[i][None], later.size, 0), pts[later], radius, step=step)
+        visible[0] = True
+        i = int(later[np.flatnonzero(visible)[-1]])
+        keep.append(i)
+    return pts[keep]
 
 
 #: Relaxation sweeps that extend the cost-to-go to free cells just outside the inflated map.

@@ -32,7 +32,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from plugin.world.geodesic import cost_to_go, descend
+from plugin.world.geodesic import cost_to_go, descend, shortcut
 from plugin.world.occupancy import OccupancyMap
 
 #: metres between the tested points of a person's line
@@ -117,21 +117,6 @@ class WalkRound:
             return None
         return int(self._nearest[r, c, 1]), int(self._nearest[r, c, 0])
 
-    def _shorten(self, pts: np.ndarray) -> np.ndarray:
-        """Greedy line-of-sight shortcut of a route ``(K, 2)`` m: from each kept point to the farthest
-        visible later one."""
-        keep = [0]
-        i, last = 0, pts.shape[0] - 1
-        while i < last:
-            later = np.arange(i + 1, last + 1)
-            ok = self._map.segment_free_m(
-                np.repeat(pts[i][None], later.size, 0), pts[later], self.radius, step=self.spacing / 2
-            )
-            ok[0] = True
-            i = int(later[np.flatnonzero(ok)[-1]])
-            keep.append(i)
-        return pts[keep]
-
     def _route(self, na: tuple[int, int], nb: tuple[int, int]) -> np.ndarray | None:
         """``(K, 2)`` metres of the shortest node route from node ``na`` to node ``nb`` (``(col,
         row)``), shortened by line of sight, or None when unreachable (memoised)."""
@@ -140,7 +125,9 @@ class WalkRound:
             self._routes.move_to_end(key)
             return self._routes[key]
         cells = descend(cost_to_go(self._passable, nb), na)
-        route = self._shorten(self._nodes[cells[:, 1], cells[:, 0]]) if cells.shape[0] else None
+        route = None
+        if cells.shape[0]:
+            route = shortcut(self._map, self._nodes[cells[:, 1], cells[:, 0]], self.radius, self.spacing / 2)
         self._routes[key] = route
         if len(self._routes) > ROUTE_MEMO:
             self._routes.popitem(last=False)
