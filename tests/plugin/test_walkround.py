@@ -68,3 +68,17 @@ def test_routes_are_memoised_per_node_pair() -> None:
     assert first is not None and again is not None and len(wr._routes) == 1
     length = float(np.hypot(*np.diff(first, axis=0).T).sum())
     assert 3.5 < length < 3.5 * 3.0 + 4.0
+
+
+def test_shortcut_keeps_the_ends_and_only_the_corners_it_needs() -> None:
+    from plugin.world.geodesic import shortcut
+
+    occ = _block_room()
+    straight = np.stack([np.linspace(1.0, 6.0, 11), np.full(11, 1.0)], axis=1)  # clear of the block
+    np.testing.assert_array_equal(shortcut(occ, straight, 0.3, 0.2), straight[[0, -1]])
+    np.testing.assert_array_equal(shortcut(occ, straight, 0.3, 0.2, window=4), straight[[0, 4, 8, 10]])
+    round_block = np.array([[8.0, 5.0], [8.5, 7.2], [10.0, 7.2], [11.5, 7.2], [12.0, 5.0]])
+    kept = shortcut(occ, round_block, 0.3, 0.2)
+    assert kept[0].tolist() == [8.0, 5.0] and kept[-1].tolist() == [12.0, 5.0]
+    assert 3 <= len(kept) < len(round_block)  # the block's far corner stays, the middle point goes
+    assert occ.segment_free_m(kept[:-1], kept[1:], 0.3, step=0.2).all()
