@@ -401,16 +401,71 @@ def shortcut(
     Returns:
         ``(K', 2)`` the kept points, ends included, in route order.
     """
+    pts = np.asarray(pts, dtype=np.float64)
+    last = pts.shape[0] - 1
+    visible = _sight_rows(occupancy_map, pts, radius, step, window) if last > 0 else {}
     keep = [0]
-    i, last = 0, pts.shape[0] - 1
+    i = 0
     while i < last:
-        end = last if window is None else min(i + window, last)
-        later = np.arange(i + 1, end + 1)
-        visible = occupancy_map.segment_free_m(np.repeat(pts[i][None], later.size, 0), pts[later], radius, step=step)
-        visible[0] = True
-        i = int(later[np.flatnonzero(visible)[-1]])
+        later, seen = visible[i] if i in visible else _sight_row(occupancy_map, pts, i, radius, step, window)
+        i = int(later[np.flatnonzero(seen)[-1]])
         keep.append(i)
     return pts[keep]
+
+
+#: Most samples :func:`shortcut` tests in one call for every row of a route at once; a longer
+#: route's rows are tested one at a time, as the greedy walk reaches them.
+SHORTCUT_BATCH_SAMPLES = 20_000
+
+
+def _sight_row(
+    occupancy_map: OccupancyMap, pts: np.ndarray, i: int, radius: float, step: float, window: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The later points :func:`shortcut` considers from point ``i`` and which of them it sees (the
+    first always: neighbouring route points are clear)."""
+    last = pts.shape[0] - 1
+    later = np.arange(i + 1, (last if window is None else min(i + window, last)) + 1)
+    seen = occupancy_map.segment_free_m(np.repeat(pts[i][None], later.size, 0), pts[later], radius, step=step)
+    seen[0] = True
+    return later, seen
+
+
+def _sight_rows(
+    occupancy_map: OccupancyMap, pts: np.ndarray, radius: float, step: float, window: int | None
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """:func:`_sight_row` of every row in one :meth:`OccupancyMap.is_free_m` call, or ``{}`` when
+    that would test more than :data:`SHORTCUT_BATCH_SAMPLES` samples.
+
+    The same samples as row by row: :meth:`OccupancyMap.segment_free_m` samples each row's
+    segments at ``linspace(0, 1, n)`` with ``n`` from that row's longest segment, so each row keeps
+    its own ``n`` here, padded with its end point (a sample it already has); the test is point by
+    point, so the answers are the same bits.
+    """
+    last = pts.shape[0] - 1
+    rows = np.arange(last)
+    ends = np.minimum(rows + (last if window is None else window), last)
+    sizes = ends - rows
+    first = np.repeat(rows, sizes)  # (P,) the pairs (first, second), row after row
+    second = np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes) + first + 1
+    length = np.hypot(*(pts[second] - pts[first]).T)
+    longest = np.maximum.reduceat(length, np.cumsum(sizes) - sizes)
+    n = np.maximum(np.ceil(longest / float(step)).astype(np.int64) + 1, 2)  # (rows,) as segment_free_m
+    width = int(n.max())
+    if first.size * width > SHORTCUT_BATCH_SAMPLES:
+        return {}
+    k = np.arange(width, dtype=np.float64)
+    t = k[None, :] * (1.0 / (n - 1))[:, None]  # np.linspace(0, 1, n) is k * (1 / (n - 1)) ...
+    t[k[None, :] >= (n - 1)[:, None]] = 1.0  # ... ending on 1 exactly; then the end repeated
+    tp = t[first]  # (P, width)
+    a, d = pts[first], pts[second] - pts[first]
+    samples = a[:, None, :] + tp[..., None] * d[:, None, :]
+    seen = np.asarray(occupancy_map.is_free_m(samples, radius).all(axis=1))
+    out = {}
+    for r, lo in enumerate(np.cumsum(sizes) - sizes):
+        row_seen = seen[lo : lo + sizes[r]].copy()
+        row_seen[0] = True
+        out[r] = (second[lo : lo + sizes[r]], row_seen)
+    return out
 
 
 #: Relaxation sweeps that extend the cost-to-go to free cells just outside the inflated map.

@@ -404,11 +404,20 @@ class OccupancyMap:
             ``(...)`` float64 metres; 0 off the map.
         """
         g = self.world_to_grid(xy)
+        return np.where(self._grid_inside(g), self._grid_distance(g), 0.0)
+
+    def _grid_inside(self, g: np.ndarray) -> np.ndarray:
+        """``(...)`` bool: the grid point ``g`` (``(..., 2)`` :meth:`world_to_grid`) is on the map,
+        i.e. :meth:`in_bounds` (``floor(g + 0.5)`` within the grid) without a second conversion."""
+        h, w = self._free.shape
+        c = g + 0.5
+        return (c[..., 0] >= 0.0) & (c[..., 0] < w) & (c[..., 1] >= 0.0) & (c[..., 1] < h)
+
+    def _grid_distance(self, g: np.ndarray) -> np.ndarray:
+        """``(...)`` float64 m: the bilinear distance field at the grid point ``g`` (``(..., 2)``),
+        clamped to the grid (:meth:`distance_m` before it puts 0 off the map)."""
         field = self.distance_field_m
         h, w = field.shape
-        # in_bounds (floor(g + 0.5) within the grid) without a second world_to_grid
-        c = g + 0.5
-        inside = (c[..., 0] >= 0.0) & (c[..., 0] < w) & (c[..., 1] >= 0.0) & (c[..., 1] < h)
         gx = np.minimum(np.maximum(g[..., 0], 0.0), w - 1.0)  # np.clip, cheaper on small arrays
         gy = np.minimum(np.maximum(g[..., 1], 0.0), h - 1.0)
         x0 = np.minimum(np.floor(gx).astype(np.int64), max(w - 2, 0))
@@ -422,8 +431,7 @@ class OccupancyMap:
         down = w if h > 1 else 0  # y1 = min(y0 + 1, h - 1)
         top = flat[i00] * (1.0 - fx) + flat[i01] * fx
         bottom = flat[i00 + down] * (1.0 - fx) + flat[i01 + down] * fx
-        d = top * (1.0 - fy) + bottom * fy
-        return np.where(inside, d, 0.0)
+        return top * (1.0 - fy) + bottom * fy
 
     def is_free_m(self, xy: np.ndarray | Sequence[float], radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres centred at each point is collision-free.
@@ -440,14 +448,14 @@ class OccupancyMap:
         """
         if not radius >= 0.0:
             raise ValueError(f"radius must be >= 0 metres, got {radius}")
-        cell = self.world_to_cell(xy)
+        g = self.world_to_grid(xy)  # once, for the cell and the distance
         h, w = self._free.shape
-        inside = (cell[..., 0] >= 0) & (cell[..., 0] < w) & (cell[..., 1] >= 0) & (cell[..., 1] < h)
-        cx = np.clip(cell[..., 0], 0, w - 1)
-        cy = np.clip(cell[..., 1], 0, h - 1)
-        ok = inside & self._free[cy, cx]
+        cell = np.floor(g + 0.5).astype(np.int64)  # world_to_cell
+        cx = np.minimum(np.maximum(cell[..., 0], 0), w - 1)  # np.clip, cheaper on small arrays
+        cy = np.minimum(np.maximum(cell[..., 1], 0), h - 1)
+        ok = self._grid_inside(g) & self._free[cy, cx]
         if radius > 0.0:
-            ok &= self.distance_m(xy) >= radius
+            ok &= self._grid_distance(g) >= radius  # off the map ok is False already
         return ok
 
     def path_free_m(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:

@@ -70,6 +70,27 @@ def test_routes_are_memoised_per_node_pair() -> None:
     assert 3.5 < length < 3.5 * 3.0 + 4.0
 
 
+def test_shortcut_tests_every_row_at_once_with_the_samples_of_row_by_row(monkeypatch) -> None:
+    """The batched sight test keeps exactly the points of the row-by-row walk (segment by segment)."""
+    from plugin.world import geodesic
+
+    rng = np.random.default_rng(7)
+    free = np.ones((200, 400), dtype=bool)
+    for _ in range(25):  # scattered blocks, so that many segments graze or cross one
+        r, c = rng.integers(0, 190), rng.integers(0, 390)
+        free[r : r + rng.integers(3, 30), c : c + rng.integers(3, 30)] = False
+    occ = OccupancyMap(free, resolution=0.05)
+    routes = [np.cumsum(rng.normal(0.0, 0.5, size=(rng.integers(2, 40), 2)), axis=0) + [10.0, 5.0] for _ in range(60)]
+    cases = [(pts, window, step) for pts in routes for window in (None, 1, 3, 48) for step in (0.2, 1.5)]
+    batched = [geodesic.shortcut(occ, pts, 0.3, step, window) for pts, window, step in cases]
+    monkeypatch.setattr(geodesic, "SHORTCUT_BATCH_SAMPLES", 0)  # every row on its own
+    single = [geodesic.shortcut(occ, pts, 0.3, step, window) for pts, window, step in cases]
+    assert sum(len(b) < len(pts) for b, (pts, _, _) in zip(batched, cases)) > 50  # many were shortened
+    assert sum(len(b) > 2 for b in batched) > 50  # and many kept corners
+    for b, s in zip(batched, single):
+        np.testing.assert_array_equal(b, s)
+
+
 def test_shortcut_keeps_the_ends_and_only_the_corners_it_needs() -> None:
     from plugin.world.geodesic import shortcut
 
