@@ -57,6 +57,8 @@ class CycleInfo:
         best_node: RUNNING: the tree node whose branch is followed.
         turned: RUNNING: True when the chosen branch pointed behind the robot and it turns toward
             it at the lowest reachable speed instead (``turn_in_place``).
+        dodged: RUNNING: True when the chosen branch, then rest at its end, met a predicted
+            person and the robot takes the root child that meets them later instead (``dodge_steps``).
         fallback: STOPPED_NO_SAFE_TRAJECTORY: the command used instead of a branch: ``escape``
             (back away from an obstacle), ``evade`` (delay contact longest) or ``brake``.
         bias: guided samplers: the region's sampling bias now (in [0, 1]); None otherwise.
@@ -82,6 +84,7 @@ class CycleInfo:
     requested: bool | None = None
     best_node: int | None = None
     turned: bool = False
+    dodged: bool = False
     fallback: str | None = None
     bias: float | None = None
     guide: str | None = None

@@ -108,6 +108,12 @@ class RiskRRTConfig:
         doc="a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first",
     )
     turn_angle: float = _f(math.pi / 2, 0.0, math.pi, "... the angle, rad")
+    dodge_steps: int = _f(
+        10,
+        0,
+        1000,
+        "the chosen branch, then rest at its end, meets a predicted person within this many steps of dt: take the root child whose evasive roll-out meets them later (0: off)",
+    )
     slow_gap: float = _f(
         1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)"
     )

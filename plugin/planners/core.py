@@ -45,7 +45,7 @@ from plugin.interfaces import (
     StepResult,
 )
 from plugin.planners.config import RiskRRTConfig
-from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command
+from plugin.planners.fallback import ESCAPE_STEPS, brake_command, escape_command, evade_command, evade_scores
 from plugin.planners.growth import Growth
 from plugin.planners.selection import select_branch
 from plugin.planners.subtrees import SubTreeForest, SubTreeGuide
@@ -340,6 +340,10 @@ class TreePlanner:
         if turn >= 0:  # the branch points behind the robot: turn toward it where it stands
             info["turned"] = True
             best, path = turn, self.tree.path(turn)
+        dodge = self._dodge(path) if self.config.dodge_steps and self._means.shape[0] else -1
+        if dodge >= 0:  # the branch ends where a person is about to walk: leave their way
+            info["dodged"] = True
+            best, path = dodge, self.tree.path(dodge)
         command = self.tree.controls[path[1]].copy()
         self._last_command = command
         info["best_node"] = int(best)
@@ -393,13 +397,46 @@ class TreePlanner:
         # slowest first, then the fastest turn toward the branch
         order = np.lexsort((-np.abs(controls[:, 1]), np.round(controls[:, 0], 9)))
         k = int(next(i for i in order if toward[i]))
+        return self._root_child(controls[k], ends[k], float(risk[k]), float(static[k]))
+
+    def _dodge(self, path: np.ndarray) -> int:
+        """When the chosen branch ``path`` (node indices from the root), followed by rest at its
+        end, meets a predicted person's mean within ``dodge_steps``, the root child whose evasive
+        roll-out (:func:`plugin.planners.fallback.evade_scores`) meets them later, or nobody; -1
+        otherwise (follow the branch)."""
+        tree, cfg = self.tree, self.config
+        steps = cfg.dodge_steps
+        ahead = np.arange(1, steps + 1)
+        xy = tree.states[path[np.minimum(ahead, path.size - 1)], :2]  # (steps, 2) at now + j dt
+        mu = self._means[:, np.minimum(ahead, self._means.shape[1] - 1)]  # (M, steps, 2)
+        gap = np.hypot(xy[None, :, 0] - mu[..., 0], xy[None, :, 1] - mu[..., 1]).min(axis=0)
+        touch = gap < self.checker.risk.contact_radius
+        if not touch.any():
+            return -1
+        meets = int(np.argmax(touch))
+        controls, ends, ok, risk, static = self.growth.candidates(0)
+        if not ok.any():
+            return -1
+        score, contact = evade_scores(self.checker, ends, controls, self._means, self._sigmas, cfg.dt, steps)
+        k_n = controls.shape[0]
+        held_better = score[:k_n] >= score[k_n:]
+        best_score = np.where(ok, np.where(held_better, score[:k_n], score[k_n:]), -np.inf)
+        k = int(np.argmax(best_score))
+        if np.where(held_better, contact[:k_n], contact[k_n:])[k] <= meets:
+            return -1
+        return self._root_child(controls[k], ends[k], float(risk[k]), float(static[k]))
+
+    def _root_child(self, control: np.ndarray, end: np.ndarray, risk: float, static: float) -> int:
+        """The root's child with ``control`` ``(2,)``, added (ending at ``end`` ``(3,)``, with its
+        risks) when the root has none; -1 when it has none and the tree is full."""
+        tree = self.tree
         kids = tree.children(0)
-        same = kids[np.abs(tree.controls[kids] - controls[k]).max(axis=1) < 1e-9] if kids.size else kids
+        same = kids[np.abs(tree.controls[kids] - control).max(axis=1) < 1e-9] if kids.size else kids
         if same.size:
             return int(same[0])
         if tree.full:
             return -1
-        return tree.add(0, ends[k], controls[k], float(risk[k]), float(static[k]))
+        return tree.add(0, end, control, risk, static)
 
     def brake_command(self) -> np.ndarray:
         """``(2,)`` the strongest deceleration toward ``(0, 0)`` allowed from the last command."""

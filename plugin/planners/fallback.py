@@ -11,7 +11,7 @@ import numpy as np
 from plugin.planners.validity import MotionChecker
 from plugin.world.robot import RobotModel, propagate
 
-__all__ = ["ESCAPE_STEPS", "brake_command", "escape_command", "evade_command"]
+__all__ = ["ESCAPE_STEPS", "brake_command", "escape_command", "evade_command", "evade_scores"]
 
 #: look-ahead of the escape's roll-outs, in steps of dt (1 s at the planners' 0.2 s)
 ESCAPE_STEPS = 5
@@ -40,29 +40,54 @@ def evade_command(
 
     Candidates: every control of ``controls`` ``(K, 2)`` (the set reachable from the last
     command) for the first step of ``dt``, then either held or braked at ``a_max`` / ``alpha_max``
-    to rest, for ``steps`` steps in all from ``root`` ``(3,)``. At each step's end a candidate's
-    gap is the least of (distance to every predicted pedestrian mean ``means`` ``(M, T, 2)`` at
-    that time minus the contact radius) and (clearance to obstacles minus the required
-    clearance). Ranking: the most steps before the gap first goes negative; then, for a predicted
-    contact, the lowest speed at it (passive safety: at rest when touched); then the widest mean
-    gap less the prediction's sigma ``sigmas`` ``(M, T)`` (each capped to [-1, 1] m: far people
-    do not matter). Only candidates whose first step passes Extend's static checks are
-    eligible. None when none is eligible or nobody is tracked (then braking is the stop).
+    to rest, for ``steps`` steps in all from ``root`` ``(3,)``, scored by :func:`evade_scores`.
+    Only candidates whose first step passes Extend's static checks are eligible. None when none
+    is eligible or nobody is tracked (then braking is the stop).
     """
     if means.shape[0] == 0:
         return None
-    robot = checker.robot
     s = checker.config.arc_samples
     arc_t = dt * np.arange(1, s + 1) / s
     first = propagate(root[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, s, 3)
     ok, _ = checker.static_ok(first[..., :2], first[:, -1], controls[:, 0])
     if not ok.any():
         return None
+    score, _ = evade_scores(checker, first[:, -1], controls, means, sigmas, dt, steps)
+    eligible = np.concatenate([ok, ok])
+    best = int(np.argmax(np.where(eligible, score, -np.inf)))
+    return controls[best % controls.shape[0]].copy()  # held or braked, the first step is the same control
+
+
+def evade_scores(
+    checker: MotionChecker,
+    after: np.ndarray,
+    controls: np.ndarray,
+    means: np.ndarray,
+    sigmas: np.ndarray,
+    dt: float,
+    steps: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Scores of the evasive roll-outs: each control of ``controls`` ``(K, 2)``, whose first step of
+    ``dt`` ends at ``after`` ``(K, 3)``, then held (rows ``0 .. K-1``) or braked at ``a_max`` /
+    ``alpha_max`` to rest (rows ``K .. 2K-1``), for ``steps`` steps in all.
+
+    At each step's end a roll-out's gap is the least of (distance to every predicted pedestrian
+    mean ``means`` ``(M, T, 2)`` at that time minus the contact radius) and (clearance to
+    obstacles minus the required clearance). Ranking: the most steps before the gap first goes
+    negative; then, for a predicted contact, the lowest speed at it (passive safety: at rest when
+    touched); then the widest mean gap less the prediction's sigma ``sigmas`` ``(M, T)`` (each
+    capped to [-1, 1] m: far people do not matter).
+
+    Returns:
+        ``score (2K,)`` (higher is better) and ``contact (2K,)`` int: the steps before the first
+        negative gap (``steps``: none within the look-ahead).
+    """
+    robot = checker.robot
     k_n = controls.shape[0]
     # two continuations per first control: hold it, or brake to rest
     u = np.concatenate([controls, controls])  # (2K, 2)
     hold = np.arange(2 * k_n) < k_n
-    pose = np.concatenate([first[:, -1], first[:, -1]])
+    pose = np.concatenate([after, after])
     ends = np.empty((2 * k_n, steps, 2))
     speed = np.empty((2 * k_n, steps))
     ends[:, 0], speed[:, 0] = pose[:, :2], u[:, 0]
@@ -85,9 +110,7 @@ def evade_command(
     v_at = np.abs(speed[np.arange(2 * k_n), np.minimum(contact, steps - 1)])
     clear = np.clip(np.minimum(soft - checker.risk.contact_radius, wall), -1.0, 1.0).mean(axis=1)
     score = contact - np.where(hit, 0.5 * v_at / robot.v_max, 0.0) + 0.25 * clear
-    eligible = np.concatenate([ok, ok])
-    best = int(np.argmax(np.where(eligible, score, -np.inf)))
-    return controls[best % k_n].copy()  # held or braked, the first step is the same control
+    return score, contact
 
 
 def escape_command(
