@@ -37,8 +37,10 @@ from plugin.world.occupancy import OccupancyMap
 
 #: metres between the tested points of a person's line
 RAY_STEP_M = 0.2
-#: routes kept in the memo
+#: routes kept in the memo, and at most as many cost-to-go fields (one per target node) ...
 ROUTE_MEMO = 256
+#: ... within this many bytes (a 16 m map's 0.4 m grid: 13 KB a field; 100 m: 0.5 MB)
+FIELD_MEMO_BYTES = 32 << 20
 
 
 def _nearest_within(passable: np.ndarray, reach: int) -> np.ndarray:
@@ -96,10 +98,14 @@ class WalkRound:
         self._passable = np.ascontiguousarray(occupancy_map.is_free_m(self._nodes, self.radius))
         self._nearest = _nearest_within(self._passable, 2)
         self._routes: OrderedDict[tuple[tuple[int, int], tuple[int, int]], np.ndarray | None] = OrderedDict()
+        self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()  # cost-to-go per target node
+        field_bytes = 8 * (rows + 2) * (cols + 2)  # a field is a view of its padded array
+        self._max_fields = max(1, min(ROUTE_MEMO, FIELD_MEMO_BYTES // field_bytes))
 
     def forget_routes(self) -> None:
-        """Empty the route memo (the next query for every way round searches afresh)."""
+        """Empty the route and field memos (the next query for every way round searches afresh)."""
         self._routes.clear()
+        self._fields.clear()
 
     def _blocked(self, pts: np.ndarray) -> np.ndarray:
         """``(...)`` bool: the point lies on the map and a person's disc there is not free."""
@@ -124,7 +130,14 @@ class WalkRound:
         if key in self._routes:
             self._routes.move_to_end(key)
             return self._routes[key]
-        cells = descend(cost_to_go(self._passable, nb), na)
+        field = self._fields.get(nb)
+        if field is None:  # its own memo: the shared one (8 fields) would lose the planner's
+            field = self._fields[nb] = cost_to_go(self._passable, nb, memo=False)
+            if len(self._fields) > self._max_fields:
+                self._fields.popitem(last=False)
+        else:
+            self._fields.move_to_end(nb)
+        cells = descend(field, na)
         route = None
         if cells.shape[0]:
             route = shortcut(self._map, self._nodes[cells[:, 1], cells[:, 0]], self.radius, self.spacing / 2)

@@ -70,6 +70,22 @@ def test_routes_are_memoised_per_node_pair() -> None:
     assert 3.5 < length < 3.5 * 3.0 + 4.0
 
 
+def test_fields_are_memoised_per_target_node_and_give_the_same_routes() -> None:
+    occ = _block_room()
+    wr = WalkRound(occ, 0.3)
+    b = np.array([11.75, 5.1])
+    routes = [wr.around(a, b) for a in (np.array([8.25, 5.1]), np.array([8.25, 4.3]), np.array([7.45, 5.1]))]
+    assert len(wr._routes) == 3 and len(wr._fields) == 1  # three node pairs, one target node
+    fresh = [
+        WalkRound(occ, 0.3).around(a, b) for a in (np.array([8.25, 5.1]), np.array([8.25, 4.3]), np.array([7.45, 5.1]))
+    ]
+    for r, f in zip(routes, fresh):
+        assert r is not None and f is not None
+        np.testing.assert_array_equal(r, f)
+    wr.forget_routes()
+    assert not wr._routes and not wr._fields
+
+
 def test_shortcut_tests_every_row_at_once_with_the_samples_of_row_by_row(monkeypatch) -> None:
     """The batched sight test keeps exactly the points of the row-by-row walk (segment by segment)."""
     from plugin.world import geodesic
