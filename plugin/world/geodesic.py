@@ -403,12 +403,20 @@ def shortcut(
     """
     pts = np.asarray(pts, dtype=np.float64)
     last = pts.shape[0] - 1
-    visible = _sight_rows(occupancy_map, pts, radius, step, window) if last > 0 else {}
+    if last < 1:
+        return pts[:1]
+    sizes = np.minimum(np.arange(last, 0, -1), last if window is None else window)  # (last,) later points per row
+    # every row at once when few samples: no segment is longer than the route's bounding box
+    span = float(np.hypot(*np.ptp(pts, axis=0)))
+    rows = np.arange(last) if sizes.sum() * (np.ceil(span / step) + 2) <= SHORTCUT_BATCH_SAMPLES else np.zeros(0, int)
+    seen = _sight(occupancy_map, pts, rows, sizes, radius, step)
     keep = [0]
     i = 0
     while i < last:
-        later, seen = visible[i] if i in visible else _sight_row(occupancy_map, pts, i, radius, step, window)
-        i = int(later[np.flatnonzero(seen)[-1]])
+        if i not in seen:  # a long route: the rows one at a time, as the walk reaches them
+            seen.update(_sight(occupancy_map, pts, np.array([i]), sizes, radius, step))
+        later, visible = seen[i]
+        i = int(later[np.flatnonzero(visible)[-1]])
         keep.append(i)
     return pts[keep]
 
@@ -418,53 +426,26 @@ def shortcut(
 SHORTCUT_BATCH_SAMPLES = 20_000
 
 
-def _sight_row(
-    occupancy_map: OccupancyMap, pts: np.ndarray, i: int, radius: float, step: float, window: int | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """The later points :func:`shortcut` considers from point ``i`` and which of them it sees (the
-    first always: neighbouring route points are clear)."""
-    last = pts.shape[0] - 1
-    later = np.arange(i + 1, (last if window is None else min(i + window, last)) + 1)
-    seen = occupancy_map.segment_free_m(np.repeat(pts[i][None], later.size, 0), pts[later], radius, step=step)
-    seen[0] = True
-    return later, seen
-
-
-def _sight_rows(
-    occupancy_map: OccupancyMap, pts: np.ndarray, radius: float, step: float, window: int | None
+def _sight(
+    occupancy_map: OccupancyMap, pts: np.ndarray, rows: np.ndarray, sizes: np.ndarray, radius: float, step: float
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """:func:`_sight_row` of every row in one :meth:`OccupancyMap.is_free_m` call, or ``{}`` when
-    that would test more than :data:`SHORTCUT_BATCH_SAMPLES` samples.
-
-    The same samples as row by row: :meth:`OccupancyMap.segment_free_m` samples each row's
-    segments at ``linspace(0, 1, n)`` with ``n`` from that row's longest segment, so each row keeps
-    its own ``n`` here, padded with its end point (a sample it already has); the test is point by
-    point, so the answers are the same bits.
-    """
-    last = pts.shape[0] - 1
-    rows = np.arange(last)
-    ends = np.minimum(rows + (last if window is None else window), last)
-    sizes = ends - rows
-    first = np.repeat(rows, sizes)  # (P,) the pairs (first, second), row after row
-    second = np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes) + first + 1
-    length = np.hypot(*(pts[second] - pts[first]).T)
-    longest = np.maximum.reduceat(length, np.cumsum(sizes) - sizes)
-    n = np.maximum(np.ceil(longest / float(step)).astype(np.int64) + 1, 2)  # (rows,) as segment_free_m
-    width = int(n.max())
-    if first.size * width > SHORTCUT_BATCH_SAMPLES:
+    """For each row ``i`` of ``rows``, the later points :func:`shortcut` considers from point ``i``
+    (the next ``sizes[i]``) and which of them it sees, in one
+    :meth:`OccupancyMap.segment_groups_free_m` call, each row sampled as its own
+    :meth:`OccupancyMap.segment_free_m` call would be. The first is always seen: neighbouring route
+    points are clear."""
+    if rows.size == 0:
         return {}
-    k = np.arange(width, dtype=np.float64)
-    t = k[None, :] * (1.0 / (n - 1))[:, None]  # np.linspace(0, 1, n) is k * (1 / (n - 1)) ...
-    t[k[None, :] >= (n - 1)[:, None]] = 1.0  # ... ending on 1 exactly; then the end repeated
-    tp = t[first]  # (P, width)
-    a, d = pts[first], pts[second] - pts[first]
-    samples = a[:, None, :] + tp[..., None] * d[:, None, :]
-    seen = np.asarray(occupancy_map.is_free_m(samples, radius).all(axis=1))
+    counts = sizes[rows]
+    starts = np.cumsum(counts) - counts
+    first = np.repeat(rows, counts)
+    second = np.arange(first.size) - np.repeat(starts, counts) + first + 1
+    clear = occupancy_map.segment_groups_free_m(pts[first], pts[second], starts, radius, step)
     out = {}
-    for r, lo in enumerate(np.cumsum(sizes) - sizes):
-        row_seen = seen[lo : lo + sizes[r]].copy()
-        row_seen[0] = True
-        out[r] = (second[lo : lo + sizes[r]], row_seen)
+    for i, lo, m in zip(rows.tolist(), starts.tolist(), counts.tolist()):
+        visible = clear[lo : lo + m].copy()
+        visible[0] = True
+        out[i] = (second[lo : lo + m], visible)
     return out
 
 

@@ -504,12 +504,34 @@ class OccupancyMap:
         pb2 = pb.reshape(-1, 2)
         if pa2.shape[0] == 0:
             return np.ones(0, dtype=bool)
-        length = np.hypot(*(pb2 - pa2).T)
-        n = int(np.ceil(length.max() / spacing)) + 1
-        t = np.linspace(0.0, 1.0, max(n, 2))
-        pts = pa2[:, None, :] + t[None, :, None] * (pb2 - pa2)[:, None, :]
-        out = self.path_free_m(pts, radius)
+        out = self.segment_groups_free_m(pa2, pb2, np.zeros(1, dtype=np.int64), radius, spacing)
         return out[0] if single else out
+
+    def segment_groups_free_m(
+        self, a: np.ndarray, b: np.ndarray, starts: np.ndarray, radius: float, step: float
+    ) -> np.ndarray:
+        """:meth:`segment_free_m` of several calls at once: the segments ``a[k] -> b[k]`` come in
+        groups, group ``g`` the rows from ``starts[g]`` to the next start, and each group is sampled
+        as one call of :meth:`segment_free_m` samples its segments: at ``linspace(0, 1, n)``, ``n``
+        from the group's longest segment (a group's shorter rows repeat their end point).
+
+        Args:
+            a, b: ``(K, 2)`` float64 metres, ``K >= 1``.
+            starts: ``(G,)`` int, ascending, ``starts[0] == 0``.
+            radius: disc radius in metres.
+            step: sample spacing in metres, > 0.
+
+        Returns:
+            ``(K,)`` bool.
+        """
+        sizes = np.diff(np.append(starts, a.shape[0]))
+        longest = np.maximum.reduceat(np.hypot(*(b - a).T), starts)
+        n = np.maximum(np.ceil(longest / step).astype(np.int64) + 1, 2)  # (G,) samples per group
+        k = np.arange(int(n.max()), dtype=np.float64)
+        t = k[None, :] * (1.0 / (n - 1))[:, None]  # np.linspace(0, 1, n): k * (1 / (n - 1)) ...
+        t[k[None, :] >= (n - 1)[:, None]] = 1.0  # ... ending on 1 exactly, then the end repeated
+        t = np.repeat(t, sizes, axis=0)  # (K, max n)
+        return self.path_free_m(a[:, None, :] + t[..., None] * (b - a)[:, None, :], radius)
 
     def sample_free_m(self, rng: np.random.Generator, n: int, radius: float = 0.0) -> np.ndarray:
         """Draw ``n`` points uniformly over the free area whose ``radius`` disc is free.

@@ -110,6 +110,27 @@ def test_segment_and_path_checks() -> None:
         m.segment_free_m(a, b[:2])
 
 
+def test_segment_groups_sample_each_group_like_one_segment_free_call() -> None:
+    """Each group is sampled at ``np.linspace(0, 1, n)``, ``n`` from its longest segment, the
+    samples of a :meth:`segment_free_m` call on that group alone (which uses the grouped test)."""
+    rng = np.random.default_rng(3)
+    free = rng.random((120, 160)) > 0.03  # scattered obstacle cells: sampling density matters
+    m = OccupancyMap(free, resolution=0.05)
+    for step in (0.05, 0.4, 1.5):
+        a = rng.uniform(0.0, 6.0, (200, 2))
+        b = a + rng.normal(0.0, 1.5, (200, 2))
+        starts = np.sort(rng.choice(np.arange(1, 200), 30, replace=False))
+        starts = np.concatenate([[0], starts])
+        grouped = m.segment_groups_free_m(a, b, starts, 0.1, step)
+        for lo, hi in zip(starts, [*starts[1:], 200]):
+            length = np.hypot(*(b[lo:hi] - a[lo:hi]).T)
+            t = np.linspace(0.0, 1.0, max(int(np.ceil(length.max() / step)) + 1, 2))
+            pts = a[lo:hi, None, :] + t[None, :, None] * (b[lo:hi] - a[lo:hi])[:, None, :]
+            expected = m.is_free_m(pts, 0.1).all(axis=1)
+            np.testing.assert_array_equal(grouped[lo:hi], expected)
+            np.testing.assert_array_equal(m.segment_free_m(a[lo:hi], b[lo:hi], 0.1, step=step), expected)
+
+
 def test_png_round_trip(tmp_path: Path) -> None:
     m = OccupancyMap(_room(), resolution=0.05, origin=(1.0, 2.0))
     m.save_png(tmp_path / "room.png")
