@@ -35,5 +35,5 @@ rest_steps: 3  # ... checked for nodes up to this depth: the branch the robot co
 turn_in_place: true  # a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first
 turn_angle: 1.5707963267948966  # ... the angle, rad [0, 3.14159]
 dodge_steps: 10  # the chosen branch, then rest at its end, meets a predicted person within this many steps of dt: take the root child whose evasive roll-out meets them later (0: off) [0, 1000]
-slow_gap: 0.0  # near people the speed limit falls linearly below this predicted surface gap, m (0: off) [0, 100]
+slow_gap: 1.0  # near people the speed limit falls linearly below this predicted surface gap, m (0: off) [0, 100]
 slow_speed: 0.3  # ... to this speed at zero gap, m/s (faster nodes must brake at a_max) [0, 100]

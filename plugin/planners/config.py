@@ -115,7 +115,7 @@ class RiskRRTConfig:
         "the chosen branch, then rest at its end, meets a predicted person within this many steps of dt: take the root child whose evasive roll-out meets them later (0: off)",
     )
     slow_gap: float = _f(
-        0.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)"
+        1.0, 0.0, 100.0, "near people the speed limit falls linearly below this predicted surface gap, m (0: off)"
     )
     slow_speed: float = _f(0.3, 0.0, 100.0, "... to this speed at zero gap, m/s (faster nodes must brake at a_max)")
 

@@ -197,7 +197,6 @@ CONFIGS = [
     {"rest_check": "off", "slow_gap": 0.0},
     {"rest_check": "hard", "arc_samples": 7, "rest_hold": 0.3},
     {"people_risk_threshold": 0.9, "risk_threshold": 0.05, "slow_gap": 2.0},
-    {"slow_gap": 1.0, "slow_speed": 0.3},  # the speed limit near people, the default before 2026-12-24
 ]
 
 
@@ -468,7 +467,7 @@ def test_forest_bucket_queries_match_the_full_scans(seed: int, monkeypatch: pyte
 def test_far_pairs_change_nothing() -> None:
     """The premise of the sparse pairs: beyond ``far`` a pair's factor ``1 - risk`` is exactly 1.0
     and its distance is past the speed limit's reach."""
-    robot, cfg = RobotModel(), RiskRRTConfig(slow_gap=1.0)
+    robot, cfg = RobotModel(), RiskRRTConfig()
     occ = _map(0)
     chk = MotionChecker(occ, robot, cfg, RiskModel(occ, robot.radius, 0.3))
     rng = np.random.default_rng(9)

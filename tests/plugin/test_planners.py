@@ -257,15 +257,13 @@ def test_dodge_leaves_the_way_of_a_person_about_to_walk_into_the_robot(name: str
     """Open space, one person crossing the robot's line at 1.4 m/s (not reacting), reaching it at
     x = 6 m after 6 s. Without ``dodge_steps`` (0) the robot waits in their path and is hit at
     rest; with the default 10, the branch that ends where they will walk is left for the root child that meets them
-    later, and the robot reaches the goal. With the speed limit near people (``slow_gap`` 1 m, the
-    default when the dodge was made): without it (today's default) Risk-RRT is hit in this
-    episode with the dodge too (docs/results/slow_gap)."""
+    later, and the robot reaches the goal."""
     m = OccupancyMap(np.ones((120, 200), dtype=bool))
     start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
     crowd = TrajectoryCrowd([0], [(np.array([6.0 - 3.0 / 1.4, 6.0 + 3.0 / 1.4]), np.array([[6.0, 0.2], [6.0, 6.2]]))])
     outcomes, dodged = {}, {}
     for steps in (0, 10):
-        p = build(name, m, seed=0, dodge_steps=steps, slow_gap=1.0)
+        p = build(name, m, seed=0, dodge_steps=steps)
         flags: list[bool] = []
         res = run_episode(
             p, m, ROBOT, crowd, start, goal, SimConfig(max_time=30.0), lambda c: flags.append(c.result.info.dodged)
@@ -287,9 +285,7 @@ def test_avoids_a_person_walking_head_on() -> None:
     m = OccupancyMap(np.ones((120, 200), dtype=bool))
     start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
     crowd = TrajectoryCrowd([0], [(np.array([0.0, 9.0 / 1.4]), np.array([[9.8, 3.2], [0.8, 3.2]]))])
-    # slow_gap 1.0: the speed limit near people was on when this test was written (with it off the
-    # old settings pass too: the slowing down in the person's way is what made them collide)
-    old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1, "dodge_steps": 0, "slow_gap": 1.0}
+    old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1, "dodge_steps": 0}
     outcomes = {}
     aware = CrowdConfig(model="map_aware")
     for label, cfg, pred in (("old", old, aware), ("new", {}, aware), ("new, learned", {}, None)):
