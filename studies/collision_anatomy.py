@@ -6,7 +6,8 @@ Re-runs the pedestrian-contact runs of a finished benchmark (``OUT_DIR/results.j
 ``settings.json``; the iteration budget makes the re-run identical) and, per run, prints the
 contact geometry (the person's approach relative to the robot's heading: from ahead, the side or
 behind; closing speed), the robot's speed, the planner's status in the last ``--seconds``
-(cycles with no safe branch and which fallback ran), and the prediction error on the contacting
+(cycles with no safe branch and which fallback ran; cycles spent turning on the spot: a command
+at >= 75 % of ``w_max`` below 0.35 m/s), and the prediction error on the contacting
 person made 1 s before the contact. A summary counts contacts by geometry and by "tree empty in
 the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
 status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the
@@ -27,6 +28,12 @@ import numpy as np
 from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CycleRecord
+
+
+#: a cycle "spins" when its command turns at >= this share of ``w_max`` ...
+SPIN_TURN = 0.75
+#: ... at <= this linear speed, m/s
+SPIN_SPEED = 0.35
 
 
 def _job(row: dict[str, Any]) -> Job:
@@ -121,6 +128,10 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
     out["stopped_cycles"] = sum(1 for c in window if c[3] != "running")
     out["fallbacks"] = dict(Counter(str(c[4]) for c in window if c[4] is not None))
     out["tree_empty_last_1s"] = any(c[3] != "running" for c in cycles if c[0] >= t_end - 1.0)
+    # turning on the spot: a command near the turn-rate limit at a crawl
+    w_max = factory.robot.w_max
+    out["spin_cycles"] = sum(1 for c in window if abs(c[5][1]) >= SPIN_TURN * w_max and abs(c[5][0]) <= SPIN_SPEED)
+    out["window_cycles"] = len(window)
     return out
 
 
@@ -150,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             summary[f"approach={info.get('approach')}"] += 1
             summary[f"tree_empty_last_1s={info.get('tree_empty_last_1s')}"] += 1
             summary[f"robot_moving={info.get('robot_speed', 0) >= 0.1}"] += 1
+            summary[f"spun_for_1s_or_more={info.get('spin_cycles', 0) >= 5}"] += 1
     print(dict(summary))
     return 0
 
