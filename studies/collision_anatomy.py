@@ -1,6 +1,6 @@
 """Why a run ended in a pedestrian contact: re-run it and show its last seconds.
 
-    python -m studies.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3] [--trace]
+    python -m studies.collision_anatomy OUT_DIR [--keys KEY ...] [--limit 20] [--seconds 3] [--trace [--checks]]
 
 Re-runs the pedestrian-contact runs of a finished benchmark (``OUT_DIR/results.jsonl`` and its
 ``settings.json``; the iteration budget makes the re-run identical) and, per run, prints the
@@ -11,7 +11,8 @@ at >= 75 % of ``w_max`` below 0.35 m/s), and the prediction error on the contact
 person made 1 s before the contact. A summary counts contacts by geometry and by "tree empty in
 the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
 status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the
-nearest person's distance and the contacting person's distance and bearing.
+nearest person's distance and the contacting person's distance and bearing; with ``--checks``,
+how many of the root's candidate controls fail each of Extend's checks (:func:`root_checks`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numpy as np
 from bench.config import bench_config_from_mapping
 from bench.episodes import EpisodeFactory, Job
 from bench.sim import CycleRecord
+from plugin.world.robot import propagate
 
 
 #: a cycle "spins" when its command turns at >= this share of ``w_max`` ...
@@ -40,14 +42,45 @@ def _job(row: dict[str, Any]) -> Job:
     return Job(row["map"], int(row["size"]), row["crowd"], int(row["run"]), row["planner"])
 
 
-def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = False) -> dict[str, Any]:
+def root_checks(planner: Any) -> dict[str, int]:
+    """Which of Extend's checks the root's candidate controls fail in this cycle, first failure
+    counted: ``static`` (arc clearance, braking), ``risk`` (``P_collision`` over the thresholds),
+    ``rest`` (the braking stop meets a predicted person), ``speed`` (the speed limit near people),
+    ``ok`` (all passed). The same checks as :meth:`MotionChecker.check_motions`, one at a time."""
+    tree, chk, cfg = planner.tree, planner.checker, planner.config
+    means, sigmas = planner._means, planner._sigmas
+    root = tree.states[0]
+    controls = planner.growth.control_set(tree.controls[0])
+    arc_t = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+    arcs = propagate(root[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, S, 3)
+    ends = arcs[:, -1]
+    k = controls.shape[0]
+    depth = np.ones(k, dtype=np.int64)
+    static, _ = chk.static_ok(arcs[..., :2], ends, controls[:, 0])
+    risk, p_static = chk.node_risk(ends[:, :2], depth, means, sigmas)
+    risk_ok = chk.risk_ok(risk, p_static, np.full(k, float(tree.static_risks[0])))
+    rest_ok = np.ones(k, dtype=bool)
+    if cfg.rest_check == "hard":
+        rest_ok = chk.rest_risk(ends, controls[:, 0], depth, means, sigmas) <= cfg.people_risk_threshold
+    speed_ok = chk.speed_ok(ends[:, :2], controls[:, 0], np.full(k, float(tree.controls[0, 0])), depth, means)
+    first = np.select([~static, ~risk_ok, ~rest_ok, ~speed_ok], [0, 1, 2, 3], default=4)
+    return {name: int((first == i).sum()) for i, name in enumerate(("static", "risk", "rest", "speed", "ok"))}
+
+
+def anatomy(
+    factory: EpisodeFactory, job: Job, seconds: float, trace: bool = False, checks: bool = False
+) -> dict[str, Any]:
     """Re-run ``job`` and describe its contact (see the module docstring); ``trace``: print the
-    last ``seconds`` cycle by cycle."""
+    last ``seconds`` cycle by cycle; ``checks``: with it, which checks the root's candidates fail
+    (:func:`root_checks`)."""
     cycles: list[tuple[float, np.ndarray, np.ndarray, str, Any, np.ndarray, np.ndarray, np.ndarray]] = []
     trees: list[tuple[int, int, bool]] = []  # root-tree nodes and levels after each cycle, turned in place
+    failed: list[dict[str, int]] = []  # root_checks after each cycle (with ``checks``)
 
     def hook(rec: CycleRecord) -> None:
         planner = rec.planner
+        if checks and hasattr(planner, "growth"):
+            failed.append(root_checks(planner))
         ids = planner.crowd.ids if hasattr(planner, "crowd") else np.zeros(0)
         means = getattr(planner, "_means", np.zeros((0, 1, 2)))
         cycles.append(
@@ -108,7 +141,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
             out["pred_err_1s_m"] = None
     window = [c for c in cycles if c[0] >= t_end - seconds]
     if trace:
-        for c, (nodes, levels, turned) in zip(cycles, trees):
+        for i, (c, (nodes, levels, turned)) in enumerate(zip(cycles, trees)):
             if c[0] < t_end - seconds:
                 continue
             t, p, peds, status, fallback, cmd = c[:6]
@@ -122,7 +155,7 @@ def anatomy(factory: EpisodeFactory, job: Job, seconds: float, trace: bool = Fal
             print(
                 f"  t={t:6.2f} pose=({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):+.0f} deg) {status} "
                 f"cmd=({cmd[0]:.2f}, {cmd[1]:+.2f}) fallback={fallback} turned={turned} tree={nodes} nodes/{levels} levels "
-                f"nearest={float(d.min()):.2f} m{rel}"
+                f"nearest={float(d.min()):.2f} m{rel}" + (f" root candidates {failed[i]}" if failed else "")
             )
     out["robot_speed"] = round(float(last[5][0]), 2)
     out["stopped_cycles"] = sum(1 for c in window if c[3] != "running")
@@ -142,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--trace", action="store_true", help="print the last --seconds cycle by cycle")
+    parser.add_argument(
+        "--checks", action="store_true", help="with --trace: which checks the root's candidate controls fail"
+    )
     args = parser.parse_args(argv)
     out = Path(args.out_dir)
     settings = json.loads((out / "settings.json").read_text())
@@ -155,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     summary: Counter[str] = Counter()
     for row in rows:
-        info = anatomy(factory, _job(row), args.seconds, args.trace)
+        info = anatomy(factory, _job(row), args.seconds, args.trace, args.checks)
         print(json.dumps(info))
         if info.get("outcome") == "collision_pedestrian":
             summary[f"approach={info.get('approach')}"] += 1

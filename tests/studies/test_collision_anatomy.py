@@ -1,0 +1,40 @@
+"""studies.collision_anatomy.root_checks names the check that rejects each of the root's candidates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plugin import make_planner
+from plugin.world.occupancy import OccupancyMap
+from studies.collision_anatomy import root_checks
+
+
+def _planner(free: np.ndarray) -> object:
+    return make_planner("risk_rrt", OccupancyMap(free), rng=0, config={"initial_iterations": 0})
+
+
+def test_open_ground_passes_every_candidate_and_a_wall_ahead_fails_the_fast_ones() -> None:
+    free = np.ones((100, 200), dtype=bool)  # 10 x 5 m
+    p = _planner(free)
+    p.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
+    p.step(0.0, np.array([2.0, 2.5, 0.0]), np.zeros((0, 3)))
+    open_ground = root_checks(p)
+    assert open_ground["ok"] == sum(open_ground.values()) > 0
+
+    walled = free.copy()
+    walled[:, 60:] = False  # a wall 0.6 m ahead of a robot moving at 1 m/s
+    q = _planner(walled)
+    q.reset(np.array([2.4, 2.5, 0.0]), np.array([1.0, 2.5]))
+    q.tree.controls[0] = (1.0, 0.0)  # as if it arrived at full speed
+    counts = root_checks(q)
+    assert counts["static"] > 0 and counts["ok"] > 0  # braking in time passes, holding the speed does not
+
+
+def test_a_person_on_the_robot_fails_the_risk_check() -> None:
+    p = _planner(np.ones((100, 200), dtype=bool))
+    p.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
+    person = np.array([[7.0, 2.2, 2.5]])  # id 7, 0.2 m ahead: every candidate ends in them
+    p.step(0.0, np.array([2.0, 2.5, 0.0]), person)
+    p.step(0.2, np.array([2.0, 2.5, 0.0]), person)
+    counts = root_checks(p)
+    assert counts["risk"] == sum(counts.values())
