@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from plugin import make_planner
+from plugin.planners import TreePlanner
 from plugin.world.occupancy import OccupancyMap
 from studies.collision_anatomy import root_checks
 
 
-def _planner(free: np.ndarray) -> object:
+def _planner(free: np.ndarray) -> TreePlanner:
     return make_planner("risk_rrt", OccupancyMap(free), rng=0, config={"initial_iterations": 0})
 
 
