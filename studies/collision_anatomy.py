@@ -36,6 +36,8 @@ from plugin.world.robot import propagate
 SPIN_TURN = 0.75
 #: ... at <= this linear speed, m/s
 SPIN_SPEED = 0.35
+#: a tree node this far from the robot, m, is on a branch that leaves its spot
+AWAY_M = 0.5
 
 
 def _job(row: dict[str, Any]) -> Job:
@@ -46,7 +48,10 @@ def root_checks(planner: Any) -> dict[str, int]:
     """Which of Extend's checks the root's candidate controls fail in this cycle, first failure
     counted: ``static`` (arc clearance, braking), ``risk`` (``P_collision`` over the thresholds),
     ``rest`` (the braking stop meets a predicted person), ``speed`` (the speed limit near people),
-    ``ok`` (all passed). The same checks as :meth:`MotionChecker.check_motions`, one at a time."""
+    ``ok`` (all passed). The same checks as :meth:`MotionChecker.check_motions`, one at a time.
+    Also the tree's deepest level among nodes farther than ``AWAY_M`` from the robot
+    (``deepest_away``: branches that leave its spot) and among the others (``deepest_near``), -1
+    without such nodes."""
     tree, chk, cfg = planner.tree, planner.checker, planner.config
     means, sigmas = planner._means, planner._sigmas
     root = tree.states[0]
@@ -64,7 +69,13 @@ def root_checks(planner: Any) -> dict[str, int]:
         rest_ok = chk.rest_risk(ends, controls[:, 0], depth, means, sigmas) <= cfg.people_risk_threshold
     speed_ok = chk.speed_ok(ends[:, :2], controls[:, 0], np.full(k, float(tree.controls[0, 0])), depth, means)
     first = np.select([~static, ~risk_ok, ~rest_ok, ~speed_ok], [0, 1, 2, 3], default=4)
-    return {name: int((first == i).sum()) for i, name in enumerate(("static", "risk", "rest", "speed", "ok"))}
+    out = {name: int((first == i).sum()) for i, name in enumerate(("static", "risk", "rest", "speed", "ok"))}
+    # the tree's deepest level among nodes that have left the robot's spot and among those near it
+    away = np.hypot(*(tree.states[1:, :2] - root[:2]).T) > AWAY_M
+    depths = tree.depths[1:]
+    out["deepest_away"] = int(depths[away].max()) if away.any() else -1
+    out["deepest_near"] = int(depths[~away].max()) if (~away).any() else -1
+    return out
 
 
 def anatomy(

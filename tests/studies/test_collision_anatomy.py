@@ -20,6 +20,7 @@ def test_open_ground_passes_every_candidate_and_a_wall_ahead_fails_the_fast_ones
     p.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
     p.step(0.0, np.array([2.0, 2.5, 0.0]), np.zeros((0, 3)))
     open_ground = root_checks(p)
+    assert open_ground.pop("deepest_away") > open_ground.pop("deepest_near") >= 1  # it drives off
     assert open_ground["ok"] == sum(open_ground.values()) > 0
 
     walled = free.copy()
@@ -28,6 +29,7 @@ def test_open_ground_passes_every_candidate_and_a_wall_ahead_fails_the_fast_ones
     q.reset(np.array([2.4, 2.5, 0.0]), np.array([1.0, 2.5]))
     q.tree.controls[0] = (1.0, 0.0)  # as if it arrived at full speed
     counts = root_checks(q)
+    assert counts.pop("deepest_away") == counts.pop("deepest_near") == -1  # nothing grown yet
     assert counts["static"] > 0 and counts["ok"] > 0  # braking in time passes, holding the speed does not
 
 
@@ -38,4 +40,5 @@ def test_a_person_on_the_robot_fails_the_risk_check() -> None:
     p.step(0.0, np.array([2.0, 2.5, 0.0]), person)
     p.step(0.2, np.array([2.0, 2.5, 0.0]), person)
     counts = root_checks(p)
+    del counts["deepest_away"], counts["deepest_near"]
     assert counts["risk"] == sum(counts.values())
