@@ -12,7 +12,8 @@ person made 1 s before the contact. A summary counts contacts by geometry and by
 the last second". ``--trace`` also prints every cycle of the last ``--seconds``: time, pose,
 status, command, fallback, whether the turn-in-place rule acted, root-tree nodes and levels, the
 nearest person's distance and the contacting person's distance and bearing; with ``--checks``,
-how many of the root's candidate controls fail each of Extend's checks (:func:`root_checks`).
+how many of the root's candidate controls fail each of Extend's checks (:func:`root_checks`) and
+whether a way off the spot that the tree has not grown would pass them (:func:`escape_probe`).
 """
 
 from __future__ import annotations
@@ -78,6 +79,55 @@ def root_checks(planner: Any) -> dict[str, int]:
     return out
 
 
+#: escape probes: turn rates held while speeding up, rad/s (:func:`escape_probe`)
+PROBE_TURNS = {"left": 1.0, "straight": 0.0, "right": -1.0}
+#: ... and their length, steps of dt
+PROBE_STEPS = 10
+
+
+def escape_probe(planner: Any) -> dict[str, str]:
+    """Whether the tree's own checks would allow a way off the robot's spot that it has not grown:
+    from the root, speed up at ``a_max`` to ``v_max`` holding each turn rate of
+    :data:`PROBE_TURNS` (reached within ``alpha_max``), for :data:`PROBE_STEPS` levels, checking each level as
+    Extend checks a child (static, risk, rest for the first ``rest_steps`` levels, speed). Per
+    probe: ``"ok"``, or ``"<check>@<depth>"`` for the first level that fails."""
+    tree, chk, cfg, robot = planner.tree, planner.checker, planner.config, planner.robot
+    means, sigmas = planner._means, planner._sigmas
+    arc_t = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+    out: dict[str, str] = {}
+    for name, turn in PROBE_TURNS.items():
+        pose, (v, w) = tree.states[0].copy(), (float(tree.controls[0, 0]), float(tree.controls[0, 1]))
+        static_parent = float(tree.static_risks[0])
+        verdict = "ok"
+        for depth in range(1, PROBE_STEPS + 1):
+            v_new = min(v + robot.a_max * cfg.dt, robot.v_max)
+            w_new = float(np.clip(turn, w - robot.alpha_max * cfg.dt, w + robot.alpha_max * cfg.dt))
+            u = np.array([[v_new, w_new]])
+            arc = propagate(pose[None, None, :], u[:, None, :], arc_t[None, :])  # (1, S, 3)
+            end = arc[:, -1]
+            d = np.array([depth])
+            static, _ = chk.static_ok(arc[..., :2], end, u[:, 0])
+            risk, p_static = chk.node_risk(end[:, :2], d, means, sigmas)
+            checks = [
+                ("static", bool(static[0])),
+                ("risk", bool(chk.risk_ok(risk, p_static, np.array([static_parent]))[0])),
+                (
+                    "rest",
+                    cfg.rest_check != "hard"
+                    or depth > cfg.rest_steps
+                    or bool(chk.rest_risk(end, u[:, 0], d, means, sigmas)[0] <= cfg.people_risk_threshold),
+                ),
+                ("speed", bool(chk.speed_ok(end[:, :2], u[:, 0], np.array([v]), d, means)[0])),
+            ]
+            failed = next((n for n, passed in checks if not passed), None)
+            if failed is not None:
+                verdict = f"{failed}@{depth}"
+                break
+            pose, v, w, static_parent = end[0], v_new, w_new, float(p_static[0])
+        out[name] = verdict
+    return out
+
+
 def anatomy(
     factory: EpisodeFactory, job: Job, seconds: float, trace: bool = False, checks: bool = False
 ) -> dict[str, Any]:
@@ -91,7 +141,7 @@ def anatomy(
     def hook(rec: CycleRecord) -> None:
         planner = rec.planner
         if checks and hasattr(planner, "growth"):
-            failed.append(root_checks(planner))
+            failed.append({**root_checks(planner), **escape_probe(planner)})
         ids = planner.crowd.ids if hasattr(planner, "crowd") else np.zeros(0)
         means = getattr(planner, "_means", np.zeros((0, 1, 2)))
         cycles.append(

@@ -7,7 +7,7 @@ import numpy as np
 from plugin import make_planner
 from plugin.planners import TreePlanner
 from plugin.world.occupancy import OccupancyMap
-from studies.collision_anatomy import root_checks
+from studies.collision_anatomy import escape_probe, root_checks
 
 
 def _planner(free: np.ndarray) -> TreePlanner:
@@ -42,3 +42,26 @@ def test_a_person_on_the_robot_fails_the_risk_check() -> None:
     counts = root_checks(p)
     del counts["deepest_away"], counts["deepest_near"]
     assert counts["risk"] == sum(counts.values())
+
+
+def test_escape_probe_names_the_first_level_a_way_off_the_spot_fails() -> None:
+    free = np.ones((100, 200), dtype=bool)  # 10 x 5 m
+    p = _planner(free)
+    p.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
+    p.step(0.0, np.array([2.0, 2.5, 0.0]), np.zeros((0, 3)))
+    assert escape_probe(p) == {"left": "ok", "straight": "ok", "right": "ok"}
+
+    walled = free.copy()
+    walled[:, 60:] = False  # a wall 1 m ahead
+    q = _planner(walled)
+    q.reset(np.array([2.0, 2.5, 0.0]), np.array([1.0, 2.5]))
+    verdict = escape_probe(q)["straight"]
+    assert verdict.startswith("static@") and 1 < int(verdict.split("@")[1]) <= 10
+
+    r = _planner(free)
+    r.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
+    standing = np.array([[3.0, 3.6, 2.5]])  # 1.6 m straight ahead, standing
+    r.step(0.0, np.array([2.0, 2.5, 0.0]), standing)
+    r.step(0.2, np.array([2.0, 2.5, 0.0]), standing)
+    verdict = escape_probe(r)["straight"]
+    assert verdict.split("@")[0] in ("risk", "rest", "speed")  # the speed limit near people comes first here
