@@ -45,32 +45,48 @@ def _job(row: dict[str, Any]) -> Job:
     return Job(row["map"], int(row["size"]), row["crowd"], int(row["run"]), row["planner"])
 
 
-def root_checks(planner: Any) -> dict[str, int]:
-    """Which of Extend's checks the root's candidate controls fail in this cycle, first failure
-    counted: ``static`` (arc clearance, braking), ``risk`` (``P_collision`` over the thresholds),
-    ``rest`` (the braking stop meets a predicted person), ``speed`` (the speed limit near people),
-    ``ok`` (all passed). The same checks as :meth:`MotionChecker.check_motions`, one at a time.
-    Also the tree's deepest level among nodes farther than ``AWAY_M`` from the robot
-    (``deepest_away``: branches that leave its spot) and among the others (``deepest_near``), -1
-    without such nodes."""
-    tree, chk, cfg = planner.tree, planner.checker, planner.config
+#: Extend's checks in the order :func:`first_failure` applies them; ``ok``: all passed
+CHECKS = ("static", "risk", "rest", "speed", "ok")
+
+
+def first_failure(
+    planner: Any, pose: np.ndarray, parent_speed: float, parent_static: float, controls: np.ndarray, depth: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Extend's checks of the children of a node at ``pose`` ``(3,)`` (speed ``parent_speed`` m/s,
+    ``P_static`` ``parent_static``) with ``controls`` ``(K, 2)`` at tree depth ``depth``, one at a
+    time as :meth:`MotionChecker.check_motions` applies them together: ``static`` (arc clearance,
+    braking), ``risk`` (``P_collision`` over the thresholds), ``rest`` (the braking stop meets a
+    predicted person; levels up to ``rest_steps``), ``speed`` (the speed limit near people).
+    Returns the index in :data:`CHECKS` of each child's first failure ``(K,)`` (4: ``ok``), the
+    children's end poses ``(K, 3)`` and their ``P_static`` ``(K,)``."""
+    chk, cfg = planner.checker, planner.config
     means, sigmas = planner._means, planner._sigmas
+    k = controls.shape[0]
+    arc_t = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+    arcs = propagate(pose[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, S, 3)
+    ends = arcs[:, -1]
+    depths = np.full(k, depth, dtype=np.int64)
+    static, _ = chk.static_ok(arcs[..., :2], ends, controls[:, 0])
+    risk, p_static = chk.node_risk(ends[:, :2], depths, means, sigmas)
+    risk_ok = chk.risk_ok(risk, p_static, np.full(k, parent_static))
+    rest_ok = np.ones(k, dtype=bool)
+    if cfg.rest_check == "hard" and depth <= cfg.rest_steps:
+        rest_ok = chk.rest_risk(ends, controls[:, 0], depths, means, sigmas) <= cfg.people_risk_threshold
+    speed_ok = chk.speed_ok(ends[:, :2], controls[:, 0], np.full(k, parent_speed), depths, means)
+    first = np.select([~static, ~risk_ok, ~rest_ok, ~speed_ok], [0, 1, 2, 3], default=4)
+    return first, ends, p_static
+
+
+def root_checks(planner: Any) -> dict[str, int]:
+    """How many of the root's candidate controls fail each of Extend's checks in this cycle, first
+    failure counted (:func:`first_failure`; ``ok``: all passed). Also the tree's deepest level
+    among nodes farther than ``AWAY_M`` from the robot (``deepest_away``: branches that leave its
+    spot) and among the others (``deepest_near``), -1 without such nodes."""
+    tree = planner.tree
     root = tree.states[0]
     controls = planner.growth.control_set(tree.controls[0])
-    arc_t = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
-    arcs = propagate(root[None, None, :], controls[:, None, :], arc_t[None, :])  # (K, S, 3)
-    ends = arcs[:, -1]
-    k = controls.shape[0]
-    depth = np.ones(k, dtype=np.int64)
-    static, _ = chk.static_ok(arcs[..., :2], ends, controls[:, 0])
-    risk, p_static = chk.node_risk(ends[:, :2], depth, means, sigmas)
-    risk_ok = chk.risk_ok(risk, p_static, np.full(k, float(tree.static_risks[0])))
-    rest_ok = np.ones(k, dtype=bool)
-    if cfg.rest_check == "hard":
-        rest_ok = chk.rest_risk(ends, controls[:, 0], depth, means, sigmas) <= cfg.people_risk_threshold
-    speed_ok = chk.speed_ok(ends[:, :2], controls[:, 0], np.full(k, float(tree.controls[0, 0])), depth, means)
-    first = np.select([~static, ~risk_ok, ~rest_ok, ~speed_ok], [0, 1, 2, 3], default=4)
-    out = {name: int((first == i).sum()) for i, name in enumerate(("static", "risk", "rest", "speed", "ok"))}
+    first, _, _ = first_failure(planner, root, float(tree.controls[0, 0]), float(tree.static_risks[0]), controls, 1)
+    out = {name: int((first == i).sum()) for i, name in enumerate(CHECKS)}
     # the tree's deepest level among nodes that have left the robot's spot and among those near it
     away = np.hypot(*(tree.states[1:, :2] - root[:2]).T) > AWAY_M
     depths = tree.depths[1:]
@@ -88,12 +104,10 @@ PROBE_STEPS = 10
 def escape_probe(planner: Any) -> dict[str, str]:
     """Whether the tree's own checks would allow a way off the robot's spot that it has not grown:
     from the root, speed up at ``a_max`` to ``v_max`` holding each turn rate of
-    :data:`PROBE_TURNS` (reached within ``alpha_max``), for :data:`PROBE_STEPS` levels, checking each level as
-    Extend checks a child (static, risk, rest for the first ``rest_steps`` levels, speed). Per
-    probe: ``"ok"``, or ``"<check>@<depth>"`` for the first level that fails."""
-    tree, chk, cfg, robot = planner.tree, planner.checker, planner.config, planner.robot
-    means, sigmas = planner._means, planner._sigmas
-    arc_t = cfg.dt * np.arange(1, cfg.arc_samples + 1) / cfg.arc_samples
+    :data:`PROBE_TURNS` (reached within ``alpha_max``), for :data:`PROBE_STEPS` levels, each level
+    checked as Extend checks a child (:func:`first_failure`). Per probe: ``"ok"``, or
+    ``"<check>@<depth>"`` for the first level that fails."""
+    tree, cfg, robot = planner.tree, planner.config, planner.robot
     out: dict[str, str] = {}
     for name, turn in PROBE_TURNS.items():
         pose, (v, w) = tree.states[0].copy(), (float(tree.controls[0, 0]), float(tree.controls[0, 1]))
@@ -102,28 +116,11 @@ def escape_probe(planner: Any) -> dict[str, str]:
         for depth in range(1, PROBE_STEPS + 1):
             v_new = min(v + robot.a_max * cfg.dt, robot.v_max)
             w_new = float(np.clip(turn, w - robot.alpha_max * cfg.dt, w + robot.alpha_max * cfg.dt))
-            u = np.array([[v_new, w_new]])
-            arc = propagate(pose[None, None, :], u[:, None, :], arc_t[None, :])  # (1, S, 3)
-            end = arc[:, -1]
-            d = np.array([depth])
-            static, _ = chk.static_ok(arc[..., :2], end, u[:, 0])
-            risk, p_static = chk.node_risk(end[:, :2], d, means, sigmas)
-            checks = [
-                ("static", bool(static[0])),
-                ("risk", bool(chk.risk_ok(risk, p_static, np.array([static_parent]))[0])),
-                (
-                    "rest",
-                    cfg.rest_check != "hard"
-                    or depth > cfg.rest_steps
-                    or bool(chk.rest_risk(end, u[:, 0], d, means, sigmas)[0] <= cfg.people_risk_threshold),
-                ),
-                ("speed", bool(chk.speed_ok(end[:, :2], u[:, 0], np.array([v]), d, means)[0])),
-            ]
-            failed = next((n for n, passed in checks if not passed), None)
-            if failed is not None:
-                verdict = f"{failed}@{depth}"
+            first, ends, p_static = first_failure(planner, pose, v, static_parent, np.array([[v_new, w_new]]), depth)
+            if first[0] < 4:
+                verdict = f"{CHECKS[int(first[0])]}@{depth}"
                 break
-            pose, v, w, static_parent = end[0], v_new, w_new, float(p_static[0])
+            pose, v, w, static_parent = ends[0], v_new, w_new, float(p_static[0])
         out[name] = verdict
     return out
 
