@@ -226,6 +226,17 @@ def anatomy(
     return out
 
 
+def load_run(out: Path) -> tuple[EpisodeFactory, list[dict[str, Any]]]:
+    """The episode factory of a finished benchmark in ``out`` (its ``settings.json``) and its
+    records (``results.jsonl``), in file order."""
+    settings = json.loads((out / "settings.json").read_text())
+    settings = settings.get("config", settings)
+    # the runner also stores its input files' hashes ("input <field>"): not config fields
+    cfg = bench_config_from_mapping({k: v for k, v in settings.items() if not k.startswith("input ")})
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines() if line.strip()]
+    return EpisodeFactory(cfg), rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out_dir")
@@ -237,13 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         "--checks", action="store_true", help="with --trace: which checks the root's candidate controls fail"
     )
     args = parser.parse_args(argv)
-    out = Path(args.out_dir)
-    settings = json.loads((out / "settings.json").read_text())
-    settings = settings.get("config", settings)
-    # the runner also stores its input files' hashes ("input <field>"): not config fields
-    cfg = bench_config_from_mapping({k: v for k, v in settings.items() if not k.startswith("input ")})
-    factory = EpisodeFactory(cfg)
-    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines() if line.strip()]
+    factory, rows = load_run(Path(args.out_dir))
     rows = [r for r in rows if (r["key"] in args.keys if args.keys else r["outcome"] == "collision_pedestrian")][
         : args.limit
     ]

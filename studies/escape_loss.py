@@ -1,0 +1,172 @@
+"""How the tree lost its last way off the robot's spot before a pedestrian contact.
+
+    python -m studies.escape_loss OUT_DIR [--limit 40] [--deep 10]
+
+Re-runs the pedestrian-contact runs of a finished benchmark (``OUT_DIR/results.jsonl`` and its
+``settings.json``; the iteration budget makes the re-run identical, as in
+:mod:`studies.collision_anatomy`). A *way out* is a root-tree node at least ``--deep`` levels deep
+and farther than :data:`studies.collision_anatomy.AWAY_M` from the robot. Per run it finds the last
+cycle whose tree (after growth) held one and tells how the next cycle lost it:
+
+* ``not_followed``: the branch the robot took (its first move's subtree) held none; tagged with
+  ``turned`` / ``dodged`` when the turn-in-place or dodge rule replaced the selected branch;
+* ``reset``: the next cycle re-rooted at the measured pose (the tree restarts);
+* ``pruned``: the next cycle's re-check with the new prediction removed every way out; tagged
+  with the check (``risk``: ``P_collision`` / ``P_static`` over the thresholds; ``rest``: the braking
+  stop of a node of depth <= ``rest_steps`` meets a predicted person) and the level of the
+  shallowest failing node on most of the cut branches, and whether someone new was in view;
+* ``faded``: kept through the re-check, but the branch the robot follows shortened below
+  ``--deep`` levels and growth did not extend it;
+* ``never`` (no way out in the whole run) / ``held_to_contact``.
+
+Prints one JSON line per run and a count of the verdicts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.episodes import EpisodeFactory
+from bench.sim import CycleRecord
+from studies.collision_anatomy import AWAY_M, _job, load_run
+
+
+def away(tree: Any) -> np.ndarray:
+    """``(n,)`` bool: nodes farther than ``AWAY_M`` from the root (the root itself False)."""
+    mask = np.hypot(*(tree.states[:, :2] - tree.states[0, :2]).T) > AWAY_M
+    mask[0] = False
+    return mask
+
+
+def deepest(tree: Any, mask: np.ndarray) -> int:
+    """The deepest level among the nodes in ``mask`` ``(n,)``, -1 for none."""
+    return int(tree.depths[mask].max()) if mask.any() else -1
+
+
+def recheck_failures(planner: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(risk, rest)`` ``(n,)`` bool: the nodes the coming re-check prunes by each check, as
+    :meth:`plugin.planners.core.TreePlanner._recheck` tests them (the root never)."""
+    tree, chk, cfg = planner.tree, planner.checker, planner.config
+    risks, p_static = chk.node_risk(tree.states[:, :2], tree.depths, planner._means, planner._sigmas)
+    risk = ~chk.risk_ok(risks, p_static, p_static[np.maximum(tree.parents, 0)])
+    rest = np.zeros_like(risk)
+    shallow = np.flatnonzero(tree.depths <= cfg.rest_steps)
+    if cfg.rest_check == "hard" and shallow.size:
+        stop = chk.rest_risk(
+            tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], planner._means, planner._sigmas
+        )
+        rest[shallow] = stop > cfg.people_risk_threshold
+    risk[0] = rest[0] = False
+    return risk, rest
+
+
+def cut_reason(tree: Any, leaves: np.ndarray, risk: np.ndarray, rest: np.ndarray) -> str | None:
+    """The most common ``<check>@<level>`` of the shallowest failing node on the branches to
+    ``leaves``; None when none of them is cut."""
+    cuts: Counter[str] = Counter()
+    for leaf in leaves:
+        for node in tree.path(int(leaf)):
+            if risk[node] or rest[node]:
+                cuts[f"{'risk' if risk[node] else 'rest'}@{int(tree.depths[node])}"] += 1
+                break
+    return cuts.most_common(1)[0][0] if cuts else None
+
+
+def escape_loss(factory: EpisodeFactory, row: dict[str, Any], deep: int) -> dict[str, Any]:
+    """Re-run the contact run ``row`` and tell how its last way out was lost (module docstring)."""
+    cycles: list[dict[str, Any]] = []
+    pending: dict[str, Any] = {}
+
+    def watch(planner: Any) -> None:
+        recheck = planner._recheck
+        seen: dict[str, np.ndarray] = {}
+
+        def wrapped() -> int:
+            tree = planner.tree
+            ids = planner.crowd.ids.copy()
+            pending["new_people"] = int(np.setdiff1d(ids, seen["ids"]).size) if "ids" in seen else 0
+            seen["ids"] = ids
+            out = away(tree)
+            pending["before"] = deepest(tree, out)
+            if pending["before"] >= deep - 1:
+                risk, rest = recheck_failures(planner)
+                pending["cut"] = cut_reason(tree, np.flatnonzero(out & (tree.depths >= deep - 1)), risk, rest)
+            removed = recheck()
+            pending["after"] = deepest(tree, away(tree))
+            return removed
+
+        planner._recheck = wrapped
+
+    def hook(rec: CycleRecord) -> None:
+        planner = rec.planner
+        if not cycles:
+            watch(planner)
+        tree, info = planner.tree, rec.result.info
+        chosen = -1
+        if info.best_node is not None and info.best_node > 0:
+            first = tree.path(int(info.best_node))[1]
+            chosen = deepest(tree, away(tree) & tree.subtree_mask(np.array([first])))
+        cycles.append(
+            dict(
+                t=round(float(rec.now), 1),
+                rerooted=info.rerooted,
+                post=deepest(tree, away(tree)),
+                chosen=chosen,
+                running=rec.result.status.value == "running",
+                turned=bool(info.turned),
+                dodged=bool(info.dodged),
+                **pending,
+            )
+        )
+        pending.clear()
+
+    result, _ = factory.run(_job(row), on_cycle=hook)
+    out: dict[str, Any] = {"key": row["key"], "outcome": result.outcome.value}
+    held = [i for i, c in enumerate(cycles) if c["post"] >= deep]
+    if not held:
+        return {**out, "verdict": "never"}
+    k = held[-1]
+    out["lost_s_before_end"] = round(cycles[-1]["t"] - cycles[k]["t"], 1)
+    if k + 1 >= len(cycles):
+        return {**out, "verdict": "held_to_contact"}
+    c0, c1 = cycles[k], cycles[k + 1]
+    if c0["chosen"] < deep:
+        tags = [t for t in ("turned", "dodged") if c0[t]] + ([] if c0["running"] else ["stopped"])
+        verdict = ":".join(["not_followed", *tags])
+    elif c1["rerooted"] == "measured":
+        verdict = "reset"
+    elif c1.get("before", -1) >= deep - 1 and c1.get("after", -1) < deep - 1:
+        cut = c1.get("cut") or "none@0"
+        check, level = cut.split("@")
+        band = "1" if level == "1" else ("2-3" if int(level) <= 3 else ">3")
+        verdict = f"pruned:{check}@{band}" + (":new_person" if c1.get("new_people") else "")
+    else:
+        verdict = "faded"
+    return {**out, "verdict": verdict, "cycles": cycles[max(k - 1, 0) : k + 3]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out_dir")
+    parser.add_argument("--limit", type=int, default=40)
+    parser.add_argument("--deep", type=int, default=10, help="levels of a way out")
+    args = parser.parse_args(argv)
+    factory, rows = load_run(Path(args.out_dir))
+    rows = [r for r in rows if r["outcome"] == "collision_pedestrian"][: args.limit]
+    verdicts: Counter[str] = Counter()
+    for row in rows:
+        info = escape_loss(factory, row, args.deep)
+        print(json.dumps(info), flush=True)
+        verdicts[info["verdict"]] += 1
+    print(dict(verdicts.most_common()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
