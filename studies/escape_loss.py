@@ -16,7 +16,8 @@ cycle whose tree (after growth) held one and tells how the next cycle lost it:
   stop of a node of depth <= ``rest_steps`` meets a predicted person) and the level of the
   shallowest failing node on most of the cut branches, and whether someone new was in view;
 * ``faded``: kept through the re-check, but the branch the robot follows shortened below
-  ``--deep`` levels and growth did not extend it;
+  ``--deep`` levels and growth did not extend it (``end_open`` per cycle: whether the followed
+  branch's end has a child or a candidate control that passes Extend's checks);
 * ``never`` (no way out in the whole run) / ``held_to_contact``.
 
 Prints one JSON line per run and a count of the verdicts.
@@ -66,6 +67,12 @@ def recheck_failures(planner: Any) -> tuple[np.ndarray, np.ndarray]:
     return risk, rest
 
 
+def can_grow(planner: Any, node: int) -> bool:
+    """Whether the tree can go on from ``node``: it has a child, or one of Extend's candidate
+    controls from it passes every check."""
+    return bool(planner.tree.children(node).size) or bool(planner.growth.candidates(node)[2].any())
+
+
 def cut_reason(tree: Any, leaves: np.ndarray, risk: np.ndarray, rest: np.ndarray) -> str | None:
     """The most common ``<check>@<level>`` of the shallowest failing node on the branches to
     ``leaves``; None when none of them is cut."""
@@ -108,16 +115,18 @@ def escape_loss(factory: EpisodeFactory, row: dict[str, Any], deep: int) -> dict
         if not cycles:
             watch(planner)
         tree, info = planner.tree, rec.result.info
-        chosen = -1
+        chosen, end_open = -1, None
         if info.best_node is not None and info.best_node > 0:
-            first = tree.path(int(info.best_node))[1]
-            chosen = deepest(tree, away(tree) & tree.subtree_mask(np.array([first])))
+            path = tree.path(int(info.best_node))
+            chosen = deepest(tree, away(tree) & tree.subtree_mask(path[1:2]))
+            end_open = can_grow(planner, int(path[-1]))
         cycles.append(
             dict(
                 t=round(float(rec.now), 1),
                 rerooted=info.rerooted,
                 post=deepest(tree, away(tree)),
                 chosen=chosen,
+                end_open=end_open,
                 running=rec.result.status.value == "running",
                 turned=bool(info.turned),
                 dodged=bool(info.dodged),

@@ -6,7 +6,7 @@ import numpy as np
 
 from plugin import make_planner
 from plugin.world.occupancy import OccupancyMap
-from studies.escape_loss import away, cut_reason, deepest, recheck_failures
+from studies.escape_loss import away, can_grow, cut_reason, deepest, recheck_failures
 
 
 def test_a_person_standing_on_the_branches_cuts_them_by_risk_past_the_committed_levels() -> None:
@@ -30,3 +30,19 @@ def test_a_person_standing_on_the_branches_cuts_them_by_risk_past_the_committed_
     assert cut is not None and cut.startswith("risk@") and int(cut.split("@")[1]) > p.config.rest_steps
     assert not rest.any()  # the committed levels can still stop short of them
     assert cut_reason(tree, ahead, np.zeros_like(risk), rest) is None  # nothing fails: nothing cut
+
+
+def test_can_grow_tells_a_branch_end_with_a_way_on_from_one_surrounded() -> None:
+    p = make_planner("risk_rrt", OccupancyMap(np.ones((100, 200), dtype=bool)), rng=0)
+    p.reset(np.array([2.0, 2.5, 0.0]), np.array([9.0, 2.5]))
+    p.step(0.0, np.array([2.0, 2.5, 0.0]), np.zeros((0, 3)))
+    tree = p.tree
+    leaf = int(np.flatnonzero((tree.depths == 10) & ~np.isin(np.arange(tree.size), tree.parents))[0])
+    assert can_grow(p, 0) and can_grow(p, leaf)
+
+    steps = p.config.horizon_steps + 1
+    means = np.tile(tree.states[leaf, :2], (1, steps, 1))  # someone standing on that branch end
+    sigmas = np.full((1, steps), 0.1)
+    p.checker.prepare_crowd(means, sigmas)
+    p.growth.set_prediction(means, sigmas)
+    assert not can_grow(p, leaf) and can_grow(p, 0)  # the root still has its children
