@@ -50,23 +50,6 @@ def deepest(tree: Any, mask: np.ndarray) -> int:
     return int(tree.depths[mask].max()) if mask.any() else -1
 
 
-def recheck_failures(planner: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``(risk, rest)`` ``(n,)`` bool: the nodes the coming re-check prunes by each check, as
-    :meth:`plugin.planners.core.TreePlanner._recheck` tests them (the root never)."""
-    tree, chk, cfg = planner.tree, planner.checker, planner.config
-    risks, p_static = chk.node_risk(tree.states[:, :2], tree.depths, planner._means, planner._sigmas)
-    risk = ~chk.risk_ok(risks, p_static, p_static[np.maximum(tree.parents, 0)])
-    rest = np.zeros_like(risk)
-    shallow = np.flatnonzero(tree.depths <= cfg.rest_steps)
-    if cfg.rest_check == "hard" and shallow.size:
-        stop = chk.rest_risk(
-            tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], planner._means, planner._sigmas
-        )
-        rest[shallow] = stop > cfg.people_risk_threshold
-    risk[0] = rest[0] = False
-    return risk, rest
-
-
 def can_grow(planner: Any, node: int) -> bool:
     """Whether the tree can go on from ``node``: it has a child, or one of Extend's candidate
     controls from it passes every check."""
@@ -78,7 +61,7 @@ def cut_reason(tree: Any, leaves: np.ndarray, risk: np.ndarray, rest: np.ndarray
     ``leaves``; None when none of them is cut."""
     cuts: Counter[str] = Counter()
     for leaf in leaves:
-        for node in tree.path(int(leaf)):
+        for node in tree.path(int(leaf))[1:]:  # the root is never pruned
             if risk[node] or rest[node]:
                 cuts[f"{'risk' if risk[node] else 'rest'}@{int(tree.depths[node])}"] += 1
                 break
@@ -102,7 +85,7 @@ def escape_loss(factory: EpisodeFactory, row: dict[str, Any], deep: int) -> dict
             out = away(tree)
             pending["before"] = deepest(tree, out)
             if pending["before"] >= deep - 1:
-                risk, rest = recheck_failures(planner)
+                _, _, risk, rest = planner.recheck_failures()
                 pending["cut"] = cut_reason(tree, np.flatnonzero(out & (tree.depths >= deep - 1)), risk, rest)
             removed = recheck()
             pending["after"] = deepest(tree, away(tree))

@@ -560,29 +560,37 @@ class TreePlanner:
         return "measured"
 
     def _recheck(self) -> int:
-        """New risk of every kept node with the new prediction; prune the invalid with their subtrees.
+        """New risk of every kept node with the new prediction; prune the invalid
+        (:meth:`recheck_failures`) with their subtrees."""
+        risks, p_static, risky, stuck = self.recheck_failures()
+        self.tree.set_risks(risks, p_static)
+        removed = self.tree.prune(risky | stuck)
+        self.growth.goal_node = self._find_goal_node()
+        return removed
 
-        A node is invalid when its risks exceed the thresholds (:meth:`MotionChecker.risk_ok`:
-        above ``risk_threshold`` / ``people_risk_threshold`` and above its parent's ``P_static``,
-        the allowance that lets a robot left too close to a wall back away from it, which Extend
-        grants too), or (``rest_check``) when its braking stop is no longer clear of the predicted
-        people. The risk is Extend's own (:meth:`MotionChecker.node_risk`), so a
-        node carries one ``P_static`` whichever path computed it.
+    def recheck_failures(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the per-cycle re-check finds in the tree as it is, with the current prediction:
+        ``(P_collision, P_static, risky, stuck)``, each ``(n,)`` (the root is never pruned).
+
+        ``risky``: the risks exceed the thresholds (:meth:`MotionChecker.risk_ok`: above
+        ``risk_threshold`` / ``people_risk_threshold`` and above its parent's ``P_static``, the
+        allowance that lets a robot left too close to a wall back away from it, which Extend grants
+        too). ``stuck`` (``rest_check``, nodes of depth <= ``rest_steps``): the braking stop is no
+        longer clear of the predicted people. The risk is Extend's own
+        (:meth:`MotionChecker.node_risk`), so a node carries one ``P_static`` whichever path
+        computed it.
         """
         tree = self.tree
-        xy = tree.states[:, :2]
-        risks, p_static = self.checker.node_risk(xy, tree.depths, self._means, self._sigmas)
-        tree.set_risks(risks, p_static)
-        invalid = ~self.checker.risk_ok(risks, p_static, p_static[np.maximum(tree.parents, 0)])
+        risks, p_static = self.checker.node_risk(tree.states[:, :2], tree.depths, self._means, self._sigmas)
+        risky = ~self.checker.risk_ok(risks, p_static, p_static[np.maximum(tree.parents, 0)])
+        stuck = np.zeros_like(risky)
         shallow = np.flatnonzero(tree.depths <= self.config.rest_steps)
         if self.config.rest_check == "hard" and shallow.size:
             rest = self.checker.rest_risk(
                 tree.states[shallow], tree.controls[shallow, 0], tree.depths[shallow], self._means, self._sigmas
             )
-            invalid[shallow] |= rest > self.config.people_risk_threshold
-        removed = tree.prune(invalid)
-        self.growth.goal_node = self._find_goal_node()
-        return removed
+            stuck[shallow] = rest > self.config.people_risk_threshold
+        return risks, p_static, risky, stuck
 
     def _find_goal_node(self) -> int:
         d = np.hypot(*(self.tree.states[:, :2] - self.goal).T)

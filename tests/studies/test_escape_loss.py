@@ -6,7 +6,7 @@ import numpy as np
 
 from plugin import make_planner
 from plugin.world.occupancy import OccupancyMap
-from studies.escape_loss import away, can_grow, cut_reason, deepest, recheck_failures
+from studies.escape_loss import away, can_grow, cut_reason, deepest
 
 
 def test_a_person_standing_on_the_branches_cuts_them_by_risk_past_the_committed_levels() -> None:
@@ -16,14 +16,14 @@ def test_a_person_standing_on_the_branches_cuts_them_by_risk_past_the_committed_
     tree = p.tree
     out = away(tree)
     assert not out[0] and deepest(tree, out) >= 10  # it grew ways off the spot
-    risk, rest = recheck_failures(p)
+    _, _, risk, rest = p.recheck_failures()
     assert not risk.any() and not rest.any()  # nobody predicted: nothing to prune
 
     steps = p.config.horizon_steps + 1
     p._means = np.tile([5.0, 2.5], (1, steps, 1))  # someone standing 3 m ahead, on the way to the goal
     p._sigmas = np.full((1, steps), 0.1)
     p.checker.prepare_crowd(p._means, p._sigmas)
-    risk, rest = recheck_failures(p)
+    _, _, risk, rest = p.recheck_failures()
     ahead = np.flatnonzero(out & (tree.depths >= 10) & (tree.states[:, 0] > 5.5))  # leaves past the person
     assert ahead.size
     cut = cut_reason(tree, ahead, risk, rest)
