@@ -88,11 +88,24 @@ def root_checks(planner: Any) -> dict[str, int]:
     first, _, _ = first_failure(planner, root, float(tree.controls[0, 0]), float(tree.static_risks[0]), controls, 1)
     out = {name: int((first == i).sum()) for i, name in enumerate(CHECKS)}
     # the tree's deepest level among nodes that have left the robot's spot and among those near it
-    away = np.hypot(*(tree.states[1:, :2] - root[:2]).T) > AWAY_M
-    depths = tree.depths[1:]
-    out["deepest_away"] = int(depths[away].max()) if away.any() else -1
-    out["deepest_near"] = int(depths[~away].max()) if (~away).any() else -1
+    off = away(tree)
+    near = ~off
+    near[0] = False
+    out["deepest_away"] = deepest(tree, off)
+    out["deepest_near"] = deepest(tree, near)
     return out
+
+
+def away(tree: Any) -> np.ndarray:
+    """``(n,)`` bool: nodes farther than ``AWAY_M`` from the root (the root itself False)."""
+    mask = np.hypot(*(tree.states[:, :2] - tree.states[0, :2]).T) > AWAY_M
+    mask[0] = False
+    return mask
+
+
+def deepest(tree: Any, mask: np.ndarray) -> int:
+    """The deepest level among the nodes in ``mask`` ``(n,)``, -1 for none."""
+    return int(tree.depths[mask].max()) if mask.any() else -1
 
 
 #: escape probes: turn rates held while speeding up, rad/s (:func:`escape_probe`)

@@ -35,19 +35,7 @@ import numpy as np
 
 from bench.episodes import EpisodeFactory
 from bench.sim import CycleRecord
-from studies.collision_anatomy import AWAY_M, _job, load_run
-
-
-def away(tree: Any) -> np.ndarray:
-    """``(n,)`` bool: nodes farther than ``AWAY_M`` from the root (the root itself False)."""
-    mask = np.hypot(*(tree.states[:, :2] - tree.states[0, :2]).T) > AWAY_M
-    mask[0] = False
-    return mask
-
-
-def deepest(tree: Any, mask: np.ndarray) -> int:
-    """The deepest level among the nodes in ``mask`` ``(n,)``, -1 for none."""
-    return int(tree.depths[mask].max()) if mask.any() else -1
+from studies.collision_anatomy import _job, away, deepest, load_run
 
 
 def can_grow(planner: Any, node: int) -> bool:
