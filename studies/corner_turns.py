@@ -9,7 +9,8 @@ rebuilt exactly as it built them (:func:`studies.collision_anatomy.load_run`). T
 * **Contacts** (the first ``--limit`` pedestrian-contact runs): how far from an obstacle the robot
   was at the contact (median) against its paths in all runs; the person the contact names, their
   sharpest heading change between 0.2 s steps in the last 3 s before it and how far from an
-  obstacle it happened; and the error, at the contact, of the predictions made 1 s and 2 s before
+  obstacle it happened (and whether the person kept their distance to it, came to it, or left
+  it); and the error, at the contact, of the predictions made 1 s and 2 s before
   it from their last 1 s of positions every 0.2 s: the default predictor's row (``walk_round``)
   and the second path where they qualify for one.
 * **Everyone beside a wall** (every ``--every``-th run of the file, any outcome): every walker at
@@ -38,6 +39,8 @@ from studies.wall_follow import WallFollow
 PAST_S = 1.0
 STEP_S = 0.2
 LOOKS_S = (1.0, 2.0)
+#: m: a turn ``leaves`` / ``joins`` a wall when the distance to it changes by more than this in 1 s
+KIND_M = 0.3
 
 
 def _where(crowd: Any, t: float, pid: int) -> np.ndarray | None:
@@ -65,9 +68,12 @@ def predictions(occ: OccupancyMap, crowd: Any, pid: int, t: float, look: float, 
     return means[0, 0], follow.walk(tracker.positions, tracker.velocities, np.array([[look]]))[0, 0]
 
 
-def sharpest_turn(occ: OccupancyMap, crowd: Any, pid: int, t_end: float) -> tuple[float, float] | None:
-    """``(degrees, metres)``: the largest heading change between :data:`STEP_S` steps of person
-    ``pid`` in the 3 s before ``t_end`` and their distance to an obstacle where it happened."""
+def sharpest_turn(occ: OccupancyMap, crowd: Any, pid: int, t_end: float) -> tuple[float, float, str] | None:
+    """``(degrees, metres, kind)``: the largest heading change between :data:`STEP_S` steps of
+    person ``pid`` in the 3 s before ``t_end``, their distance to an obstacle where it happened, and
+    what the turn did to that distance over 1 s on either side of it (as far as the 3 s reach):
+    ``leaves`` (it grew by more than :data:`KIND_M`), ``joins`` (it was more than :data:`KIND_M`
+    larger before), else ``keeps``."""
     ts = np.arange(max(t_end - 3.0, 0.0), t_end + 1e-9, STEP_S)
     ps = [_where(crowd, float(s), pid) for s in ts]
     if any(p is None for p in ps) or len(ps) < 4:
@@ -76,8 +82,12 @@ def sharpest_turn(occ: OccupancyMap, crowd: Any, pid: int, t_end: float) -> tupl
     d = np.diff(xy, axis=0)
     heading = np.arctan2(d[:, 1], d[:, 0])
     change = np.abs((np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi)
-    k = int(np.argmax(change))
-    return math.degrees(float(change[k])), float(occ.distance_m(xy[k + 1]))
+    k = int(np.argmax(change)) + 1  # the point the turn happened at
+    wall = occ.distance_m(xy)
+    span = int(round(1.0 / STEP_S))
+    after, before = wall[min(k + span, len(xy) - 1)], wall[max(k - span, 0)]
+    kind = "leaves" if after - wall[k] > KIND_M else "joins" if before - wall[k] > KIND_M else "keeps"
+    return math.degrees(float(change[k - 1])), float(wall[k]), kind
 
 
 def _errors(occ: OccupancyMap, crowd: Any, pid: int, t: float, look: float, reach: float) -> tuple[Any, Any]:
@@ -136,7 +146,7 @@ def contacts(factory: EpisodeFactory, rows: list[dict[str, Any]], limit: int, re
         rows,
         [r for r in rows if r["outcome"] == "collision_pedestrian" and "pedestrian" in r["message"]][:limit],
     )
-    turns: list[tuple[float, float]] = []
+    turns: list[tuple[float, float, str]] = []
     errs: dict[float, list[tuple[float, float | None]]] = {look: [] for look in LOOKS_S}
     for r in rows:
         job = _job(r)
@@ -149,14 +159,15 @@ def contacts(factory: EpisodeFactory, rows: list[dict[str, Any]], limit: int, re
             e1, e2 = _errors(occ, crowd, pid, t_end, look, reach)
             if e1 is not None:
                 errs[look].append((e1, e2))
-    sharp = [w for deg, w in turns if deg > 30.0]
+    sharp = [(w, kind) for deg, w, kind in turns if deg > 30.0]
     return {
         **robot_wall_distance(factory, all_rows),
         "part": "contacts",
         "runs": len(rows),
         "turn_measured": len(turns),
         "sharp_turn_over_30deg_last_3s": len(sharp),
-        "of_which_within_1m_of_an_obstacle": sum(w < 1.0 for w in sharp),
+        "of_which_within_1m_of_an_obstacle": sum(w < 1.0 for w, _ in sharp),
+        "of_which_keep_join_leave_the_wall": [sum(k == x for _, k in sharp) for x in ("keeps", "joins", "leaves")],
         **{f"at_{look:g}s": _summary(errs[look]) for look in LOOKS_S},
     }
 

@@ -27,8 +27,8 @@ def _map() -> OccupancyMap:
 
 def test_the_corner_turn_and_the_second_path_that_foresees_it() -> None:
     occ, crowd = _map(), _RoundTheCorner()
-    deg, wall = sharpest_turn(occ, crowd, 4, t_end=3.0)
-    assert deg > 80.0 and wall < 0.6  # the turn, beside the block
+    deg, wall, kind = sharpest_turn(occ, crowd, 4, t_end=3.0)
+    assert deg > 80.0 and wall < 0.6 and kind == "keeps"  # round the corner, beside the block
     truth = crowd.positions(3.0)[0, 1:]
     first, second = predictions(occ, crowd, 4, t=1.5, look=1.5, reach=0.9)  # 0.6 m before the corner
     assert second is not None
@@ -36,6 +36,20 @@ def test_the_corner_turn_and_the_second_path_that_foresees_it() -> None:
     _, none = predictions(occ, crowd, 4, t=1.5, look=1.5, reach=0.3)  # 0.4 m from the block: out of reach
     assert none is None
     assert predictions(occ, crowd, 9, t=2.0, look=1.0, reach=0.9) == (None, None)  # nobody of that id
+
+
+class _LeavesTheWall:
+    """Person 4 walks +x at 1.2 m/s 0.4 m above the block's top face, then at t = 1.6 s turns
+    straight up, away from it (at a 0.2 s sample, so the turn is one step)."""
+
+    def positions(self, t: float) -> np.ndarray:
+        xy = (3.0 + 1.2 * t, 5.4) if t <= 1.6 else (4.92, 5.4 + 1.2 * (t - 1.6))
+        return np.array([[4.0, xy[0], xy[1]]])
+
+
+def test_a_turn_away_from_the_wall_leaves_it() -> None:
+    deg, wall, kind = sharpest_turn(_map(), _LeavesTheWall(), 4, t_end=3.0)
+    assert deg > 80.0 and wall == pytest.approx(0.4, abs=0.02) and kind == "leaves"
 
 
 def test_summary_counts_the_nearer_of_both() -> None:
