@@ -175,7 +175,7 @@ def anatomy(
     if result.outcome.value != "collision_pedestrian" or not cycles:
         return out
     t_end = result.execution_time
-    pid = int(result.message.split("pedestrian")[1].split()[0]) if "pedestrian" in result.message else None
+    pid = contact_person(result.message)
     named = pid  # the person the contact message names (the trace follows them)
     crowd = factory.crowd(job)
     last = cycles[-1]
@@ -237,6 +237,12 @@ def anatomy(
     out["spin_cycles"] = sum(1 for c in window if abs(c[5][1]) >= SPIN_TURN * w_max and abs(c[5][0]) <= SPIN_SPEED)
     out["window_cycles"] = len(window)
     return out
+
+
+def contact_person(message: str) -> int | None:
+    """The id in a run message ``robot hits pedestrian <id> ...``; None when it names nobody."""
+    words = message.split("pedestrian", 1)
+    return int(words[1].split()[0]) if len(words) == 2 and words[1].split() else None
 
 
 def load_run(out: Path) -> tuple[EpisodeFactory, list[dict[str, Any]]]:

@@ -32,7 +32,7 @@ import numpy as np
 from bench.episodes import EpisodeFactory
 from plugin.world.crowd import CrowdConfig, CrowdTracker
 from plugin.world.occupancy import OccupancyMap
-from studies.collision_anatomy import _job, load_run
+from studies.collision_anatomy import _job, contact_person, load_run
 from studies.wall_follow import WallFollow
 
 #: seconds of a person's past the predictions see, observed every STEP_S
@@ -50,22 +50,23 @@ def _where(crowd: Any, t: float, pid: int) -> np.ndarray | None:
     return hit[0, 1:] if hit.shape[0] else None
 
 
-def predictions(occ: OccupancyMap, crowd: Any, pid: int, t: float, look: float, reach: float) -> tuple[Any, Any]:
+def predictions(
+    tracker: CrowdTracker, follow: WallFollow, crowd: Any, pid: int, t: float, look: float
+) -> tuple[Any, Any]:
     """``(default row (2,), second path (2,) or None)``: where person ``pid`` is predicted at
-    ``t + look`` from their positions over the last :data:`PAST_S` before ``t``, by the planners'
-    default tracker and by :class:`studies.wall_follow.WallFollow` (None when they do not qualify);
-    None, None when they are not seen throughout."""
-    tracker = CrowdTracker(CrowdConfig(), occ)
+    ``t + look`` from their positions over the last :data:`PAST_S` before ``t``, by ``tracker``
+    (reset first; the planners' default on the run's map) and by ``follow`` (None when they do not
+    qualify); None, None when they are not seen throughout."""
+    tracker.reset()
     for s in np.arange(t - PAST_S, t + 1e-9, STEP_S):
         p = _where(crowd, float(s), pid)
         if p is None:
             return None, None
         tracker.update(float(s), np.array([[pid, p[0], p[1]]]))
     means, _ = tracker.predict(np.array([t + look]))
-    follow = WallFollow(occ, reach)
     if not follow.select(tracker.positions, tracker.velocities, tracker.config.stop_speed)[0]:
         return means[0, 0], None
-    return means[0, 0], follow.walk(tracker.positions, tracker.velocities, np.array([[look]]))[0, 0]
+    return means[0, 0], follow.walk(tracker.positions, tracker.velocities, np.array([look]))[0, 0]
 
 
 def sharpest_turn(occ: OccupancyMap, crowd: Any, pid: int, t_end: float) -> tuple[float, float, str] | None:
@@ -90,8 +91,13 @@ def sharpest_turn(occ: OccupancyMap, crowd: Any, pid: int, t_end: float) -> tupl
     return math.degrees(float(change[k - 1])), float(wall[k]), kind
 
 
-def _errors(occ: OccupancyMap, crowd: Any, pid: int, t: float, look: float, reach: float) -> tuple[Any, Any]:
-    first, second = predictions(occ, crowd, pid, t - look, look, reach)
+def _predictors(occ: OccupancyMap, reach: float) -> tuple[CrowdTracker, WallFollow]:
+    """The default tracker and the second path on one run's map (built once per run)."""
+    return CrowdTracker(CrowdConfig(), occ), WallFollow(occ, reach)
+
+
+def _errors(models: tuple[CrowdTracker, WallFollow], crowd: Any, pid: int, t: float, look: float) -> tuple[Any, Any]:
+    first, second = predictions(*models, crowd, pid, t - look, look)
     truth = _where(crowd, t, pid)
     if first is None or truth is None:
         return None, None
@@ -144,19 +150,21 @@ def contacts(factory: EpisodeFactory, rows: list[dict[str, Any]], limit: int, re
     """The contact part (see the module docstring)."""
     all_rows, rows = (
         rows,
-        [r for r in rows if r["outcome"] == "collision_pedestrian" and "pedestrian" in r["message"]][:limit],
+        [r for r in rows if r["outcome"] == "collision_pedestrian" and contact_person(r["message"]) is not None][
+            :limit
+        ],
     )
     turns: list[tuple[float, float, str]] = []
     errs: dict[float, list[tuple[float, float | None]]] = {look: [] for look in LOOKS_S}
     for r in rows:
         job = _job(r)
         crowd, occ = factory.crowd(job), factory.scenario(job.map, job.size, job.run).map
-        pid, t_end = int(r["message"].split("pedestrian")[1].split()[0]), float(r["execution_time_s"])
+        pid, t_end, models = int(contact_person(r["message"])), float(r["execution_time_s"]), _predictors(occ, reach)
         turn = sharpest_turn(occ, crowd, pid, t_end)
         if turn is not None:
             turns.append(turn)
         for look in LOOKS_S:
-            e1, e2 = _errors(occ, crowd, pid, t_end, look, reach)
+            e1, e2 = _errors(models, crowd, pid, t_end, look)
             if e1 is not None:
                 errs[look].append((e1, e2))
     sharp = [(w, kind) for deg, w, kind in turns if deg > 30.0]
@@ -178,10 +186,11 @@ def beside_walls(factory: EpisodeFactory, rows: list[dict[str, Any]], every: int
     for r in rows[::every]:
         job = _job(r)
         crowd, occ = factory.crowd(job), factory.scenario(job.map, job.size, job.run).map
+        models = _predictors(occ, reach)
         for t in np.arange(4.0, 60.0 + 1e-9, 2.0):
             for pid in np.asarray(crowd.positions(float(t)), dtype=np.float64).reshape(-1, 3)[:, 0]:
                 for look in LOOKS_S:
-                    e1, e2 = _errors(occ, crowd, int(pid), float(t) + look, look, reach)
+                    e1, e2 = _errors(models, crowd, int(pid), float(t) + look, look)
                     if e1 is not None and e2 is not None:
                         errs[look].append((e1, e2))
     return {

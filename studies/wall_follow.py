@@ -46,37 +46,17 @@ class WallFollow:
             raise ValueError(f"reach must be > 0 m, got {reach}")
         self.map = occupancy_map
         self.reach = float(reach)
-        field = occupancy_map.distance_field_m
-        self._shape = field.shape
-        self._flat = np.asarray(field, dtype=np.float64).reshape(-1)
-        self._res = float(occupancy_map.resolution)
-        self._origin = (float(occupancy_map.origin[0]), float(occupancy_map.origin[1]))
+        h = float(occupancy_map.resolution)
+        self._probe = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
 
     def _field(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance ``(K,)`` m and unit gradient ``(K, 2)`` (away from obstacles; zero where flat or
-        off the map) at ``xy`` ``(K, 2)`` m: the bilinear field of :meth:`OccupancyMap.distance_m`
-        (0 off the map) and its derivative inside the cell."""
-        h, w = self._shape
-        gx = (xy[:, 0] - self._origin[0]) / self._res - 0.5
-        gy = h - 0.5 - (xy[:, 1] - self._origin[1]) / self._res
-        inside = (gx >= -0.5) & (gx < w - 0.5) & (gy >= -0.5) & (gy < h - 0.5)
-        gx = np.minimum(np.maximum(gx, 0.0), w - 1.0)
-        gy = np.minimum(np.maximum(gy, 0.0), h - 1.0)
-        x0 = np.minimum(gx.astype(np.int64), max(w - 2, 0))
-        y0 = np.minimum(gy.astype(np.int64), max(h - 2, 0))
-        fx, fy = gx - x0, gy - y0
-        i00 = y0 * w + x0
-        dx, dy = (1 if w > 1 else 0), (w if h > 1 else 0)
-        f = self._flat
-        f00, f01, f10, f11 = f[i00], f[i00 + dx], f[i00 + dy], f[i00 + dx + dy]  # f10: the row below
-        d = (f00 * (1.0 - fx) + f01 * fx) * (1.0 - fy) + (f10 * (1.0 - fx) + f11 * fx) * fy
-        d_col = (f01 - f00) * (1.0 - fy) + (f11 - f10) * fy
-        d_row = (f10 - f00) * (1.0 - fx) + (f11 - f01) * fx
-        g = np.stack([d_col, -d_row], axis=1)  # world x = column, world y = minus row
+        """Distance ``(K,)`` m (:meth:`OccupancyMap.distance_m`, 0 off the map) and its unit gradient
+        ``(K, 2)`` away from obstacles (central differences one cell apart; zero where flat) at
+        ``xy`` ``(K, 2)`` m."""
+        d = self.map.distance_m(xy[:, None, :] + self._probe)  # (K, 5)
+        g = np.stack([d[:, 1] - d[:, 2], d[:, 3] - d[:, 4]], axis=1)
         norm = np.hypot(g[:, 0], g[:, 1])
-        ok = inside & (norm > 1e-9)
-        g = g / np.where(ok, norm, 1.0)[:, None] * ok[:, None]
-        return np.where(inside, d, 0.0), g
+        return d[:, 0], np.where((norm > 1e-9)[:, None], g / np.maximum(norm, 1e-9)[:, None], 0.0)
 
     def select(self, positions: np.ndarray, velocities: np.ndarray, stop_speed: float) -> np.ndarray:
         """``(M,)`` bool: who gets a second path (see the module docstring), from their positions
@@ -89,38 +69,30 @@ class WallFollow:
         has_wall = np.hypot(g[:, 0], g[:, 1]) > 0.5
         return (d > 0.0) & (d <= self.reach) & has_wall & (speed >= max(stop_speed, 1e-9)) & (cos <= PARALLEL_COS)
 
-    def walk(self, start: np.ndarray, vel: np.ndarray, ahead: np.ndarray) -> np.ndarray:
+    def walk(self, start: np.ndarray, vel: np.ndarray, times: np.ndarray) -> np.ndarray:
         """``(K, T, 2)`` m: the level-line walks from ``start`` ``(K, 2)`` m at the speed and in the
-        sense of ``vel`` ``(K, 2)`` m/s, after ``ahead`` ``(K, T)`` s (ascending per row).
+        sense of ``vel`` ``(K, 2)`` m/s, ``times`` ``(T,)`` s ahead (ascending, >= 0).
 
-        Each substep moves along the level line's tangent (turned toward the current heading)
-        plus :data:`KEEP_GAIN` times the distance lost or gained since the start along the
-        gradient, normalised, at the walking speed.
+        Each substep (at most :data:`SUBSTEP_S`) moves along the level line's tangent, turned toward
+        the current heading, plus :data:`KEEP_GAIN` times the distance lost or gained since the
+        start along the gradient, normalised, at the walking speed.
         """
-        k_n, t_n = ahead.shape
-        out = np.empty((k_n, t_n, 2))
-        if k_n == 0 or t_n == 0:
-            return out
         p = np.array(start, dtype=np.float64)
         speed = np.hypot(vel[:, 0], vel[:, 1])
         u = vel / np.maximum(speed, 1e-9)[:, None]
         keep, _ = self._field(p)
-        done = np.zeros(k_n)
-        for j in range(t_n):
-            left = ahead[:, j] - done
-            n_sub = np.ceil(np.maximum(left, 0.0) / SUBSTEP_S - 1e-9)  # substeps per person
-            for sub in range(int(n_sub.max(initial=0.0))):
-                step = np.where(sub < n_sub, np.minimum(left, SUBSTEP_S), 0.0)
+        out = np.empty((p.shape[0], len(times), 2))
+        done = 0.0
+        for j, t in enumerate(times):
+            n_sub = int(np.ceil(max(t - done, 0.0) / SUBSTEP_S - 1e-9))
+            for _ in range(n_sub):
                 d, g = self._field(p)
                 tangent = np.stack([-g[:, 1], g[:, 0]], axis=1)
                 tangent *= np.where((tangent * u).sum(axis=1) >= 0.0, 1.0, -1.0)[:, None]
                 direction = tangent + KEEP_GAIN * (keep - d)[:, None] * g
                 norm = np.hypot(direction[:, 0], direction[:, 1])
-                flat = norm < 1e-9  # no gradient (far from everything): straight on
-                direction = np.where(flat[:, None], u, direction / np.maximum(norm, 1e-9)[:, None])
-                p = p + (speed * step)[:, None] * direction
-                u = np.where((step > 0.0)[:, None], direction, u)
-                left = left - step
-            done = ahead[:, j].copy()
+                u = np.where((norm < 1e-9)[:, None], u, direction / np.maximum(norm, 1e-9)[:, None])  # flat: on
+                p = p + (speed * (t - done) / n_sub)[:, None] * u
+            done = max(done, t)
             out[:, j] = p
         return out

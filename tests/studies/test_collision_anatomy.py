@@ -65,3 +65,10 @@ def test_escape_probe_names_the_first_level_a_way_off_the_spot_fails() -> None:
     r.step(0.2, np.array([2.0, 2.5, 0.0]), standing)
     verdict = escape_probe(r)["straight"]
     assert verdict.split("@")[0] in ("risk", "rest", "speed")  # the speed limit near people comes first here
+
+
+def test_contact_person_reads_the_id_the_message_names() -> None:
+    from studies.collision_anatomy import contact_person
+
+    assert contact_person("robot hits pedestrian 35 (0.271 m from the footprint) at t=37.680 s") == 35
+    assert contact_person("reached the goal") is None

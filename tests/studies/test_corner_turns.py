@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from plugin.world.occupancy import OccupancyMap
-from studies.corner_turns import _summary, predictions, robot_wall_distance, sharpest_turn
+from studies.corner_turns import _predictors, _summary, predictions, robot_wall_distance, sharpest_turn
 
 
 class _RoundTheCorner:
@@ -30,12 +30,12 @@ def test_the_corner_turn_and_the_second_path_that_foresees_it() -> None:
     deg, wall, kind = sharpest_turn(occ, crowd, 4, t_end=3.0)
     assert deg > 80.0 and wall < 0.6 and kind == "keeps"  # round the corner, beside the block
     truth = crowd.positions(3.0)[0, 1:]
-    first, second = predictions(occ, crowd, 4, t=1.5, look=1.5, reach=0.9)  # 0.6 m before the corner
+    first, second = predictions(*_predictors(occ, 0.9), crowd, 4, t=1.5, look=1.5)  # 0.6 m before the corner
     assert second is not None
     assert np.hypot(*(second - truth)) < 0.3 < np.hypot(*(first - truth))  # straight on misses it
-    _, none = predictions(occ, crowd, 4, t=1.5, look=1.5, reach=0.3)  # 0.4 m from the block: out of reach
+    _, none = predictions(*_predictors(occ, 0.3), crowd, 4, t=1.5, look=1.5)  # 0.4 m from the block: out of reach
     assert none is None
-    assert predictions(occ, crowd, 9, t=2.0, look=1.0, reach=0.9) == (None, None)  # nobody of that id
+    assert predictions(*_predictors(occ, 0.9), crowd, 9, t=2.0, look=1.0) == (None, None)  # nobody of that id
 
 
 class _LeavesTheWall:

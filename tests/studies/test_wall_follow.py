@@ -30,7 +30,7 @@ def test_who_gets_a_second_path() -> None:
 def test_the_second_path_rounds_the_corner_at_the_kept_distance() -> None:
     occ = _block_map()
     follow = WallFollow(occ, reach=0.9)
-    ahead = 0.2 * np.arange(1, 16)[None, :]  # 3 s
+    ahead = 0.2 * np.arange(1, 16)  # 3 s
     path = follow.walk(np.array([[4.2, 5.4]]), np.array([[1.2, 0.0]]), ahead)[0]
     # round the corner (5, 5) and down the block's right face, 0.4 m from it (0.24 m steps on a
     # 0.4 m arc swing out by up to 0.11 m at the corner, then steer back)
