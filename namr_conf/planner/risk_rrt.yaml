@@ -32,6 +32,7 @@ evade_steps: 10  # evade: look-ahead of the roll-outs (first control, then held 
 rest_check: hard  # passive safety: hard (nodes need a stop at a_max clear of predicted people) or off {hard, off}
 rest_hold: 0.0  # ... and the robot at rest there stays clear this long after stopping, s (0: passive safety, at rest when touched) [0, 60]
 rest_steps: 3  # ... checked for nodes up to this depth: the branch the robot commits to before it replans [1, 1000]
+rest_unavoidable: 2.0  # ... leaving out the people who would reach the robot at rest within this many s even if it braked now (0: nobody) [0, 60]
 turn_in_place: true  # a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first
 turn_angle: 1.5707963267948966  # ... the angle, rad [0, 3.14159]
 dodge_steps: 10  # the chosen branch, then rest at its end, meets a predicted person within this many steps of dt: take the root child whose evasive roll-out meets them later (0: off) [0, 1000]

@@ -103,6 +103,12 @@ class RiskRRTConfig:
     rest_steps: int = _f(
         3, 1, 1000, "... checked for nodes up to this depth: the branch the robot commits to before it replans"
     )
+    rest_unavoidable: float = _f(
+        2.0,
+        0.0,
+        60.0,
+        "... leaving out the people who would reach the robot at rest within this many s even if it braked now (0: nobody)",
+    )
     turn_in_place: bool = _f(
         True,
         doc="a branch leaving more than turn_angle off the heading: turn toward it at the lowest reachable speed first",

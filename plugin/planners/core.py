@@ -315,7 +315,7 @@ class TreePlanner:
         times = t_now + self.config.dt * np.arange(self.config.horizon_steps + 1)
         self._means, self._sigmas = self.crowd.predict(times)
         self.observe_people(int(self._means.shape[0]))
-        self.checker.prepare_crowd(self._means, self._sigmas)
+        self.checker.prepare_crowd(self._means, self._sigmas, self.tree.states[0], float(self.tree.controls[0, 0]))
         self.growth.set_prediction(self._means, self._sigmas)
         info["pruned"] = self._recheck()
         assert self.sampler is not None

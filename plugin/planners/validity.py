@@ -15,11 +15,16 @@ robot radius + ``clearance_margin``, never changes), and, among people:
   pedestrian risk (eq. 4) of the braking stop (half way, at rest, and at rest ``rest_hold``
   seconds later) must stay within ``people_risk_threshold``
   (:meth:`MotionChecker.rest_risk`; the per-cycle re-check applies it again with the new
-  prediction); ``rest_check: soft`` makes the same risk a cost of branch selection instead;
+  prediction); ``rest_check: off`` drops it;
 * **slowing down near people** (``slow_gap``, ``slow_speed``): a node whose predicted surface
   gap to the nearest person is below ``slow_gap`` may be no faster than a limit that falls
   linearly to ``slow_speed`` at contact, unless it brakes at ``a_max`` (so a robot caught fast
-  can always slow down).
+  can always slow down);
+* **where stopping cannot help** (``rest_unavoidable`` > 0): both rules above leave out, for one
+  cycle, the people who would reach the robot at rest within ``rest_unavoidable`` seconds even
+  if it braked now (:meth:`MotionChecker.unavoidable_at_rest`): someone walking up from behind
+  or across its spot, who does not see it. Against them only the risk check holds: the tree may
+  keep its speed and leave their way instead of stopping in it.
 
 The evasive fallback (:mod:`plugin.planners.fallback`) uses the same static checks.
 
@@ -190,6 +195,11 @@ class MotionChecker:
         self.motions = MotionTable(robot, config)
         self._crowd_key: tuple[np.ndarray, np.ndarray] | None = None
         self._crowd: tuple[np.ndarray, ...] | None = None
+        #: the rest check's crowd arrays this cycle: ``_crowd`` itself, those of the people it does
+        #: not leave out (``rest_unavoidable``), or None when it leaves out everyone
+        self._rest_crowd: tuple[np.ndarray, ...] | None = None
+        #: ``(M,)`` bool: the people the rest check leaves out this cycle
+        self.rest_exempt = np.zeros(0, dtype=bool)
 
     # ------------------------------------------------------------ static map
     def fit_passage(self, passage: float) -> None:
@@ -257,12 +267,52 @@ class MotionChecker:
         return ok, dist[..., s - 1]
 
     # ------------------------------------------------------------- people
-    def prepare_crowd(self, means: np.ndarray, sigmas: np.ndarray) -> None:
+    def prepare_crowd(
+        self, means: np.ndarray, sigmas: np.ndarray, root: np.ndarray | None = None, root_speed: float = 0.0
+    ) -> None:
         """Make ``means`` ``(M, T, 2)`` / ``sigmas`` ``(M, T)`` the cycle's prediction: the risk
         methods called with these very arrays reuse their per-time-step layout. The arrays must
-        not be changed in place afterwards."""
+        not be changed in place afterwards. With ``rest_unavoidable`` > 0 and the robot's pose
+        ``root`` ``(3,)`` and speed ``root_speed`` m/s, the rest check of this prediction leaves
+        out the people :meth:`unavoidable_at_rest` finds (:attr:`rest_exempt`)."""
+        self._crowd_key = None
         self._crowd = self._crowd_arrays(means, sigmas)
         self._crowd_key = (means, sigmas)
+        self._rest_crowd = self._crowd
+        self.rest_exempt = np.zeros(means.shape[0], dtype=bool)
+        window = self.config.rest_unavoidable
+        if window > 0 and root is not None and means.shape[0]:
+            self.rest_exempt = self.unavoidable_at_rest(root, root_speed, means, sigmas, window)
+            if self.rest_exempt.all():
+                self._rest_crowd = None
+            elif self.rest_exempt.any():
+                keep = ~self.rest_exempt
+                self._rest_crowd = self._crowd_arrays(means[keep], sigmas[keep])
+
+    def unavoidable_at_rest(
+        self, pose: np.ndarray, v: float, means: np.ndarray, sigmas: np.ndarray, window: float
+    ) -> np.ndarray:
+        """``(M,)`` bool: the people whose own pair risk (eq. 4's term) on the robot at rest, braked
+        now from ``pose`` ``(3,)`` at ``v`` m/s at ``a_max`` straight ahead, exceeds
+        ``people_risk_threshold`` at some prediction step from the stop to ``window`` s after it.
+        Stopping cannot keep the robot clear of them, so passive safety against them is void."""
+        dt = self.config.dt
+        last = means.shape[1] - 1
+        k0 = min(int(math.ceil(max(v, 0.0) / self.robot.a_max / dt - 1e-9)), last)
+        ks = np.arange(k0, min(k0 + int(math.ceil(window / dt - 1e-9)), last) + 1)
+        point = self.braking_points(np.asarray(pose, dtype=np.float64), np.asarray(float(v)))[1]
+        d = np.hypot(means[:, ks, 0] - point[0], means[:, ks, 1] - point[1])
+        gap = np.maximum(d - self.risk.contact_radius, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pair = np.where(gap > 0, np.exp(-0.5 * (gap / sigmas[:, ks]) ** 2), 1.0)
+        return np.asarray(pair.max(axis=1) > self.people_threshold)
+
+    def _rest_arrays(self, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, ...] | None:
+        """The rest check's crowd arrays for this prediction (None: nobody to check against)."""
+        key = self._crowd_key
+        if key is not None and key[0] is means and key[1] is sigmas:
+            return self._rest_crowd
+        return self._crowd_arrays(means, sigmas)
 
     def _crowd_arrays(self, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, ...]:
         """``(x, y, sigma, far)`` of the prediction per time step, each ``(T, M)``; ``far``: see :meth:`_pairs`."""
@@ -362,7 +412,10 @@ class MotionChecker:
         pts = self.braking_points(poses, v)  # (K, 2, 2): half and full braking distance
         taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + self.rest_hold)
         steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
-        return self._rest_worst(pts, depth, steps, self._crowd_arrays(means, sigmas))
+        crowd = self._rest_arrays(means, sigmas)
+        if crowd is None:
+            return np.zeros(poses.shape[0])
+        return self._rest_worst(pts, depth, steps, crowd)
 
     def _rest_worst(
         self, pts: np.ndarray, depth: np.ndarray, steps: np.ndarray, crowd: tuple[np.ndarray, ...]
@@ -388,6 +441,11 @@ class MotionChecker:
         cfg = self.config
         if cfg.slow_gap <= 0 or means.shape[0] == 0 or xy.shape[0] == 0:
             return np.ones(xy.shape[0], dtype=bool)
+        key = self._crowd_key
+        if key is not None and key[0] is means and self.rest_exempt.any():
+            means = means[~self.rest_exempt]  # the people passive safety leaves out this cycle
+            if means.shape[0] == 0:
+                return np.ones(xy.shape[0], dtype=bool)
         k = np.minimum(depth, means.shape[1] - 1)
         mu = means[:, k]  # (M, K, 2)
         gap = np.hypot(mu[..., 0] - xy[:, 0], mu[..., 1] - xy[:, 1]).min(axis=0)
@@ -470,6 +528,8 @@ class MotionChecker:
             shallow = (
                 np.flatnonzero(depth <= cfg.rest_steps) if cfg.rest_check == "hard" else np.zeros(0, dtype=np.int64)
             )
+            rest_crowd = self._rest_arrays(means, sigmas)
+            apart = rest_crowd is not crowd  # the rest check leaves people out: its own pass
             if shallow.size:  # the braking stops' points go through the same pass
                 at = sel[shallow]
                 pts = (
@@ -478,10 +538,20 @@ class MotionChecker:
                     else self.braking_points(end[shallow], motions.controls[..., 0].reshape(-1)[at])
                 )
                 rest_k = np.minimum((depth[shallow, None] + motions.rest_steps.reshape(-1, 3)[at]).T.reshape(-1), last)
-                x = np.concatenate([x, pts[:, 0, 0], pts[:, 1, 0], pts[:, 1, 0]])
-                y = np.concatenate([y, pts[:, 0, 1], pts[:, 1, 1], pts[:, 1, 1]])
-                k = np.concatenate([k, rest_k])
+                rest_x = np.concatenate([pts[:, 0, 0], pts[:, 1, 0], pts[:, 1, 0]])
+                rest_y = np.concatenate([pts[:, 0, 1], pts[:, 1, 1], pts[:, 1, 1]])
+                if not apart:
+                    x, y, k = np.concatenate([x, rest_x]), np.concatenate([y, rest_y]), np.concatenate([k, rest_k])
             nearest, moving = self._pairs(x, y, k, crowd)
+            if shallow.size and apart:
+                rest_moving = (
+                    np.zeros(rest_x.shape[0])
+                    if rest_crowd is None
+                    else self._pairs(rest_x, rest_y, rest_k, rest_crowd)[1]
+                )
+                moving = np.concatenate([moving, rest_moving])
+            if apart and cfg.slow_gap > 0:  # the speed limit leaves the same people out
+                nearest = np.full(n, np.inf) if rest_crowd is None else self._pairs(x[:n], y[:n], k[:n], rest_crowd)[0]
             risk = self._combine(p_static, moving[:n])
             good = self.risk_ok(risk, p_static, parent_static[rows])
             if cfg.slow_gap > 0:

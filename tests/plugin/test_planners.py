@@ -255,22 +255,44 @@ def test_evades_within_the_limits_when_no_safe_branch() -> None:
 @pytest.mark.parametrize("name", ["risk_rrt", "namr_rrt"])
 def test_dodge_leaves_the_way_of_a_person_about_to_walk_into_the_robot(name: str) -> None:
     """Open space, one person crossing the robot's line at 1.4 m/s (not reacting), reaching it at
-    x = 6 m after 6 s. Without ``dodge_steps`` (0) the robot waits in their path and is hit at
-    rest; with the default 10, the branch that ends where they will walk is left for the root child that meets them
-    later, and the robot reaches the goal."""
+    x = 6 m after 6 s. With passive safety against everyone (``rest_unavoidable`` 0) and without
+    ``dodge_steps`` (0) the robot waits in their path and is hit at rest; with the default 10, the
+    branch that ends where they will walk is left for the root child that meets them later, and the
+    robot reaches the goal. Leaving out the people whom stopping cannot avoid (the default
+    ``rest_unavoidable``) reaches it without the dodge too."""
     m = OccupancyMap(np.ones((120, 200), dtype=bool))
     start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
     crowd = TrajectoryCrowd([0], [(np.array([6.0 - 3.0 / 1.4, 6.0 + 3.0 / 1.4]), np.array([[6.0, 0.2], [6.0, 6.2]]))])
     outcomes, dodged = {}, {}
-    for steps in (0, 10):
-        p = build(name, m, seed=0, dodge_steps=steps)
+    for steps, window in ((0, 0.0), (10, 0.0), (0, 2.0)):
+        p = build(name, m, seed=0, dodge_steps=steps, rest_unavoidable=window)
         flags: list[bool] = []
         res = run_episode(
             p, m, ROBOT, crowd, start, goal, SimConfig(max_time=30.0), lambda c: flags.append(c.result.info.dodged)
         )
-        outcomes[steps], dodged[steps] = res.outcome, sum(flags)
-    assert outcomes == {0: Outcome.COLLISION_PEDESTRIAN, 10: Outcome.REACHED}
-    assert dodged[0] == 0 and dodged[10] > 0
+        outcomes[steps, window], dodged[steps, window] = res.outcome, sum(flags)
+    assert outcomes == {
+        (0, 0.0): Outcome.COLLISION_PEDESTRIAN,
+        (10, 0.0): Outcome.REACHED,
+        (0, 2.0): Outcome.REACHED,
+    }
+    assert dodged[0, 0.0] == 0 and dodged[10, 0.0] > 0
+
+
+def test_rest_unavoidable_keeps_going_from_a_faster_person_behind() -> None:
+    """Open space, one person 2.5 m behind the robot on its line, walking the same way at 1.4 m/s
+    (not reacting; the robot's top speed is 1 m/s). With passive safety against everyone
+    (``rest_unavoidable`` 0) every fast node's braking stop is where the person will be, so the
+    robot slows down in their way and is hit; leaving out the people whom stopping cannot avoid
+    (2 s), it keeps its speed, leaves their line and reaches the goal."""
+    m = OccupancyMap(np.ones((120, 200), dtype=bool))
+    start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
+    crowd = TrajectoryCrowd([0], [(np.array([0.0, 10.0]), np.array([[-1.5, 3.2], [12.5, 3.2]]))])
+    outcomes = {}
+    for window in (0.0, 2.0):
+        p = build("risk_rrt", m, seed=0, rest_unavoidable=window)
+        outcomes[window] = run_episode(p, m, ROBOT, crowd, start, goal, SimConfig(max_time=30.0)).outcome
+    assert outcomes == {0.0: Outcome.COLLISION_PEDESTRIAN, 2.0: Outcome.REACHED}
 
 
 def test_avoids_a_person_walking_head_on() -> None:
@@ -285,7 +307,7 @@ def test_avoids_a_person_walking_head_on() -> None:
     m = OccupancyMap(np.ones((120, 200), dtype=bool))
     start, goal = np.array([1.0, 3.2, 0.0]), np.array([9.8, 3.2])
     crowd = TrajectoryCrowd([0], [(np.array([0.0, 9.0 / 1.4]), np.array([[9.8, 3.2], [0.8, 3.2]]))])
-    old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1, "dodge_steps": 0}
+    old = {"fallback": "brake", "w_risk_near": 0.0, "min_branch_steps": 1, "dodge_steps": 0, "rest_unavoidable": 0.0}
     outcomes = {}
     aware = CrowdConfig(model="map_aware")
     for label, cfg, pred in (("old", old, aware), ("new", {}, aware), ("new, learned", {}, None)):
