@@ -307,12 +307,15 @@ class MotionChecker:
             pair = np.where(gap > 0, np.exp(-0.5 * (gap / sigmas[:, ks]) ** 2), 1.0)
         return np.asarray(pair.max(axis=1) > self.people_threshold)
 
-    def _rest_arrays(self, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, ...] | None:
-        """The rest check's crowd arrays for this prediction (None: nobody to check against)."""
+    def _rest_arrays(
+        self, means: np.ndarray, sigmas: np.ndarray, crowd: tuple[np.ndarray, ...]
+    ) -> tuple[np.ndarray, ...] | None:
+        """The rest check's crowd arrays for the prediction ``means`` / ``sigmas`` whose arrays are
+        ``crowd``: the cycle's leave people out (None: everybody), any other is checked whole."""
         key = self._crowd_key
         if key is not None and key[0] is means and key[1] is sigmas:
             return self._rest_crowd
-        return self._crowd_arrays(means, sigmas)
+        return crowd
 
     def _crowd_arrays(self, means: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, ...]:
         """``(x, y, sigma, far)`` of the prediction per time step, each ``(T, M)``; ``far``: see :meth:`_pairs`."""
@@ -412,7 +415,7 @@ class MotionChecker:
         pts = self.braking_points(poses, v)  # (K, 2, 2): half and full braking distance
         taus = (stop * (1.0 - 1.0 / math.sqrt(2.0)), stop, stop + self.rest_hold)
         steps = np.stack([np.ceil(tau / cfg.dt - 1e-9).astype(np.int64) for tau in taus], axis=-1)
-        crowd = self._rest_arrays(means, sigmas)
+        crowd = self._rest_arrays(means, sigmas, self._crowd_arrays(means, sigmas))
         if crowd is None:
             return np.zeros(poses.shape[0])
         return self._rest_worst(pts, depth, steps, crowd)
@@ -528,7 +531,7 @@ class MotionChecker:
             shallow = (
                 np.flatnonzero(depth <= cfg.rest_steps) if cfg.rest_check == "hard" else np.zeros(0, dtype=np.int64)
             )
-            rest_crowd = self._rest_arrays(means, sigmas)
+            rest_crowd = self._rest_arrays(means, sigmas, crowd)
             apart = rest_crowd is not crowd  # the rest check leaves people out: its own pass
             if shallow.size:  # the braking stops' points go through the same pass
                 at = sel[shallow]
