@@ -49,7 +49,7 @@ import numpy as np
 
 from plugin.planners.config import RiskRRTConfig
 from plugin.world.occupancy import OccupancyMap
-from plugin.world.risk import RiskModel, static_risk
+from plugin.world.risk import RiskModel, pedestrian_risk, static_risk
 from plugin.world.robot import RobotModel, wrap_angle
 
 __all__ = ["MotionChecker", "MotionTable", "Motions"]
@@ -275,7 +275,6 @@ class MotionChecker:
         not be changed in place afterwards. With ``rest_unavoidable`` > 0 and the robot's pose
         ``root`` ``(3,)`` and speed ``root_speed`` m/s, the rest check of this prediction leaves
         out the people :meth:`unavoidable_at_rest` finds (:attr:`rest_exempt`)."""
-        self._crowd_key = None
         self._crowd = self._crowd_arrays(means, sigmas)
         self._crowd_key = (means, sigmas)
         self._rest_crowd = self._crowd
@@ -301,10 +300,7 @@ class MotionChecker:
         k0 = min(int(math.ceil(max(v, 0.0) / self.robot.a_max / dt - 1e-9)), last)
         ks = np.arange(k0, min(k0 + int(math.ceil(window / dt - 1e-9)), last) + 1)
         point = self.braking_points(np.asarray(pose, dtype=np.float64), np.asarray(float(v)))[1]
-        d = np.hypot(means[:, ks, 0] - point[0], means[:, ks, 1] - point[1])
-        gap = np.maximum(d - self.risk.contact_radius, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pair = np.where(gap > 0, np.exp(-0.5 * (gap / sigmas[:, ks]) ** 2), 1.0)
+        pair = pedestrian_risk(point, means[:, ks], sigmas[:, ks], self.risk.contact_radius)  # (M, len(ks))
         return np.asarray(pair.max(axis=1) > self.people_threshold)
 
     def _rest_arrays(
